@@ -1,0 +1,65 @@
+"""The exception root of rapidbaxter.
+
+Every error the framework raises on purpose derives from :class:`RapidBaxterError`,
+so a demo can catch the framework's failures without catching programming errors.
+Messages say what was wrong and how to fix it (thesis §2.5).
+
+Two families:
+
+* *misuse* (:class:`ConfigurationError` and its children): bad input from the user —
+  a malformed scenario, a trajectory with a bad point. Raised at once.
+* *robot failures* (:class:`RobotFailure` and its children): expected outcomes of
+  acting in the world — a trajectory that did not finish, a missed grasp. States turn
+  them into transitions.
+"""
+
+from __future__ import annotations
+
+
+class RapidBaxterError(Exception):
+    """Root of every error raised by rapidbaxter."""
+
+
+class ConfigurationError(RapidBaxterError, ValueError):
+    """The user gave something malformed; the message says what and how to fix it."""
+
+
+class DescriptionError(ConfigurationError):
+    """The Baxter URDF/SRDF could not be found or does not hold what is needed."""
+
+
+class ScenarioError(ConfigurationError):
+    """A workcell scenario is malformed.
+
+    Attributes:
+        field: dotted path of the offending field, e.g. ``pieces[3].color``.
+    """
+
+    def __init__(self, field: str, message: str) -> None:
+        self.field = field
+        super().__init__(f"scenario field '{field}': {message}")
+
+
+class TrajectoryError(ConfigurationError):
+    """A joint trajectory is malformed (names the point and the joint)."""
+
+
+class UnknownName(ConfigurationError, KeyError):
+    """A name (joint, arm, camera, pose) that does not exist; lists the valid ones."""
+
+    def __init__(self, kind: str, name: str, valid: list[str] | tuple[str, ...]) -> None:
+        self.kind = kind
+        self.name = name
+        self.valid = tuple(valid)
+        super().__init__(f"unknown {kind} '{name}'; valid {kind}s are: {', '.join(self.valid)}")
+
+    def __str__(self) -> str:  # KeyError would quote the whole message
+        return str(self.args[0])
+
+
+class RobotFailure(RapidBaxterError):
+    """An expected failure of acting in the world; recoverable by the caller."""
+
+
+class ActionCancelled(RobotFailure):
+    """A long action was cancelled before it finished."""

@@ -1,0 +1,29 @@
+"""Baxter's description: URDF/SRDF facts, named poses, pinocchio and MuJoCo models."""
+
+from rapidbaxter.model.description import (
+    CAMERA_NAMES,
+    SIDES,
+    ArmGroup,
+    BaxterDescription,
+    GripperInfo,
+    JointInfo,
+    Side,
+    load_description,
+)
+from rapidbaxter.model.kinematics import Kinematics, pinocchio_model
+from rapidbaxter.model.poses import named_pose, pose_names
+
+__all__ = [
+    "CAMERA_NAMES",
+    "SIDES",
+    "ArmGroup",
+    "BaxterDescription",
+    "GripperInfo",
+    "JointInfo",
+    "Kinematics",
+    "Side",
+    "load_description",
+    "named_pose",
+    "pinocchio_model",
+    "pose_names",
+]

@@ -1,0 +1,72 @@
+"""Which table points an arm can reach with the gripper pointing straight down.
+
+The scenario loader uses this to refuse pieces that no arm of the demo could pick
+(thesis §7.1 demos all grasp from above). It is a feasibility check, not the motion
+layer's IK: damped least squares from a few fixed seeds, deterministic, ~2 ms a query.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from rapidbaxter.geometry import FloatArray
+from rapidbaxter.model.description import BaxterDescription
+from rapidbaxter.model.kinematics import pinocchio_model
+from rapidbaxter.model.poses import named_pose
+
+# The gripper points down: its z axis is -z of the world; yaw turns it about world z.
+_DOWN = np.diag([1.0, -1.0, -1.0])
+
+
+def top_down_rotation(yaw: float) -> FloatArray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ _DOWN
+
+
+class TopDownReach:
+    """Reachability of top-down end-effector poses for one arm."""
+
+    def __init__(self, desc: BaxterDescription, side: str) -> None:
+        self.arm = desc.arm(side)
+        self.model = pinocchio_model(desc)
+        self.data = self.model.createData()
+        self._fid = self.model.getFrameId(self.arm.ee_link)
+        jids = [self.model.getJointId(j) for j in self.arm.joints]
+        self._iq = [self.model.joints[j].idx_q for j in jids]
+        self._iv = [self.model.joints[j].idx_v for j in jids]
+        self._lo, self._hi = desc.limits(self.arm.joints)
+        self._seeds = [
+            np.array(named_pose(desc, "untucked", side)),
+            np.array(named_pose(desc, "neutral", side)),
+        ]
+
+    def solve(
+        self, position: FloatArray, rotation: FloatArray, *, iterations: int = 150
+    ) -> FloatArray | None:
+        """Joint values reaching the pose within 1 mm / 0.01 rad, or None."""
+        target = pin.SE3(np.asarray(rotation, dtype=float), np.asarray(position, dtype=float))
+        q = pin.neutral(self.model)
+        for seed in self._seeds:
+            q[self._iq] = seed
+            for _ in range(iterations):
+                pin.framesForwardKinematics(self.model, self.data, q)
+                err = pin.log6(self.data.oMf[self._fid].actInv(target)).vector
+                if np.linalg.norm(err[:3]) < 1e-3 and np.linalg.norm(err[3:]) < 1e-2:
+                    return np.array(q[self._iq])
+                J = pin.computeFrameJacobian(self.model, self.data, q, self._fid, pin.LOCAL)
+                J = J[:, self._iv]
+                dq = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), err)
+                q[self._iq] = np.clip(q[self._iq] + 0.5 * dq, self._lo, self._hi)
+        return None
+
+    def reachable_from_above(self, x: float, y: float, z: float, yaw: float) -> bool:
+        """True if the gripper can point down at (x, y, z) with ``yaw`` or ``yaw + π``,
+        and also 10 cm above it (the pre-grasp of thesis §2.4.4)."""
+        for flip in (0.0, np.pi):
+            R = top_down_rotation(yaw + flip)
+            if self.solve(np.array([x, y, z]), R) is not None and (
+                self.solve(np.array([x, y, z + 0.10]), R) is not None
+            ):
+                return True
+        return False

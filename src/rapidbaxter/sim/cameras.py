@@ -1,0 +1,83 @@
+"""Offscreen rendering of the workcell's cameras, with the realism profile's noise.
+
+One ``mujoco.Renderer`` per image size, created on first use (needs an OpenGL
+context: set ``MUJOCO_GL=egl`` on a machine without a display). The head screen's
+texture is uploaded to each renderer before it next draws.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from rapidbaxter.sim.realism import RealismProfile
+from rapidbaxter.sim.workcell import HEAD_SHELL_GROUP
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics of a rendered image (OpenCV convention, pixels)."""
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+
+def intrinsics(model: mujoco.MjModel, camera: str, width: int, height: int) -> Intrinsics:
+    fovy = math.radians(float(model.cam_fovy[model.camera(camera).id]))
+    f = (height / 2) / math.tan(fovy / 2)
+    return Intrinsics(width, height, f, f, (width - 1) / 2, (height - 1) / 2)
+
+
+class CameraRenderer:
+    def __init__(self, model: mujoco.MjModel, realism: RealismProfile, rng: np.random.Generator):
+        self.model = model
+        self.realism = realism
+        self.rng = rng
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._stale_textures: dict[tuple[int, int], set[int]] = {}
+        self.option = mujoco.MjvOption()
+        self.option.geomgroup[HEAD_SHELL_GROUP] = 1
+        # The head camera looks out through the head's shell: render without it.
+        self.head_option = mujoco.MjvOption()
+        self.head_option.geomgroup[HEAD_SHELL_GROUP] = 0
+
+    def mark_texture_changed(self, texture_id: int) -> None:
+        for stale in self._stale_textures.values():
+            stale.add(texture_id)
+
+    def _renderer(self, width: int, height: int) -> mujoco.Renderer:
+        key = (width, height)
+        if key not in self._renderers:
+            self._renderers[key] = mujoco.Renderer(self.model, height=height, width=width)
+            self._stale_textures[key] = set(range(self.model.ntex))
+        r = self._renderers[key]
+        for tex in self._stale_textures[key]:
+            mujoco.mjr_uploadTexture(self.model, r._mjr_context, tex)
+        self._stale_textures[key].clear()
+        return r
+
+    def render(
+        self, data: mujoco.MjData, camera: str, width: int, height: int, *, noisy: bool = True
+    ) -> np.ndarray:
+        r = self._renderer(width, height)
+        option = self.head_option if camera == "head_camera" else self.option
+        r.update_scene(data, camera=camera, scene_option=option)
+        image = r.render()
+        p = self.realism
+        if noisy and (p.image_noise_std > 0 or p.exposure_jitter > 0):
+            gain = 1.0 + self.rng.normal(0.0, p.exposure_jitter)
+            noise = self.rng.normal(0.0, p.image_noise_std, image.shape)
+            image = np.clip(image * gain + noise, 0, 255).astype(np.uint8)
+        return image
+
+    def close(self) -> None:
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()

@@ -1,0 +1,341 @@
+"""The simulated workcell: MuJoCo physics, the on-board controllers, cameras, the
+head screen and the contact audit.
+
+Only the simulated robot backend (``rapidbaxter.robot``) and the benchmarks use this
+class; everything above ``robot`` sees the robot interface only. Nothing here writes
+joint positions during a run: the robot moves through its actuators alone.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Literal
+
+import cv2
+import mujoco
+import numpy as np
+
+from rapidbaxter.errors import UnknownName
+from rapidbaxter.geometry import FloatArray, Pose
+from rapidbaxter.model import SIDES, BaxterDescription, load_description, named_pose
+from rapidbaxter.sim.cameras import CameraRenderer, Intrinsics, intrinsics
+from rapidbaxter.sim.contacts import ContactAudit
+from rapidbaxter.sim.controllers import (
+    ArmController,
+    ArmControllerOptions,
+    JointReference,
+    MotionStatus,
+    RampedTarget,
+)
+from rapidbaxter.sim.realism import RealismProfile, realism_profile
+from rapidbaxter.sim.scenario import Scenario
+from rapidbaxter.sim.workcell import NOD_RANGE, SCREEN_SIZE, WorkcellLayout, build_workcell
+
+log = logging.getLogger(__name__)
+
+# Gripper finger speed when opening or closing (m/s per finger). The URDF's 5 m/s is a
+# placeholder; Baxter's electric gripper closes its 2 cm travel in about half a second.
+GRIPPER_SPEED = 0.04
+# "Gripping": commanded closed, fingers stopped short of closed by an object at least
+# this wide (m per finger) and pressing with at least this share of the full force.
+GRIP_MIN_GAP = 0.002
+GRIP_MIN_FORCE_SHARE = 0.5
+HEAD_PAN_SPEED_DEFAULT = 1.0  # rad/s
+NOD_DURATION = 1.0  # s, down and back up
+
+
+@dataclass(frozen=True)
+class RenderedFrame:
+    """An image and when and from where it was taken (the URDF camera link pose)."""
+
+    image: np.ndarray
+    time: float
+    camera_pose: Pose
+    intrinsics: Intrinsics
+
+
+class Simulation:
+    """One seeded, deterministic workcell episode.
+
+    Args:
+        scenario: the workcell to build.
+        seed: seeds the realism profile's random draws (noise, biases, false failures).
+        realism: a profile name overriding the scenario's.
+        start_pose: named pose both arms start in.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        seed: int = 0,
+        realism: str | None = None,
+        start_pose: str = "untucked",
+        desc: BaxterDescription | None = None,
+    ) -> None:
+        self.desc = desc or load_description()
+        self.scenario = scenario
+        self.realism: RealismProfile = realism_profile(realism or scenario.realism)
+        self.seed = seed
+        root = np.random.default_rng(seed)
+        build_rng, self.rng, cam_rng, bias_rng = root.spawn(4)
+        spec, self.layout = build_workcell(self.desc, scenario, self.realism, build_rng)
+        self.model: mujoco.MjModel = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._act = {n: m.actuator(n).id for n in self._all_actuators(self.layout)}
+        self._arm_qadr = {
+            s: np.array([m.jnt_qposadr[m.joint(j).id] for j in self.desc.arms[s].joints])
+            for s in SIDES
+        }
+        self._arm_dadr = {
+            s: np.array([m.jnt_dofadr[m.joint(j).id] for j in self.desc.arms[s].joints])
+            for s in SIDES
+        }
+        self.encoder_bias = {
+            s: bias_rng.normal(0.0, self.realism.joint_encoder_bias, 7) for s in SIDES
+        }
+        self._finger_qadr = {
+            s: m.jnt_qposadr[m.joint(self.desc.arms[s].gripper.finger_joints[0]).id] for s in SIDES
+        }
+        self._finger_dadr = {
+            s: m.jnt_dofadr[m.joint(self.desc.arms[s].gripper.finger_joints[0]).id] for s in SIDES
+        }
+        self._pan_qadr = m.jnt_qposadr[m.joint(self.desc.head_pan).id]
+
+        # Initial state (before time starts: this is setting up the episode, not a run).
+        start = {s: np.array(named_pose(self.desc, start_pose, s)) for s in SIDES}
+        for s in SIDES:
+            self.data.qpos[self._arm_qadr[s]] = start[s]
+        grip_open = {s: self.desc.arms[s].gripper.opening_range[1] for s in SIDES}
+        for s in SIDES:
+            fl, fr = self.desc.arms[s].gripper.finger_joints
+            self.data.qpos[m.jnt_qposadr[m.joint(fl).id]] = grip_open[s]
+            self.data.qpos[m.jnt_qposadr[m.joint(fr).id]] = -grip_open[s]
+        mujoco.mj_forward(m, self.data)
+
+        self.arms = {
+            s: ArmController(start[s] + self.encoder_bias[s], ArmControllerOptions()) for s in SIDES
+        }
+        self.grippers = {s: RampedTarget(grip_open[s], grip_open[s], GRIPPER_SPEED) for s in SIDES}
+        self.gripper_closing = dict.fromkeys(SIDES, False)
+        self.head = RampedTarget(0.0, 0.0, HEAD_PAN_SPEED_DEFAULT)
+        self._nod_start: float | None = None
+
+        robot_bodies = self._robot_bodies()
+        fingers = {
+            m.body(link).id: s
+            for s in SIDES
+            for link in (
+                *self.desc.arms[s].gripper.tip_links,
+                *self.desc.arms[s].gripper.finger_links,
+            )
+        }
+        pieces = {m.body(p).id: p for p in self.layout.pieces}
+        self.audit = ContactAudit(m, robot_bodies, fingers, pieces)
+        self._piece_qadr = {
+            m.body(p).id: int(m.jnt_qposadr[m.body_jntadr[m.body(p).id]])
+            for p in self.layout.pieces
+        }
+        self.cameras = CameraRenderer(m, self.realism, cam_rng)
+        self._screen_tex = m.texture(self.layout.screen_texture).id
+        self._step_count = 0
+
+    # ------------------------------------------------------------------ structure
+
+    @staticmethod
+    def _all_actuators(layout: WorkcellLayout) -> list[str]:
+        names = [layout.head_actuator, layout.nod_actuator, *layout.gripper_actuators.values()]
+        for s in SIDES:
+            names += [*layout.arm_actuators[s], *layout.arm_velocity_actuators[s]]
+        return names
+
+    def _robot_bodies(self) -> set[int]:
+        m = self.model
+        root = m.body("base").id
+        out = set()
+        for b in range(m.nbody):
+            c = b
+            while c not in (0, root):
+                c = int(m.body_parentid[c])
+            if c == root:
+                out.add(b)
+        return out
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    # ------------------------------------------------------------------ stepping
+
+    def step(self, n: int = 1) -> None:
+        """Advance the physics ``n`` steps, running the controllers and the audit."""
+        m, d = self.model, self.data
+        dt = self.timestep
+        for _ in range(n):
+            now = float(d.time)
+            for s in SIDES:
+                measured = self.arm_positions(s)
+                q, qd = self.arms[s].command(now, measured)
+                # The controller tracks the *reported* angles; the true target is offset.
+                d.ctrl[[self._act[a] for a in self.layout.arm_actuators[s]]] = (
+                    q - self.encoder_bias[s]
+                )
+                d.ctrl[[self._act[a] for a in self.layout.arm_velocity_actuators[s]]] = qd
+                d.ctrl[self._act[self.layout.gripper_actuators[s]]] = self.grippers[s].advance(dt)
+            d.ctrl[self._act[self.layout.head_actuator]] = self.head.advance(dt)
+            d.ctrl[self._act[self.layout.nod_actuator]] = self._nod_target(now)
+            mujoco.mj_step(m, d)
+            self.audit.update(d)
+            self._step_count += 1
+            if self._step_count % 25 == 0:
+                self.audit.check_disturbance(d, self._piece_qadr)
+            if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+                raise RuntimeError(f"MuJoCo became unstable at t={d.time:.3f} s (bad qacc)")
+
+    def _nod_target(self, now: float) -> float:
+        if self._nod_start is None:
+            return 0.0
+        phase = (now - self._nod_start) / NOD_DURATION
+        if phase >= 1.0:
+            self._nod_start = None
+            return 0.0
+        return NOD_RANGE[0] * np.sin(np.pi * phase)
+
+    # ------------------------------------------------------------------ arms
+
+    def arm_positions(self, side: str) -> FloatArray:
+        """Reported joint angles (true angles plus the encoder bias)."""
+        return np.array(self.data.qpos[self._arm_qadr[side]]) + self.encoder_bias[side]
+
+    def arm_velocities(self, side: str) -> FloatArray:
+        return np.array(self.data.qvel[self._arm_dadr[side]])
+
+    def follow(self, side: str, reference: JointReference, start: float) -> int:
+        return self.arms[side].follow(reference, start)
+
+    def stop_arm(self, side: str) -> None:
+        self.arms[side].stop(self.arm_positions(side), self.time)
+
+    def arm_status(self, side: str) -> MotionStatus:
+        return self.arms[side].status
+
+    # ------------------------------------------------------------------ grippers
+
+    def command_gripper(self, side: str, closed: bool) -> None:
+        lo, hi = self.desc.arms[side].gripper.opening_range
+        # Closing aims past the stop so that the full force presses on what is held.
+        self.grippers[side].goal = lo - 0.01 if closed else hi
+        self.gripper_closing[side] = closed
+
+    def gripper_opening(self, side: str) -> float:
+        """Driver finger position, m (0 = closed, 0.0208 = open)."""
+        return float(self.data.qpos[self._finger_qadr[side]])
+
+    def gripper_force(self, side: str) -> float:
+        """Squeezing force of the gripper motor, N (positive when closing on something)."""
+        return float(-self.data.actuator_force[self._act[self.layout.gripper_actuators[side]]])
+
+    def gripper_settled(self, side: str) -> bool:
+        g = self.grippers[side]
+        moving = abs(float(self.data.qvel[self._finger_dadr[side]])) > 0.005
+        return g.value <= g.goal + 1e-9 if self.gripper_closing[side] else g.arrived and not moving
+
+    def gripper_gripping(self, side: str) -> bool:
+        if not self.gripper_closing[side]:
+            return False
+        effort = self.desc.joints[self.desc.arms[side].gripper.finger_joints[0]].effort
+        return (
+            self.gripper_opening(side) > GRIP_MIN_GAP
+            and self.gripper_force(side) > GRIP_MIN_FORCE_SHARE * effort
+            and abs(float(self.data.qvel[self._finger_dadr[side]])) < 0.01
+        )
+
+    # ------------------------------------------------------------------ head
+
+    def head_pan(self) -> float:
+        return float(self.data.qpos[self._pan_qadr])
+
+    def set_head_pan(self, angle: float, speed: float) -> None:
+        j = self.desc.joint(self.desc.head_pan)
+        self.head.goal = float(np.clip(angle, j.lower, j.upper))
+        self.head.speed = speed
+
+    def nod(self) -> None:
+        self._nod_start = self.time
+
+    @property
+    def nodding(self) -> bool:
+        return self._nod_start is not None
+
+    def set_screen(self, image: np.ndarray) -> None:
+        """Show an RGB image (any size; resized to 1024 × 600) on the head screen."""
+        img = np.asarray(image)
+        if img.ndim == 2:
+            img = np.repeat(img[:, :, None], 3, axis=2)
+        if img.ndim != 3 or img.shape[2] not in (3, 4):
+            raise ValueError(f"screen image must be H×W×3 RGB, got shape {img.shape}")
+        img = img[:, :, :3].astype(np.uint8)
+        if img.shape[:2] != (SCREEN_SIZE[1], SCREEN_SIZE[0]):
+            img = cv2.resize(img, SCREEN_SIZE, interpolation=cv2.INTER_AREA)
+        m = self.model
+        adr = int(m.tex_adr[self._screen_tex])
+        size = SCREEN_SIZE[0] * SCREEN_SIZE[1] * 3
+        m.tex_data[adr : adr + size] = img.reshape(-1)
+        self.screen_image = img
+        self.cameras.mark_texture_changed(self._screen_tex)
+
+    # ------------------------------------------------------------------ cameras
+
+    def body_pose(self, body: str) -> Pose:
+        try:
+            b = self.model.body(body)
+        except KeyError:
+            raise UnknownName(
+                "body", body, [self.model.body(i).name for i in range(self.model.nbody)]
+            ) from None
+        return Pose.from_rotation(
+            np.array(self.data.xpos[b.id]), np.array(self.data.xmat[b.id]).reshape(3, 3)
+        )
+
+    def render(self, camera: str, width: int, height: int) -> RenderedFrame:
+        """Render ``camera`` now. The reported pose is the optical frame on the URDF camera
+        link (without the mount error: that is what the realism profile hides)."""
+        if camera not in self.layout.cameras:
+            raise UnknownName("camera", camera, self.layout.cameras)
+        image = self.cameras.render(self.data, camera, width, height)
+        return RenderedFrame(
+            image=image,
+            time=self.time,
+            camera_pose=self.body_pose(self.desc.camera_link(camera))
+            @ self.desc.optical_frame(camera),
+            intrinsics=intrinsics(self.model, camera, width, height),
+        )
+
+    def render_view(self, camera: str, width: int, height: int) -> np.ndarray:
+        """A noiseless picture from any camera, the scene camera included (for people)."""
+        return self.cameras.render(self.data, camera, width, height, noisy=False)
+
+    # ------------------------------------------------------------------ ground truth
+
+    def piece_poses(self) -> dict[str, Pose]:
+        """True poses of the pieces: for benchmarks and tests only, never for the robot."""
+        out = {}
+        for body, adr in self._piece_qadr.items():
+            q = self.data.qpos[adr : adr + 7]
+            out[self.model.body(body).name] = Pose(np.array(q[:3]), np.array(q[3:]))
+        return out
+
+    def robot_qpos(self) -> FloatArray:
+        return np.array(self.data.qpos)
+
+    def close(self) -> None:
+        self.cameras.close()
+
+
+Stepper = Literal["physics"]
