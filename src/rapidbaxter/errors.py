@@ -63,3 +63,7 @@ class RobotFailure(RapidBaxterError):
 
 class ActionCancelled(RobotFailure):
     """A long action was cancelled before it finished."""
+
+
+class ActionTimeout(RobotFailure, TimeoutError):
+    """Waiting on a long action ran out of time; the action itself goes on."""

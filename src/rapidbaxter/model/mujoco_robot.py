@@ -80,5 +80,9 @@ def robot_spec(desc: BaxterDescription) -> mujoco.MjSpec:
                 name=f"{follower}_mimic",
             )
             eq.data[:5] = [0.0, mimic[1], 0.0, 0.0, 0.0]
+            # The mimic is a gear train, not a spring: with the default softness a 20 N
+            # squeeze lets the fingers drift 8 mm apart. Stiffest the 2 ms step allows.
+            eq.solref = [0.004, 1.0]
+            eq.solimp = [0.99, 0.999, 0.0001, 0.5, 2.0]
     spec.joint(desc.head_pan).armature = ARM_ARMATURE
     return spec

@@ -46,6 +46,9 @@ class Disturbance:
     displacement: float
 
 
+# Contacts between the same two bodies that break for less than this (s) are one
+# episode: resting contacts flicker at the millimetre scale every few steps.
+CONTACT_GAP = 0.05
 # A piece counts as moved past this displacement from its rest pose (m).
 DISTURB_DISTANCE = 0.005
 # A piece touched by a finger within this time (s) is being manipulated, not disturbed.
@@ -71,6 +74,7 @@ class ContactAudit:
         self.records: list[ContactRecord] = []
         self.disturbances: list[Disturbance] = []
         self._active: dict[tuple[int, int], ContactRecord] = {}
+        self._recent: dict[tuple[int, int], ContactRecord] = {}  # ended within CONTACT_GAP
         self._last_touch: dict[int, float] = {}
         self._held_by: dict[int, str] = {}  # piece body -> gripper side
         self._rest: dict[int, np.ndarray] = {}
@@ -118,6 +122,13 @@ class ContactAudit:
                 key = (r1, r2)
                 seen.add(key)
                 rec = self._active.get(key)
+                if rec is None and key in self._recent:
+                    rec = self._recent.pop(key)
+                    if now - (rec.end or now) <= CONTACT_GAP:
+                        rec.end = None
+                        self._active[key] = rec
+                    else:
+                        rec = None
                 if rec is None:
                     rec = ContactRecord(
                         start=now,
@@ -135,7 +146,9 @@ class ContactAudit:
         else:
             self._held_by = {}
         for key in [k for k in self._active if k not in seen]:
-            self._active.pop(key).end = now
+            rec = self._active.pop(key)
+            rec.end = now
+            self._recent[key] = rec
 
     def check_disturbance(self, data: mujoco.MjData, piece_qpos: dict[int, int]) -> None:
         """Compare each untouched piece with where it rested (call a few times a second)."""

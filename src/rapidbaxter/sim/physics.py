@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import Literal
 
 import cv2
 import mujoco
@@ -97,7 +96,10 @@ class Simulation:
             s: bias_rng.normal(0.0, self.realism.joint_encoder_bias, 7) for s in SIDES
         }
         self._finger_qadr = {
-            s: m.jnt_qposadr[m.joint(self.desc.arms[s].gripper.finger_joints[0]).id] for s in SIDES
+            s: tuple(
+                int(m.jnt_qposadr[m.joint(j).id]) for j in self.desc.arms[s].gripper.finger_joints
+            )
+            for s in SIDES
         }
         self._finger_dadr = {
             s: m.jnt_dofadr[m.joint(self.desc.arms[s].gripper.finger_joints[0]).id] for s in SIDES
@@ -234,8 +236,10 @@ class Simulation:
         self.gripper_closing[side] = closed
 
     def gripper_opening(self, side: str) -> float:
-        """Driver finger position, m (0 = closed, 0.0208 = open)."""
-        return float(self.data.qpos[self._finger_qadr[side]])
+        """Finger travel from closed, m (0 = closed, 0.0208 = open), the mean of both
+        fingers (the follower's joint is negative by the URDF's mimic)."""
+        driver, follower = self._finger_qadr[side]
+        return float(self.data.qpos[driver] - self.data.qpos[follower]) / 2
 
     def gripper_force(self, side: str) -> float:
         """Squeezing force of the gripper motor, N (positive when closing on something)."""
@@ -317,6 +321,11 @@ class Simulation:
             intrinsics=intrinsics(self.model, camera, width, height),
         )
 
+    def render_intrinsics(self, camera: str, width: int, height: int) -> Intrinsics:
+        if camera not in self.layout.cameras:
+            raise UnknownName("camera", camera, self.layout.cameras)
+        return intrinsics(self.model, camera, width, height)
+
     def render_view(self, camera: str, width: int, height: int) -> np.ndarray:
         """A noiseless picture from any camera, the scene camera included (for people)."""
         return self.cameras.render(self.data, camera, width, height, noisy=False)
@@ -336,6 +345,3 @@ class Simulation:
 
     def close(self) -> None:
         self.cameras.close()
-
-
-Stepper = Literal["physics"]

@@ -165,9 +165,10 @@ def _reach(side: str) -> TopDownReach:
 def reachable_by(table: TableSpec, x: float, y: float, yaw: float, arms: Sequence[str]) -> bool:
     """True if one of ``arms`` reaches a piece at (x, y, yaw) from above."""
     z = table.top_z + DUPLO_SIZE[2] / 2
-    # The fingers close across the short side: the gripper's closing axis (its y) lies
-    # along the piece's x, i.e. gripper yaw = piece yaw.
-    return any(_reach(a).reachable_from_above(table.center_x + x, y, z, yaw) for a in arms)
+    # The fingers close across the short side (the piece's x): the gripper's closing
+    # axis (its y) must lie along it, which is a gripper yaw of piece yaw + π/2.
+    g = yaw + math.pi / 2
+    return any(_reach(a).reachable_from_above(table.center_x + x, y, z, g) for a in arms)
 
 
 def validate(s: Scenario) -> None:

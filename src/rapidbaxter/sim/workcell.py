@@ -48,6 +48,11 @@ HEAD_GAINS = (20.0, 2.0)
 GRIPPER_KP = 4000.0  # N/m
 GRIPPER_KV = 20.0  # N·s/m
 FINGER_PAD_FRICTION = (1.2, 0.02, 0.0001)  # sliding, torsional, rolling
+# Stiff contacts for fingers and pieces: with MuJoCo's default (solref 0.02 s) a 20 N
+# squeeze sinks the pads 4 mm into a 12 g brick. 0.004 s is the stiffest that the 2 ms
+# step resolves (timeconst ≥ 2 · timestep).
+STIFF_SOLREF = (0.004, 1.0)
+STIFF_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 PIECE_FRICTION = (0.6, 0.01, 0.0001)
 TABLE_FRICTION = (0.5, 0.005, 0.0001)
 
@@ -410,6 +415,8 @@ def build_workcell(
                 if geom.contype:  # collision geoms only
                     geom.friction = list(FINGER_PAD_FRICTION)
                     geom.condim = 4  # torsional friction: the piece does not spin
+                    geom.solref = list(STIFF_SOLREF)
+                    geom.solimp = list(STIFF_SOLIMP)
     for name, gains in (("head_pan", HEAD_GAINS), ("head_nod", HEAD_GAINS)):
         kp, kv = gains
         spec.add_actuator(

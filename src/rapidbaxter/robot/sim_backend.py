@@ -1,0 +1,456 @@
+"""The simulated backend of the robot interface.
+
+Time is the simulator's: whoever waits (``clock.sleep``, ``handle.wait``,
+``clock.wait_until``) steps the physics until the wait is over, under one lock, and
+camera frames are rendered and delivered to subscribers on that same thread at
+their rate. So a run is deterministic: the same scenario and seed give the same
+joint states, contacts and frames. With ``realtime=True`` the same run is paced to
+the wall clock.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from rapidbaxter.errors import ActionTimeout, ConfigurationError, UnknownName
+from rapidbaxter.geometry import FloatArray, Pose
+from rapidbaxter.model import SIDES, Kinematics
+from rapidbaxter.robot.trajectory import check_trajectory
+from rapidbaxter.robot.types import (
+    ActionResult,
+    ActionStatus,
+    CameraFrame,
+    CameraIntrinsics,
+    JointTrajectory,
+)
+from rapidbaxter.sim.controllers import JointReference, MotionStatus
+from rapidbaxter.sim.physics import Simulation
+from rapidbaxter.sim.scenario import Scenario, load_scenario
+
+log = logging.getLogger(__name__)
+
+_MOTION_STATUS = {
+    MotionStatus.SUCCEEDED: (ActionStatus.SUCCEEDED, "reached the goal"),
+    MotionStatus.PATH_TOLERANCE_VIOLATED: (
+        ActionStatus.ABORTED,
+        "stopped: the arm fell too far behind the trajectory (blocked or overloaded)",
+    ),
+    MotionStatus.GOAL_TOLERANCE_VIOLATED: (
+        ActionStatus.ABORTED,
+        "stopped: the arm did not settle at the goal in time",
+    ),
+    MotionStatus.PREEMPTED: (ActionStatus.CANCELLED, "cancelled"),
+}
+FALSE_FAILURE_MESSAGE = "the controller reported a failure (check the robot's actual state)"
+
+
+class SimActionHandle:
+    """Handle on a simulated long action."""
+
+    def __init__(
+        self,
+        robot: SimRobot,
+        poll: Callable[[], ActionResult | None],
+        on_cancel: Callable[[], None],
+    ) -> None:
+        self._robot = robot
+        self._poll = poll
+        self._on_cancel = on_cancel
+        self._result: ActionResult | None = None
+
+    @property
+    def done(self) -> bool:
+        return self.result is not None
+
+    @property
+    def result(self) -> ActionResult | None:
+        if self._result is None:
+            self._result = self._poll()
+        return self._result
+
+    def wait(self, timeout: float | None = None) -> ActionResult:
+        self._robot._advance_until(lambda: self.done, timeout)
+        result = self.result
+        if result is None:
+            raise ActionTimeout(f"the action did not finish within {timeout} s of robot time")
+        return result
+
+    def cancel(self) -> None:
+        if self.result is None:
+            with self._robot._lock:
+                self._on_cancel()
+                self._result = ActionResult(
+                    ActionStatus.CANCELLED, "cancelled", self._robot.clock.now()
+                )
+
+
+class _Subscription:
+    def __init__(self, camera: SimCamera, callback: Callable[[CameraFrame], None]) -> None:
+        self._camera = camera
+        self._callback = callback
+
+    def cancel(self) -> None:
+        with self._camera._robot._lock:
+            if self._callback in self._camera._subscribers:
+                self._camera._subscribers.remove(self._callback)
+
+
+class SimCamera:
+    def __init__(self, robot: SimRobot, name: str, rate: float, size: tuple[int, int]) -> None:
+        self._robot = robot
+        self._name = name
+        self._period = 1.0 / rate
+        self._size = size
+        self._subscribers: list[Callable[[CameraFrame], None]] = []
+        self._latest: CameraFrame | None = None
+        self._next = 0.0
+        self._sequence = 0
+        self.streaming = False  # streams while subscribed or when switched on
+        i = robot.sim.render_intrinsics(name, *size)
+        self._intrinsics = CameraIntrinsics(i.width, i.height, i.fx, i.fy, i.cx, i.cy)
+
+    @property
+    def name(self) -> str:
+        return self._name
+
+    @property
+    def intrinsics(self) -> CameraIntrinsics:
+        return self._intrinsics
+
+    def latest(self) -> CameraFrame | None:
+        return self._latest
+
+    def subscribe(self, callback: Callable[[CameraFrame], None]) -> _Subscription:
+        with self._robot._lock:
+            if not self.active:
+                self._next = self._robot.clock.now()
+            self._subscribers.append(callback)
+        return _Subscription(self, callback)
+
+    @property
+    def active(self) -> bool:
+        return self.streaming or bool(self._subscribers)
+
+    def capture(self) -> CameraFrame:
+        """Render a frame now (outside the stream's schedule)."""
+        with self._robot._lock:
+            f = self._robot.sim.render(self._name, *self._size)
+            self._sequence += 1
+            frame = CameraFrame(
+                self._name, f.image, f.time, f.camera_pose, self._intrinsics, self._sequence
+            )
+            self._latest = frame
+            return frame
+
+    def _tick(self, now: float) -> None:
+        if not self.active or now + 1e-9 < self._next:
+            return
+        self._next = self._next + self._period
+        if self._next <= now:  # fell behind (e.g. just switched on): no burst of frames
+            self._next = now + self._period
+        frame = self.capture()
+        for cb in list(self._subscribers):
+            cb(frame)
+
+
+class SimGripper:
+    def __init__(self, robot: SimRobot, side: str) -> None:
+        self._robot = robot
+        self._side = side
+        self._upper = robot.sim.desc.arms[side].gripper.opening_range[1]  # type: ignore[index]
+
+    def _command(self, closed: bool) -> SimActionHandle:
+        r = self._robot
+        with r._lock:
+            r.sim.command_gripper(self._side, closed)
+            fake = r._false_failure(r.sim.realism.false_gripper_failure)
+        verb = "closed" if closed else "opened"
+
+        def poll() -> ActionResult | None:
+            if r.sim.gripper_closing[self._side] != closed:
+                return ActionResult(
+                    ActionStatus.CANCELLED, "overridden by a newer gripper command", r.clock.now()
+                )
+            if not r.sim.gripper_settled(self._side):
+                return None
+            if fake:
+                return ActionResult(ActionStatus.FAILED, FALSE_FAILURE_MESSAGE, r.clock.now())
+            return ActionResult(ActionStatus.SUCCEEDED, f"gripper {verb}", r.clock.now())
+
+        def cancel() -> None:
+            # Stop where the fingers are.
+            g = r.sim.grippers[self._side]
+            g.goal = g.value
+
+        return SimActionHandle(r, poll, cancel)
+
+    def open(self) -> SimActionHandle:
+        return self._command(False)
+
+    def close(self) -> SimActionHandle:
+        return self._command(True)
+
+    @property
+    def position(self) -> float:
+        return 100.0 * self._robot.sim.gripper_opening(self._side) / self._upper
+
+    @property
+    def force(self) -> float:
+        return max(0.0, self._robot.sim.gripper_force(self._side))
+
+    @property
+    def is_gripping(self) -> bool:
+        return self._robot.sim.gripper_gripping(self._side)
+
+
+class SimArm:
+    def __init__(self, robot: SimRobot, side: str, camera: SimCamera) -> None:
+        self._robot = robot
+        self._side = side
+        group = robot.sim.desc.arm(side)
+        self._group = group
+        self._lower, self._upper = robot.sim.desc.limits(group.joints)
+        self._vmax = robot.sim.desc.velocity_limits(group.joints)
+        self._gripper = SimGripper(robot, side)
+        self._camera = camera
+
+    @property
+    def side(self) -> str:
+        return self._side
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self._group.joints
+
+    @property
+    def joint_positions(self) -> FloatArray:
+        return self._robot.sim.arm_positions(self._side)
+
+    @property
+    def joint_velocities(self) -> FloatArray:
+        return self._robot.sim.arm_velocities(self._side)
+
+    @property
+    def endpoint_pose(self) -> Pose:
+        """From the reported joint angles, as the real robot computes it."""
+        with self._robot._lock:
+            q = dict(zip(self._group.joints, self.joint_positions, strict=True))
+            return self._robot._kinematics.frame_pose(self._group.ee_link, q)
+
+    def follow(self, trajectory: JointTrajectory) -> SimActionHandle:
+        r = self._robot
+        with r._lock:
+            checked = check_trajectory(
+                trajectory,
+                self._group.joints,
+                self._lower,
+                self._upper,
+                self._vmax,
+                self.joint_positions,
+            )
+            ref = JointReference(
+                checked.times, checked.positions, checked.velocities, checked.accelerations
+            )
+            gen = r.sim.follow(self._side, ref, r.clock.now())
+            fake = r._false_failure(r.sim.realism.false_trajectory_failure)
+        ctrl = r.sim.arms[self._side]
+
+        def poll() -> ActionResult | None:
+            if ctrl.generation != gen:
+                return ActionResult(
+                    ActionStatus.CANCELLED, "preempted by a newer trajectory", r.clock.now()
+                )
+            if ctrl.status is MotionStatus.ACTIVE:
+                return None
+            status, message = _MOTION_STATUS[ctrl.status]
+            if status is ActionStatus.SUCCEEDED and fake:
+                status, message = ActionStatus.FAILED, FALSE_FAILURE_MESSAGE
+            return ActionResult(status, message, float(ctrl.ended_at or 0.0), ctrl.max_error)
+
+        return SimActionHandle(r, poll, lambda: r.sim.stop_arm(self._side))
+
+    def stop(self) -> None:
+        with self._robot._lock:
+            self._robot.sim.stop_arm(self._side)
+
+    @property
+    def gripper(self) -> SimGripper:
+        return self._gripper
+
+    @property
+    def camera(self) -> SimCamera:
+        return self._camera
+
+
+class SimHead:
+    def __init__(self, robot: SimRobot, camera: SimCamera) -> None:
+        self._robot = robot
+        self._camera = camera
+
+    @property
+    def pan(self) -> float:
+        return self._robot.sim.head_pan()
+
+    def set_pan(self, angle: float, speed: float = 1.0) -> SimActionHandle:
+        if not (np.isfinite(angle) and np.isfinite(speed) and speed > 0):
+            raise ConfigurationError(
+                f"head pan {angle} rad at {speed} rad/s: give a finite angle and a speed > 0"
+            )
+        r = self._robot
+        with r._lock:
+            r.sim.set_head_pan(angle, speed)
+            goal = r.sim.head.goal
+
+        def poll() -> ActionResult | None:
+            if r.sim.head.goal != goal:
+                return ActionResult(ActionStatus.CANCELLED, "overridden", r.clock.now())
+            if r.sim.head.arrived and abs(r.sim.head_pan() - goal) < 0.01:
+                return ActionResult(ActionStatus.SUCCEEDED, "head turned", r.clock.now())
+            return None
+
+        def cancel() -> None:
+            r.sim.head.goal = r.sim.head.value
+
+        return SimActionHandle(r, poll, cancel)
+
+    def nod(self) -> SimActionHandle:
+        r = self._robot
+        with r._lock:
+            r.sim.nod()
+
+        def poll() -> ActionResult | None:
+            if r.sim.nodding:
+                return None
+            return ActionResult(ActionStatus.SUCCEEDED, "nodded", r.clock.now())
+
+        return SimActionHandle(r, poll, lambda: None)
+
+    def display(self, image: np.ndarray) -> None:
+        with self._robot._lock:
+            try:
+                self._robot.sim.set_screen(image)
+            except ValueError as exc:
+                raise ConfigurationError(str(exc)) from None
+
+    @property
+    def camera(self) -> SimCamera:
+        return self._camera
+
+
+class SimClock:
+    def __init__(self, robot: SimRobot) -> None:
+        self._robot = robot
+
+    def now(self) -> float:
+        return self._robot.sim.time
+
+    def sleep(self, seconds: float) -> None:
+        self._robot._advance_until(lambda: False, seconds)
+
+    def wait_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
+        return self._robot._advance_until(predicate, timeout)
+
+
+class SimRobot:
+    """Baxter in the MuJoCo workcell, behind the robot interface.
+
+    Args:
+        scenario: a :class:`Scenario`, a YAML path or a shipped scenario's name.
+        seed: seeds the random pieces (if the scenario has any) and the realism draws.
+        realism: profile name overriding the scenario's.
+        realtime: pace the simulation to the wall clock.
+        camera_rate: hand and head camera frame rate, Hz (Baxter streams at 10 Hz here).
+        camera_size: camera image (width, height), pixels.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario | str | Path = "rainbow",
+        *,
+        seed: int = 0,
+        realism: str | None = None,
+        realtime: bool = False,
+        camera_rate: float = 10.0,
+        camera_size: tuple[int, int] = (640, 400),
+    ) -> None:
+        if camera_rate <= 0:
+            raise ConfigurationError(f"camera_rate must be > 0 Hz, got {camera_rate}")
+        if not isinstance(scenario, Scenario):
+            scenario = load_scenario(scenario, seed=seed)
+        self.sim = Simulation(scenario, seed=seed, realism=realism)
+        self._lock = threading.RLock()
+        self._kinematics = Kinematics(self.sim.desc)
+        self.realtime = realtime
+        self._wall_anchor: tuple[float, float] | None = None
+        self._clock = SimClock(self)
+        self.cameras = {
+            name: SimCamera(self, name, camera_rate, camera_size)
+            for name in self.sim.layout.cameras
+        }
+        self._arms = {s: SimArm(self, s, self.cameras[f"{s}_hand_camera"]) for s in SIDES}
+        self._head = SimHead(self, self.cameras["head_camera"])
+
+    # The interface
+    @property
+    def left(self) -> SimArm:
+        return self._arms["left"]
+
+    @property
+    def right(self) -> SimArm:
+        return self._arms["right"]
+
+    def arm(self, side: str) -> SimArm:
+        if side not in self._arms:
+            raise UnknownName("arm", side, SIDES)
+        return self._arms[side]
+
+    @property
+    def head(self) -> SimHead:
+        return self._head
+
+    @property
+    def clock(self) -> SimClock:
+        return self._clock
+
+    def close(self) -> None:
+        self.sim.close()
+
+    # Internals
+    def _false_failure(self, probability: float) -> bool:
+        return bool(probability > 0 and self.sim.rng.random() < probability)
+
+    def _advance_until(self, predicate: Callable[[], bool], timeout: float | None) -> bool:
+        """Step until ``predicate()`` or ``timeout`` s of sim time pass (None: no limit)."""
+        if timeout is not None and (not np.isfinite(timeout) or timeout < 0):
+            raise ConfigurationError(f"timeout must be a finite number ≥ 0 s, got {timeout}")
+        with self._lock:
+            sim = self.sim
+            deadline = None if timeout is None else sim.time + timeout - 1e-9
+            while not predicate():
+                if deadline is not None and sim.time >= deadline:
+                    return False
+                sim.step()
+                now = sim.time
+                for cam in self.cameras.values():
+                    cam._tick(now)
+                if self.realtime:
+                    self._pace(now)
+            return True
+
+    def _pace(self, now: float) -> None:
+        wall = time.perf_counter()
+        if (
+            self._wall_anchor is None
+            or wall - self._wall_anchor[1] - (now - self._wall_anchor[0]) > 0.2
+        ):
+            self._wall_anchor = (now, wall)  # (re)anchor after a stall: do not race to catch up
+            return
+        ahead = (now - self._wall_anchor[0]) - (wall - self._wall_anchor[1])
+        if ahead > 0.002:
+            time.sleep(ahead)
