@@ -1,0 +1,81 @@
+"""``rapidbaxter bench sim``: the simulation's real-time factor.
+
+Three runs of the same seeded episode (both arms sweeping between the untucked
+pose and a reach over the table): physics only — the baseline — then with both hand
+cameras rendering at 10 Hz through the robot interface, and the bare MuJoCo step
+of the same model without controllers or audit (what the framework costs).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from rapidbaxter.model import SIDES, named_pose
+from rapidbaxter.robot import JointTrajectory, SimRobot
+
+
+def _sweep(robot: SimRobot, seconds: float) -> None:
+    """Both arms move back and forth for ``seconds`` of sim time."""
+    end = robot.clock.now() + seconds
+    home = {s: np.array(named_pose(robot.sim.desc, "untucked", s)) for s in SIDES}
+    flip = 1.0
+    while robot.clock.now() < end:
+        handles = []
+        for s in SIDES:
+            arm = robot.arm(s)
+            goal = home[s] + flip * np.array([0.25, 0.15, 0.0, -0.3, 0.0, 0.3, 0.5])
+            traj = JointTrajectory.from_arrays(
+                arm.joint_names, goal[None], times=np.array([1.5]),
+                velocities=np.zeros((1, 7)), accelerations=np.zeros((1, 7)),
+            )
+            handles.append(arm.follow(traj))
+        for h in handles:
+            h.wait(timeout=3.0)
+        flip = -flip
+
+
+def _timed(robot: SimRobot, seconds: float) -> float:
+    t0, s0 = time.perf_counter(), robot.clock.now()
+    _sweep(robot, seconds)
+    return (robot.clock.now() - s0) / (time.perf_counter() - t0)
+
+
+def run(seconds: float = 10.0, scenario: str = "rainbow", seed: int = 0) -> dict[str, Any]:
+    robot = SimRobot(scenario, seed=seed)
+    _sweep(robot, 1.0)  # warm-up (mesh cache, first steps)
+    physics = _timed(robot, seconds)
+    robot.close()
+
+    robot = SimRobot(scenario, seed=seed)
+    frames = {"left": 0, "right": 0}
+    subs = [
+        robot.arm(s).camera.subscribe(lambda f, s=s: frames.__setitem__(s, frames[s] + 1))
+        for s in SIDES
+    ]
+    _sweep(robot, 1.0)
+    frames = {"left": 0, "right": 0}
+    with_cameras = _timed(robot, seconds)
+    for sub in subs:
+        sub.cancel()
+    model, data = robot.sim.model, mujoco.MjData(robot.sim.model)
+    robot.close()
+
+    n = int(seconds / model.opt.timestep)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(model, data)
+    bare = seconds / (time.perf_counter() - t0)
+    return {
+        "physics_rtf": round(physics, 3),
+        "rtf_with_cameras": round(with_cameras, 3),
+        "bare_mujoco_rtf": round(bare, 3),
+        "camera_frames": frames,
+        "camera_size": list(robot.cameras["left_hand_camera"].intrinsics.__dict__[k] for k in ("width", "height")),
+        "sim_seconds": seconds,
+        "timestep": model.opt.timestep,
+        "scenario": scenario,
+    }

@@ -1,0 +1,45 @@
+"""Test helpers: a tiny top-down pick without the motion layer (which has its own issue)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rapidbaxter.model import load_description
+from rapidbaxter.model.reach import TopDownReach, top_down_rotation
+from rapidbaxter.robot import ActionResult, JointTrajectory, SimRobot
+from rapidbaxter.sim.scenario import Scenario, scenario_from_dict
+
+
+def one_piece_scenario(x: float = 0.05, y: float = 0.15, yaw: float = 0.3, **extra) -> Scenario:
+    data = {
+        "name": "one_piece",
+        "arms": ["left"],
+        "realism": "ideal",
+        "pieces": [{"color": "red", "x": x, "y": y, "yaw": yaw}],
+    }
+    data.update(extra)
+    return scenario_from_dict(data)
+
+
+def move(robot: SimRobot, side: str, q: np.ndarray, duration: float) -> ActionResult:
+    arm = robot.arm(side)
+    traj = JointTrajectory.from_arrays(
+        arm.joint_names, np.asarray(q)[None], times=np.array([duration]),
+        velocities=np.zeros((1, 7)), accelerations=np.zeros((1, 7)),
+    )
+    return arm.follow(traj).wait(timeout=duration + 5)
+
+
+def top_down_joints(side: str, position: np.ndarray, piece_yaw: float) -> np.ndarray:
+    """Joint values putting the gripper straight down at ``position``, closing across
+    the short side of a piece with ``piece_yaw``."""
+    q = TopDownReach(load_description(), side).solve(
+        np.asarray(position, dtype=float), top_down_rotation(piece_yaw + np.pi / 2)
+    )
+    assert q is not None, f"no IK for {position}"
+    return q
+
+
+def piece_yaw(robot: SimRobot, name: str) -> float:
+    R = robot.sim.piece_poses()[name].rotation
+    return float(np.arctan2(R[1, 0], R[0, 0]))

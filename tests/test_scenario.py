@@ -1,0 +1,88 @@
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+from rapidbaxter.errors import ScenarioError
+from rapidbaxter.sim.scenario import (
+    builtin_scenarios,
+    load_scenario,
+    reachable_by,
+    scenario_from_dict,
+)
+
+
+def test_shipped_scenarios_load():
+    assert {"rainbow", "boxes", "dual"} <= set(builtin_scenarios())
+    rainbow = load_scenario("rainbow")
+    assert len(rainbow.pieces) == 6 and rainbow.strip is not None and rainbow.arms == ("left",)
+    assert len(load_scenario("boxes").boxes) == 4
+    markers = [p.marker for p in load_scenario("dual").pieces]
+    assert len(set(markers)) == len(markers)
+
+
+def test_random_pieces_are_seeded_reachable_and_apart():
+    a = load_scenario("rainbow", seed=5)
+    b = load_scenario("rainbow", seed=5)
+    c = load_scenario("rainbow", seed=6)
+    assert a.pieces == b.pieces and a.pieces != c.pieces
+    for s in (a, c, load_scenario("dual", seed=11)):
+        for p in s.pieces:
+            assert reachable_by(s.table, p.x, p.y, p.yaw, s.arms)
+
+
+def test_every_point_of_the_work_area_reachable_by_one_arm_or_refused():
+    # The far corners of the 60 × 60 cm area lie beyond Baxter's reach from above
+    # (x > 0.8 m): a piece there is refused with a message, not spawned.
+    with pytest.raises(ScenarioError, match=r"pieces\[0\]': no arm of \['left'\]"):
+        scenario_from_dict({"arms": ["left"], "pieces": [{"color": "red", "x": 0.25, "y": -0.25}]})
+
+
+def _bad(**kw):
+    base = {"arms": ["left", "right"], "pieces": [{"color": "red", "x": 0.0, "y": 0.0}]}
+    base.update(kw)
+    return base
+
+
+@pytest.mark.parametrize(
+    ("data", "match"),
+    [
+        (_bad(pieces=[{"color": "pink", "x": 0, "y": 0}]), r"pieces\[0\]\.color.*unknown colour 'pink'.*red"),
+        (
+            _bad(pieces=[{"color": "red", "x": 0, "y": 0}, {"color": "blue", "x": 0.01, "y": 0.02}]),
+            r"pieces\[1\].*overlaps pieces\[0\]",
+        ),
+        (_bad(pieces=[{"color": "red", "x": 0.5, "y": 0}]), r"pieces\[0\].*off the 0.60 × 0.60 m working area"),
+        (
+            _bad(pieces=[{"color": "red", "x": 0, "y": 0, "marker": 3},
+                         {"color": "red", "x": 0.1, "y": 0, "marker": 3}]),
+            r"pieces\[1\]\.marker.*already used by pieces\[0\]",
+        ),
+        (_bad(pieces=[{"color": "red", "x": 0, "y": 0, "marker": 25}]), r"does not encode 'red'"),
+        (_bad(pieces=[{"color": "red", "x": "left", "y": 0}]), r"pieces\[0\]\.x.*expected float"),
+        (_bad(pieces=[{"color": "red", "x": 0, "y": 0, "colour": "x"}]), r"pieces\[0\]\.colour.*unknown field"),
+        (_bad(realism="perfect"), r"realism.*ideal, realistic, harsh"),
+        (_bad(arms=["middle"]), r"arms\[0\]"),
+        (_bad(boxes=[{"color": "red", "x": 0.0, "y": 0.0}]), r"boxes\[0\].*overlaps pieces\[0\]"),
+        (_bad(boxes=[{"color": "red", "x": 0.0, "y": 0.9}]), r"boxes\[0\].*off the table"),
+        ({"pieces": {"random": {"count": 80}}}, r"pieces.random.count"),
+        ({"tabel": {}}, r"'tabel'.*unknown field"),
+    ],
+)
+def test_malformed_scenarios_name_the_field(data, match):
+    with pytest.raises(ScenarioError, match=match):
+        scenario_from_dict(data)
+
+
+def test_yaml_errors(tmp_path: Path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("pieces: [ {color: red, x: 0, y: 0\n")
+    with pytest.raises(ScenarioError, match="not valid YAML"):
+        load_scenario(bad)
+    with pytest.raises(ScenarioError, match="shipped ones: boxes, dual, rainbow"):
+        load_scenario("nope")
+    ok = tmp_path / "ok.yaml"
+    ok.write_text("arms: [right]\npieces:\n  - {color: blue, x: 0.0, y: -0.1, yaw: 0.5}\n")
+    s = load_scenario(ok)
+    assert s.name == "ok" and s.pieces[0].marker == 40
+    assert dataclasses.replace(s, name="x").name == "x"
