@@ -24,8 +24,11 @@ def one_piece_scenario(x: float = 0.05, y: float = 0.15, yaw: float = 0.3, **ext
 def move(robot: SimRobot, side: str, q: np.ndarray, duration: float) -> ActionResult:
     arm = robot.arm(side)
     traj = JointTrajectory.from_arrays(
-        arm.joint_names, np.asarray(q)[None], times=np.array([duration]),
-        velocities=np.zeros((1, 7)), accelerations=np.zeros((1, 7)),
+        arm.joint_names,
+        np.asarray(q)[None],
+        times=np.array([duration]),
+        velocities=np.zeros((1, 7)),
+        accelerations=np.zeros((1, 7)),
     )
     return arm.follow(traj).wait(timeout=duration + 5)
 

@@ -13,5 +13,10 @@ def test_every_public_name_resolves(module):
 
 
 def test_layers_import_alone():
-    for name in ("rapidbaxter.model", "rapidbaxter.sim.physics", "rapidbaxter.robot", "rapidbaxter.cli"):
+    for name in (
+        "rapidbaxter.model",
+        "rapidbaxter.sim.physics",
+        "rapidbaxter.robot",
+        "rapidbaxter.cli",
+    ):
         importlib.import_module(name)

@@ -17,7 +17,9 @@ def desc():
 def test_arms_have_seven_joints_with_the_urdf_limits(desc):
     urdf = ET.parse(desc.urdf_path).getroot()
     limits = {
-        j.attrib["name"]: j.find("limit").attrib for j in urdf.findall("joint") if j.find("limit") is not None
+        j.attrib["name"]: j.find("limit").attrib
+        for j in urdf.findall("joint")
+        if j.find("limit") is not None
     }
     names = set()
     for side in ("left", "right"):

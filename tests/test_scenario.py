@@ -47,20 +47,35 @@ def _bad(**kw):
 @pytest.mark.parametrize(
     ("data", "match"),
     [
-        (_bad(pieces=[{"color": "pink", "x": 0, "y": 0}]), r"pieces\[0\]\.color.*unknown colour 'pink'.*red"),
         (
-            _bad(pieces=[{"color": "red", "x": 0, "y": 0}, {"color": "blue", "x": 0.01, "y": 0.02}]),
+            _bad(pieces=[{"color": "pink", "x": 0, "y": 0}]),
+            r"pieces\[0\]\.color.*unknown colour 'pink'.*red",
+        ),
+        (
+            _bad(
+                pieces=[{"color": "red", "x": 0, "y": 0}, {"color": "blue", "x": 0.01, "y": 0.02}]
+            ),
             r"pieces\[1\].*overlaps pieces\[0\]",
         ),
-        (_bad(pieces=[{"color": "red", "x": 0.5, "y": 0}]), r"pieces\[0\].*off the 0.60 × 0.60 m working area"),
         (
-            _bad(pieces=[{"color": "red", "x": 0, "y": 0, "marker": 3},
-                         {"color": "red", "x": 0.1, "y": 0, "marker": 3}]),
+            _bad(pieces=[{"color": "red", "x": 0.5, "y": 0}]),
+            r"pieces\[0\].*off the 0.60 × 0.60 m working area",
+        ),
+        (
+            _bad(
+                pieces=[
+                    {"color": "red", "x": 0, "y": 0, "marker": 3},
+                    {"color": "red", "x": 0.1, "y": 0, "marker": 3},
+                ]
+            ),
             r"pieces\[1\]\.marker.*already used by pieces\[0\]",
         ),
         (_bad(pieces=[{"color": "red", "x": 0, "y": 0, "marker": 25}]), r"does not encode 'red'"),
         (_bad(pieces=[{"color": "red", "x": "left", "y": 0}]), r"pieces\[0\]\.x.*expected float"),
-        (_bad(pieces=[{"color": "red", "x": 0, "y": 0, "colour": "x"}]), r"pieces\[0\]\.colour.*unknown field"),
+        (
+            _bad(pieces=[{"color": "red", "x": 0, "y": 0, "colour": "x"}]),
+            r"pieces\[0\]\.colour.*unknown field",
+        ),
         (_bad(realism="perfect"), r"realism.*ideal, realistic, harsh"),
         (_bad(arms=["middle"]), r"arms\[0\]"),
         (_bad(boxes=[{"color": "red", "x": 0.0, "y": 0.0}]), r"boxes\[0\].*overlaps pieces\[0\]"),

@@ -21,7 +21,9 @@ def test_marker_ids_encode_colours():
 
 
 def test_label_decodes_with_cv2_aruco():
-    img = cv2.copyMakeBorder(marker_label_image(37), 16, 16, 16, 16, cv2.BORDER_CONSTANT, value=(255,) * 3)
+    img = cv2.copyMakeBorder(
+        marker_label_image(37), 16, 16, 16, 16, cv2.BORDER_CONSTANT, value=(255,) * 3
+    )
     detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(ARUCO_DICTIONARY))
     _, ids, _ = detector.detectMarkers(img)
     assert ids is not None and ids.ravel().tolist() == [37]

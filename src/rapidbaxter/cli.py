@@ -15,24 +15,29 @@ from rich.console import Console
 # MuJoCo picks its OpenGL backend at import: default to EGL (headless) unless the user chose.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from rapidbaxter.errors import RapidBaxterError  # noqa: E402
+from rapidbaxter.errors import RapidBaxterError
 
 app = typer.Typer(
     help="Rapid prototyping of demo scenarios on a (simulated) Rethink Baxter.",
     no_args_is_help=True,
     pretty_exceptions_enable=False,
 )
-bench_app = typer.Typer(help="Benchmarks: each prints JSON with a baseline measured in the same run.")
+bench_app = typer.Typer(
+    help="Benchmarks: each prints JSON with a baseline measured in the same run."
+)
 app.add_typer(bench_app, name="bench")
 console = Console(stderr=True)
 
 
 @app.command()
 def scene(
-    scenario: Annotated[str, typer.Option(help="scenario YAML file, or a shipped name")] = "rainbow",
+    scenario: Annotated[
+        str, typer.Option(help="scenario YAML file, or a shipped name")
+    ] = "rainbow",
     out: Annotated[Path, typer.Option(help="PNG to write")] = Path("runs/scene.png"),
     seed: Annotated[
-        int | None, typer.Option(help="seed for random pieces and realism (default: the scenario's)")
+        int | None,
+        typer.Option(help="seed for random pieces and realism (default: the scenario's)"),
     ] = None,
     realism: Annotated[str | None, typer.Option(help="ideal, realistic or harsh")] = None,
 ) -> None:
@@ -48,7 +53,9 @@ def scene(
 
 @bench_app.command("sim")
 def bench_sim(
-    json_file: Annotated[Path | None, typer.Option("--json", help="also write the JSON here")] = None,
+    json_file: Annotated[
+        Path | None, typer.Option("--json", help="also write the JSON here")
+    ] = None,
     seconds: Annotated[float, typer.Option(help="simulated seconds per run")] = 10.0,
     scenario: Annotated[str, typer.Option(help="scenario to simulate")] = "rainbow",
 ) -> None:
@@ -71,3 +78,7 @@ def main() -> None:
     except RapidBaxterError as exc:
         console.print(f"[bold red]error:[/bold red] {exc}")
         sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

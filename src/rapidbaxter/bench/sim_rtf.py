@@ -9,13 +9,14 @@ of the same model without controllers or audit (what the framework costs).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 import mujoco
 import numpy as np
 
 from rapidbaxter.model import SIDES, named_pose
-from rapidbaxter.robot import JointTrajectory, SimRobot
+from rapidbaxter.robot import CameraFrame, JointTrajectory, SimRobot
 
 
 def _sweep(robot: SimRobot, seconds: float) -> None:
@@ -29,8 +30,11 @@ def _sweep(robot: SimRobot, seconds: float) -> None:
             arm = robot.arm(s)
             goal = home[s] + flip * np.array([0.25, 0.15, 0.0, -0.3, 0.0, 0.3, 0.5])
             traj = JointTrajectory.from_arrays(
-                arm.joint_names, goal[None], times=np.array([1.5]),
-                velocities=np.zeros((1, 7)), accelerations=np.zeros((1, 7)),
+                arm.joint_names,
+                goal[None],
+                times=np.array([1.5]),
+                velocities=np.zeros((1, 7)),
+                accelerations=np.zeros((1, 7)),
             )
             handles.append(arm.follow(traj))
         for h in handles:
@@ -52,15 +56,20 @@ def run(seconds: float = 10.0, scenario: str = "rainbow", seed: int = 0) -> dict
 
     robot = SimRobot(scenario, seed=seed)
     frames = {"left": 0, "right": 0}
-    subs = [
-        robot.arm(s).camera.subscribe(lambda f, s=s: frames.__setitem__(s, frames[s] + 1))
-        for s in SIDES
-    ]
+
+    def counter(side: str) -> Callable[[CameraFrame], None]:
+        def count(_: CameraFrame) -> None:
+            frames[side] += 1
+
+        return count
+
+    subs = [robot.arm(s).camera.subscribe(counter(s)) for s in SIDES]
     _sweep(robot, 1.0)
-    frames = {"left": 0, "right": 0}
+    frames.update(left=0, right=0)
     with_cameras = _timed(robot, seconds)
     for sub in subs:
         sub.cancel()
+    intr = robot.left.camera.intrinsics
     model, data = robot.sim.model, mujoco.MjData(robot.sim.model)
     robot.close()
 
@@ -74,7 +83,7 @@ def run(seconds: float = 10.0, scenario: str = "rainbow", seed: int = 0) -> dict
         "rtf_with_cameras": round(with_cameras, 3),
         "bare_mujoco_rtf": round(bare, 3),
         "camera_frames": frames,
-        "camera_size": list(robot.cameras["left_hand_camera"].intrinsics.__dict__[k] for k in ("width", "height")),
+        "camera_size": [intr.width, intr.height],
         "sim_seconds": seconds,
         "timestep": model.opt.timestep,
         "scenario": scenario,

@@ -21,7 +21,7 @@ from rapidbaxter.errors import DescriptionError, UnknownName
 from rapidbaxter.geometry import FloatArray, Pose, rpy_to_matrix
 
 Side = Literal["left", "right"]
-SIDES: tuple[Side, Side] = ("left", "right")
+SIDES: tuple[str, str] = ("left", "right")
 
 # Rethink's SDK names: <side>_s0 ... <side>_w2 (baxter_interface.Limb.joint_names()).
 _ARM_JOINT_SUFFIXES = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
@@ -97,7 +97,7 @@ class ArmGroup:
         gripper: the electric gripper.
     """
 
-    side: Side
+    side: str
     joints: tuple[str, ...]
     ee_link: str
     camera: str
@@ -125,7 +125,7 @@ class BaxterDescription:
     package_dir: Path
     joints: dict[str, JointInfo]
     links: tuple[str, ...]
-    arms: dict[Side, ArmGroup]
+    arms: dict[str, ArmGroup]
     head_pan: str
     screen_link: str
     disabled_collisions: frozenset[tuple[str, str]]
@@ -134,7 +134,7 @@ class BaxterDescription:
     def arm(self, side: str) -> ArmGroup:
         if side not in self.arms:
             raise UnknownName("arm", side, list(self.arms))
-        return self.arms[side]  # type: ignore[index]
+        return self.arms[side]
 
     def joint(self, name: str) -> JointInfo:
         if name not in self.joints:
@@ -244,7 +244,7 @@ def load_description(package_dir: Path | None = None) -> BaxterDescription:
     links = tuple(el.attrib["name"] for el in urdf.findall("link"))
     joints = {j.name: j for j in (_parse_joint(el) for el in urdf.findall("joint"))}
 
-    arms: dict[Side, ArmGroup] = {}
+    arms: dict[str, ArmGroup] = {}
     for side in SIDES:
         names = tuple(f"{side}_{s}" for s in _ARM_JOINT_SUFFIXES)
         c = side[0]

@@ -40,6 +40,7 @@ def converted_mesh(source: Path, *, decimate: bool) -> Path:
     if out.is_file():
         return out
     mesh = trimesh.load(source, force="mesh")
+    assert isinstance(mesh, trimesh.Trimesh)  # force='mesh' guarantees it
     # COLLADA splits faces at every normal seam; weld them first or decimation tears
     # the surface into confetti (the torso lost 93 % of its area unwelded).
     mesh.merge_vertices()

@@ -11,10 +11,10 @@ from __future__ import annotations
 from types import MappingProxyType
 
 from rapidbaxter.errors import UnknownName
-from rapidbaxter.model.description import BaxterDescription, Side
+from rapidbaxter.model.description import BaxterDescription
 
 # baxter_tools/scripts/tuck_arms.py, 'untuck' (s0, s1, e0, e1, w0, w1, w2).
-_UNTUCKED: dict[Side, tuple[float, ...]] = {
+_UNTUCKED: dict[str, tuple[float, ...]] = {
     "left": (-0.08, -1.0, -1.19, 1.94, 0.67, 1.03, -0.50),
     "right": (0.08, -1.0, 1.19, 1.94, -0.67, 1.03, 0.50),
 }

@@ -163,7 +163,7 @@ class SimGripper:
     def __init__(self, robot: SimRobot, side: str) -> None:
         self._robot = robot
         self._side = side
-        self._upper = robot.sim.desc.arms[side].gripper.opening_range[1]  # type: ignore[index]
+        self._upper = robot.sim.desc.arms[side].gripper.opening_range[1]
 
     def _command(self, closed: bool) -> SimActionHandle:
         r = self._robot

@@ -87,11 +87,11 @@ def check_trajectory(
                     f"[{lower[k]:.4f}, {upper[k]:.4f}]"
                 )
         if p.velocities is not None:
-            v = np.asarray(p.velocities, dtype=float)[order]
+            vi = np.asarray(p.velocities, dtype=float)[order]
             for k, j in enumerate(joints):
-                if abs(v[k]) > vmax[k] * VELOCITY_SLACK:
+                if abs(vi[k]) > vmax[k] * VELOCITY_SLACK:
                     raise TrajectoryError(
-                        f"point {i}: joint {j} velocity {v[k]:.3f} rad/s exceeds its limit "
+                        f"point {i}: joint {j} velocity {vi[k]:.3f} rad/s exceeds its limit "
                         f"{vmax[k]:.3f} rad/s"
                     )
     vel = (

@@ -4,7 +4,7 @@ A contact is recorded once per body pair while it lasts (start, end, deepest
 penetration). It is *allowed* when a finger touches a piece (grasping) or a held
 piece touches the world (placing); every other robot contact — an arm brushing the
 table, a knocked piece, a self-collision the SRDF does not excuse — is not. A piece
-that moves while no finger touches it is recorded as *disturbed*.
+that moves while no gripper holds it is recorded as *disturbed*.
 """
 
 from __future__ import annotations
@@ -51,7 +51,9 @@ class Disturbance:
 CONTACT_GAP = 0.05
 # A piece counts as moved past this displacement from its rest pose (m).
 DISTURB_DISTANCE = 0.005
-# A piece touched by a finger within this time (s) is being manipulated, not disturbed.
+# A piece held (both fingers of one gripper on it) within this time (s) is being
+# manipulated — picked, carried or just released — not disturbed. A piece pushed by a
+# single finger is disturbed.
 TOUCH_MEMORY = 0.5
 
 
@@ -108,12 +110,13 @@ class ContactAudit:
                 for fb, pb in ((b1, b2), (b2, b1)):
                     if fb in self._finger and pb in self._pieces:
                         held.setdefault(pb, set()).add(fb)
-                        self._last_touch[pb] = now
             self._held_by = {
                 pb: self._finger[next(iter(fs))]
                 for pb, fs in held.items()
                 if len({self._finger[f] for f in fs}) == 1 and len(fs) >= 2
             }
+            for pb in self._held_by:
+                self._last_touch[pb] = now
             for b1, b2, depth in contacts:
                 kind = self._classify(b1, b2)
                 if kind is None:

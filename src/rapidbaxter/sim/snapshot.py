@@ -26,19 +26,35 @@ def _label(image: np.ndarray, text: str) -> np.ndarray:
 def status_card(title: str, lines: list[str]) -> np.ndarray:
     """A 1024 × 600 screen image with a title and a few lines (until faces exist)."""
     img = np.full((600, 1024, 3), (30, 30, 40), np.uint8)
-    cv2.putText(img, title, (60, 140), cv2.FONT_HERSHEY_SIMPLEX, 2.4, (255, 255, 255), 5, cv2.LINE_AA)
+    cv2.putText(
+        img, title, (60, 140), cv2.FONT_HERSHEY_SIMPLEX, 2.4, (255, 255, 255), 5, cv2.LINE_AA
+    )
     for i, line in enumerate(lines):
-        cv2.putText(img, line, (60, 250 + 70 * i), cv2.FONT_HERSHEY_SIMPLEX, 1.5,
-                    (200, 220, 255), 3, cv2.LINE_AA)
+        cv2.putText(
+            img,
+            line,
+            (60, 250 + 70 * i),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            1.5,
+            (200, 220, 255),
+            3,
+            cv2.LINE_AA,
+        )
     return img
 
 
-def compose(scene: np.ndarray, left: np.ndarray, right: np.ndarray, screen: np.ndarray) -> np.ndarray:
+def compose(
+    scene: np.ndarray, left: np.ndarray, right: np.ndarray, screen: np.ndarray
+) -> np.ndarray:
     """Scene on the left (its native size), the three small views stacked on the right."""
     h = scene.shape[0]
     col_w = 320
     views = []
-    for img, name in ((left, "left hand camera"), (right, "right hand camera"), (screen, "head screen")):
+    for img, name in (
+        (left, "left hand camera"),
+        (right, "right hand camera"),
+        (screen, "head screen"),
+    ):
         scale = col_w / img.shape[1]
         small = cv2.resize(img, (col_w, int(img.shape[0] * scale)), interpolation=cv2.INTER_AREA)
         views.append(_label(small, name))
@@ -54,7 +70,9 @@ def render_scene_png(
     sc = load_scenario(scenario, seed=seed)
     sim = Simulation(sc, seed=seed or 0, realism=realism)
     try:
-        sim.set_screen(status_card("rapidbaxter", [f"scenario: {sc.name}", f"{len(sc.pieces)} pieces"]))
+        sim.set_screen(
+            status_card("rapidbaxter", [f"scenario: {sc.name}", f"{len(sc.pieces)} pieces"])
+        )
         sim.step(int(SETTLE_SECONDS / sim.timestep))
         left = sim.render("left_hand_camera", 640, 400).image
         right = sim.render("right_hand_camera", 640, 400).image

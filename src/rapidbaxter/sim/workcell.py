@@ -208,19 +208,19 @@ def build_workcell(
         )
 
     # Pieces: free bodies; the marker label is a textured slab on the top face.
-    sx, sy, sz = DUPLO_SIZE
+    px, py, pz = DUPLO_SIZE
     pieces, markers, colors = [], {}, {}
     for i, p in enumerate(scenario.pieces):
         assert p.marker is not None  # the scenario loader assigned every id
         name = f"piece{i}_{p.color}_{p.marker}"
-        x, y, z = scenario.table_to_base(p.x, p.y, sz / 2 + 0.0005)
+        x, y, z = scenario.table_to_base(p.x, p.y, pz / 2 + 0.0005)
         body = world.add_body(name=name, pos=[x, y, z], quat=_quat_about((0, 0, 1), p.yaw))
         body.add_freejoint(name=f"{name}_free")
         rgb = COLOURS[p.color]
         body.add_geom(
             name=name,
             type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[sx / 2, sy / 2, sz / 2],
+            size=[px / 2, py / 2, pz / 2],
             mass=DUPLO_MASS,
             rgba=[*rgb, 1],
             friction=PIECE_FRICTION,
@@ -234,7 +234,7 @@ def build_workcell(
             type=mujoco.mjtGeom.mjGEOM_MESH,
             meshname=f"{tex}_slab",
             material=tex,
-            pos=[0, 0, sz / 2],
+            pos=[0, 0, pz / 2],
             contype=0,
             conaffinity=0,
             group=2,
@@ -259,9 +259,9 @@ def build_workcell(
             ([ix / 2, w / 2, iz / 2], [0, iy / 2 + w / 2, iz / 2]),
             ([ix / 2, w / 2, iz / 2], [0, -iy / 2 - w / 2, iz / 2]),
         ]
-        for j, (size, pos) in enumerate(walls):
+        for k, (size, pos) in enumerate(walls):
             body.add_geom(
-                name=f"{name}_wall{j}",
+                name=f"{name}_wall{k}",
                 type=mujoco.mjtGeom.mjGEOM_BOX,
                 size=size,
                 pos=pos,

@@ -1,0 +1,74 @@
+import cv2
+import numpy as np
+import pytest
+
+from rapidbaxter.errors import ConfigurationError
+from rapidbaxter.robot import SimRobot
+from rapidbaxter.workpieces import ARUCO_DICTIONARY
+from tests.helpers import one_piece_scenario
+
+
+@pytest.fixture(scope="module")
+def robot():
+    r = SimRobot(one_piece_scenario(), realism="ideal")
+    yield r
+    r.close()
+
+
+def test_frames_stream_at_ten_hz_with_capture_time_and_pose(robot):
+    frames = []
+    sub = robot.left.camera.subscribe(frames.append)
+    robot.clock.sleep(1.0)
+    sub.cancel()
+    robot.clock.sleep(0.5)
+    assert 10 <= len(frames) <= 11
+    stamps = np.array([f.stamp for f in frames])
+    assert np.allclose(np.diff(stamps), 0.1, atol=0.003)
+    f = frames[-1]
+    assert f.image.shape == (400, 640, 3) and f.image.dtype == np.uint8
+    assert f.intrinsics.width == 640 and f.intrinsics.fx == pytest.approx(405, rel=0.01)
+    assert f.camera_pose.rotation[2, 2] < -0.95  # untucked: looking straight down
+    assert robot.left.camera.latest() is f  # no new frames after unsubscribing
+
+
+def test_the_marker_projects_where_it_is_seen(robot):
+    """Reported camera pose and intrinsics are consistent with the image: the true piece
+    centre, projected with them, lands on the detected marker (ideal realism)."""
+    frame = robot.left.camera.capture()
+    detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(ARUCO_DICTIONARY))
+    corners, ids, _ = detector.detectMarkers(cv2.cvtColor(frame.image, cv2.COLOR_RGB2GRAY))
+    assert ids is not None and ids.ravel().tolist() == [0]
+    seen = corners[0].reshape(4, 2).mean(axis=0)
+    top = robot.sim.piece_poses()[robot.sim.layout.pieces[0]]
+    centre = top.transform_point([0, 0, 0.0096])
+    p_cam = frame.camera_pose.inverse().transform_point(centre)
+    uv = frame.intrinsics.matrix() @ (p_cam / p_cam[2])
+    assert np.linalg.norm(uv[:2] - seen) < 2.0
+
+
+def test_head_pans_nods_and_displays(robot):
+    h = robot.head.set_pan(0.5, speed=1.0)
+    assert h.wait(timeout=3).ok
+    assert robot.head.pan == pytest.approx(0.5, abs=0.01)
+    assert robot.head.nod().wait(timeout=3).ok
+    image = np.zeros((600, 1024, 3), np.uint8)
+    image[:, :512] = (255, 0, 0)
+    robot.head.display(image)
+    assert robot.sim.screen_image[10, 10].tolist() == [255, 0, 0]
+    robot.head.display(np.zeros((60, 100, 3), np.uint8))  # other sizes are resized
+    with pytest.raises(ConfigurationError, match="H×W×3"):
+        robot.head.display(np.zeros((5, 5, 7), np.uint8))
+    with pytest.raises(ConfigurationError, match="speed > 0"):
+        robot.head.set_pan(0.1, speed=0)
+
+
+def test_realtime_mode_paces_to_the_wall_clock():
+    import time
+
+    r = SimRobot(one_piece_scenario(), realism="ideal", realtime=True)
+    t0 = time.perf_counter()
+    r.clock.sleep(0.3)
+    elapsed = time.perf_counter() - t0
+    r.close()
+    # Behaviour, not a timing claim: the run was held back to (at least) wall time.
+    assert elapsed >= 0.25
