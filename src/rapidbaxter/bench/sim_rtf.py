@@ -42,16 +42,18 @@ def _sweep(robot: SimRobot, seconds: float) -> None:
         flip = -flip
 
 
-def _timed(robot: SimRobot, seconds: float) -> float:
+def _timed(robot: SimRobot, seconds: float) -> tuple[float, float]:
+    """(real-time factor, simulated seconds) of a sweep of at least ``seconds``."""
     t0, s0 = time.perf_counter(), robot.clock.now()
     _sweep(robot, seconds)
-    return (robot.clock.now() - s0) / (time.perf_counter() - t0)
+    simulated = robot.clock.now() - s0
+    return simulated / (time.perf_counter() - t0), simulated
 
 
 def run(seconds: float = 10.0, scenario: str = "rainbow", seed: int = 0) -> dict[str, Any]:
     robot = SimRobot(scenario, seed=seed)
     _sweep(robot, 1.0)  # warm-up (mesh cache, first steps)
-    physics = _timed(robot, seconds)
+    physics, physics_seconds = _timed(robot, seconds)
     robot.close()
 
     robot = SimRobot(scenario, seed=seed)
@@ -66,7 +68,7 @@ def run(seconds: float = 10.0, scenario: str = "rainbow", seed: int = 0) -> dict
     subs = [robot.arm(s).camera.subscribe(counter(s)) for s in SIDES]
     _sweep(robot, 1.0)
     frames.update(left=0, right=0)
-    with_cameras = _timed(robot, seconds)
+    with_cameras, camera_seconds = _timed(robot, seconds)
     for sub in subs:
         sub.cancel()
     intr = robot.left.camera.intrinsics
@@ -84,7 +86,10 @@ def run(seconds: float = 10.0, scenario: str = "rainbow", seed: int = 0) -> dict
         "bare_mujoco_rtf": round(bare, 3),
         "camera_frames": frames,
         "camera_size": [intr.width, intr.height],
-        "sim_seconds": seconds,
+        "sim_seconds": {
+            "physics": round(physics_seconds, 3),
+            "with_cameras": round(camera_seconds, 3),
+        },
         "timestep": model.opt.timestep,
         "scenario": scenario,
     }
