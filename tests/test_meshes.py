@@ -1,5 +1,4 @@
-from rapidbaxter.model import load_description
-from rapidbaxter.model import meshes
+from rapidbaxter.model import load_description, meshes
 
 
 def test_meshes_convert_once_into_the_user_cache_keyed_by_content(tmp_path, monkeypatch):
