@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rapidbaxter.camera_model import CameraIntrinsics
 from rapidbaxter.errors import ActionTimeout, ConfigurationError, UnknownName
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import SIDES, Kinematics
@@ -26,7 +27,6 @@ from rapidbaxter.robot.types import (
     ActionResult,
     ActionStatus,
     CameraFrame,
-    CameraIntrinsics,
     JointTrajectory,
 )
 from rapidbaxter.sim.controllers import JointReference, MotionStatus
@@ -112,8 +112,7 @@ class SimCamera:
         self._next = 0.0
         self._sequence = 0
         self.streaming = False  # streams while subscribed or when switched on
-        i = robot.sim.render_intrinsics(name, *size)
-        self._intrinsics = CameraIntrinsics(i.width, i.height, i.fx, i.fy, i.cx, i.cy)
+        self._intrinsics = robot.sim.render_intrinsics(name, *size)
 
     @property
     def name(self) -> str:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rapidbaxter.camera_model import CameraIntrinsics
 from rapidbaxter.geometry import FloatArray, Pose
 
 
@@ -111,22 +112,6 @@ class ActionResult:
     @property
     def ok(self) -> bool:
         return self.status is ActionStatus.SUCCEEDED
-
-
-@dataclass(frozen=True)
-class CameraIntrinsics:
-    """Pinhole intrinsics (OpenCV convention), pixels; no distortion in simulation."""
-
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    distortion: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)
-
-    def matrix(self) -> FloatArray:
-        return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
 
 
 @dataclass(frozen=True)

@@ -8,31 +8,20 @@ texture is uploaded to each renderer before it next draws.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
+from rapidbaxter.camera_model import CameraIntrinsics
 from rapidbaxter.sim.realism import RealismProfile
 from rapidbaxter.sim.workcell import HEAD_SHELL_GROUP
 
 
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole intrinsics of a rendered image (OpenCV convention, pixels)."""
-
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-
-
-def intrinsics(model: mujoco.MjModel, camera: str, width: int, height: int) -> Intrinsics:
+def intrinsics(model: mujoco.MjModel, camera: str, width: int, height: int) -> CameraIntrinsics:
     fovy = math.radians(float(model.cam_fovy[model.camera(camera).id]))
     f = (height / 2) / math.tan(fovy / 2)
-    return Intrinsics(width, height, f, f, (width - 1) / 2, (height - 1) / 2)
+    # MuJoCo renders a symmetric frustum: the principal point is the image centre.
+    return CameraIntrinsics(width, height, f, f, (width - 1) / 2, (height - 1) / 2)
 
 
 class CameraRenderer:

@@ -15,10 +15,11 @@ import cv2
 import mujoco
 import numpy as np
 
+from rapidbaxter.camera_model import CameraIntrinsics
 from rapidbaxter.errors import UnknownName
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import SIDES, BaxterDescription, load_description, named_pose
-from rapidbaxter.sim.cameras import CameraRenderer, Intrinsics, intrinsics
+from rapidbaxter.sim.cameras import CameraRenderer, intrinsics
 from rapidbaxter.sim.contacts import ContactAudit
 from rapidbaxter.sim.controllers import (
     ArmController,
@@ -51,7 +52,7 @@ class RenderedFrame:
     image: np.ndarray
     time: float
     camera_pose: Pose
-    intrinsics: Intrinsics
+    intrinsics: CameraIntrinsics
 
 
 class Simulation:
@@ -321,7 +322,7 @@ class Simulation:
             intrinsics=intrinsics(self.model, camera, width, height),
         )
 
-    def render_intrinsics(self, camera: str, width: int, height: int) -> Intrinsics:
+    def render_intrinsics(self, camera: str, width: int, height: int) -> CameraIntrinsics:
         if camera not in self.layout.cameras:
             raise UnknownName("camera", camera, self.layout.cameras)
         return intrinsics(self.model, camera, width, height)
