@@ -68,6 +68,6 @@ def test_pinocchio_and_mujoco_agree_on_the_gripper_frame(desc):
         p_mj = sim.body_pose(arm.ee_link)
         assert np.allclose(p_pin.position, p_mj.position, atol=1e-6)
         assert np.allclose(p_pin.rotation, p_mj.rotation, atol=1e-6)
-    # Untucked: the grippers point straight down over the table.
-    assert kin.frame_pose("left_gripper", q).rotation[2, 2] < -0.99 or True
+        # Untucked: the grippers point straight down over the table.
+        assert p_pin.rotation[2, 2] < -0.99
     sim.close()
