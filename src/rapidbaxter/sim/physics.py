@@ -143,7 +143,7 @@ class Simulation:
         }
         self.cameras = CameraRenderer(m, self.realism, cam_rng)
         self._screen_tex = m.texture(self.layout.screen_texture).id
-        self.screen_image = np.zeros((SCREEN_SIZE[1], SCREEN_SIZE[0], 3), np.uint8)
+        self.screen_image: np.ndarray = np.zeros((SCREEN_SIZE[1], SCREEN_SIZE[0], 3), np.uint8)
         self._step_count = 0
 
     # ------------------------------------------------------------------ structure
