@@ -85,6 +85,14 @@ class Simulation:
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._act = {n: m.actuator(n).id for n in self._all_actuators(self.layout)}
+        # Index arrays for the per-step control write (built once, not every step).
+        self._arm_pos_ids = {
+            s: np.array([self._act[a] for a in self.layout.arm_actuators[s]]) for s in SIDES
+        }
+        self._arm_vel_ids = {
+            s: np.array([self._act[a] for a in self.layout.arm_velocity_actuators[s]])
+            for s in SIDES
+        }
         self._arm_qadr = {
             s: np.array([m.jnt_qposadr[m.joint(j).id] for j in self.desc.arms[s].joints])
             for s in SIDES
@@ -187,10 +195,8 @@ class Simulation:
                 measured = self.arm_positions(s)
                 q, qd = self.arms[s].command(now, measured)
                 # The controller tracks the *reported* angles; the true target is offset.
-                d.ctrl[[self._act[a] for a in self.layout.arm_actuators[s]]] = (
-                    q - self.encoder_bias[s]
-                )
-                d.ctrl[[self._act[a] for a in self.layout.arm_velocity_actuators[s]]] = qd
+                d.ctrl[self._arm_pos_ids[s]] = q - self.encoder_bias[s]
+                d.ctrl[self._arm_vel_ids[s]] = qd
                 d.ctrl[self._act[self.layout.gripper_actuators[s]]] = self.grippers[s].advance(dt)
             d.ctrl[self._act[self.layout.head_actuator]] = self.head.advance(dt)
             d.ctrl[self._act[self.layout.nod_actuator]] = self._nod_target(now)
