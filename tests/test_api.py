@@ -2,11 +2,17 @@ import importlib
 
 import pytest
 
+import rapidbaxter
+import rapidbaxter.hri
 import rapidbaxter.model
 import rapidbaxter.robot
+import rapidbaxter.tasks
 
 
-@pytest.mark.parametrize("module", [rapidbaxter.model, rapidbaxter.robot])
+@pytest.mark.parametrize(
+    "module",
+    [rapidbaxter, rapidbaxter.model, rapidbaxter.robot, rapidbaxter.hri, rapidbaxter.tasks],
+)
 def test_every_public_name_resolves(module):
     for name in module.__all__:
         assert getattr(module, name) is not None, name
@@ -17,6 +23,13 @@ def test_layers_import_alone():
         "rapidbaxter.model",
         "rapidbaxter.sim.physics",
         "rapidbaxter.robot",
+        "rapidbaxter.hri",
+        "rapidbaxter.tasks",
         "rapidbaxter.cli",
     ):
         importlib.import_module(name)
+
+
+def test_unknown_top_level_names_fail_clearly():
+    with pytest.raises(AttributeError, match="no attribute 'Nope'"):
+        _ = rapidbaxter.Nope

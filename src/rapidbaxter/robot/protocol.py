@@ -9,7 +9,7 @@ to cancel.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -143,7 +143,14 @@ class Head(Protocol):
         """Head pan angle, rad (0 straight ahead, positive to the robot's left)."""
         ...
 
-    def set_pan(self, angle: float, speed: float = 1.0) -> ActionHandle: ...
+    def set_pan(self, angle: float, speed: float = 1.0) -> ActionHandle:
+        """Turn the head to ``angle`` (rad, clipped to the joint's range) at ``speed``
+        rad/s. A newer pan command overrides this one (its handle ends ``CANCELLED``)."""
+        ...
+
+    def pan_through(self, angles: Sequence[float], speed: float = 1.0) -> ActionHandle:
+        """Turn the head to each angle in turn (a gesture such as a head shake)."""
+        ...
 
     def nod(self) -> ActionHandle: ...
 

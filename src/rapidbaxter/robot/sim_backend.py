@@ -13,7 +13,8 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -83,7 +84,7 @@ class SimActionHandle:
 
     def cancel(self) -> None:
         if self.result is None:
-            with self._robot._lock:
+            with self._robot._locked():
                 self._on_cancel()
                 self._result = ActionResult(
                     ActionStatus.CANCELLED, "cancelled", self._robot.clock.now()
@@ -96,7 +97,7 @@ class _Subscription:
         self._callback = callback
 
     def cancel(self) -> None:
-        with self._camera._robot._lock:
+        with self._camera._robot._locked():
             if self._callback in self._camera._subscribers:
                 self._camera._subscribers.remove(self._callback)
 
@@ -126,7 +127,7 @@ class SimCamera:
         return self._latest
 
     def subscribe(self, callback: Callable[[CameraFrame], None]) -> _Subscription:
-        with self._robot._lock:
+        with self._robot._locked():
             if not self.active:
                 self._next = self._robot.clock.now()
             self._subscribers.append(callback)
@@ -138,7 +139,7 @@ class SimCamera:
 
     def capture(self) -> CameraFrame:
         """Render a frame now (outside the stream's schedule)."""
-        with self._robot._lock:
+        with self._robot._locked():
             f = self._robot.sim.render(self._name, *self._size)
             self._sequence += 1
             frame = CameraFrame(
@@ -166,7 +167,7 @@ class SimGripper:
 
     def _command(self, closed: bool) -> SimActionHandle:
         r = self._robot
-        with r._lock:
+        with r._locked():
             r.sim.command_gripper(self._side, closed)
             fake = r._false_failure(r.sim.realism.false_gripper_failure)
         verb = "closed" if closed else "opened"
@@ -238,13 +239,13 @@ class SimArm:
     @property
     def endpoint_pose(self) -> Pose:
         """From the reported joint angles, as the real robot computes it."""
-        with self._robot._lock:
+        with self._robot._locked():
             q = dict(zip(self._group.joints, self.joint_positions, strict=True))
             return self._robot._kinematics.frame_pose(self._group.ee_link, q)
 
     def follow(self, trajectory: JointTrajectory) -> SimActionHandle:
         r = self._robot
-        with r._lock:
+        with r._locked():
             checked = check_trajectory(
                 trajectory,
                 self._group.joints,
@@ -275,7 +276,7 @@ class SimArm:
         return SimActionHandle(r, poll, lambda: r.sim.stop_arm(self._side))
 
     def stop(self) -> None:
-        with self._robot._lock:
+        with self._robot._locked():
             self._robot.sim.stop_arm(self._side)
 
     @property
@@ -291,47 +292,67 @@ class SimHead:
     def __init__(self, robot: SimRobot, camera: SimCamera) -> None:
         self._robot = robot
         self._camera = camera
+        self._queue: tuple[object | None, list[float]] = (None, [])
 
     @property
     def pan(self) -> float:
         return self._robot.sim.head_pan()
 
     def set_pan(self, angle: float, speed: float = 1.0) -> SimActionHandle:
-        if not (np.isfinite(angle) and np.isfinite(speed) and speed > 0):
+        return self.pan_through([angle], speed)
+
+    def pan_through(self, angles: Sequence[float], speed: float = 1.0) -> SimActionHandle:
+        goals = [float(a) for a in angles]
+        if not goals or not all(np.isfinite(goals)) or not (np.isfinite(speed) and speed > 0):
             raise ConfigurationError(
-                f"head pan {angle} rad at {speed} rad/s: give a finite angle and a speed > 0"
+                f"head pan through {goals} rad at {speed} rad/s: give at least one finite "
+                "angle and a speed > 0"
             )
         r = self._robot
-        with r._lock:
-            r.sim.set_head_pan(angle, speed)
-            goal = r.sim.head.goal
+        with r._locked():
+            token = object()  # identifies this command; a newer one overrides it
+            self._queue = (token, goals[1:])
+            r.sim.set_head_pan(goals[0], speed)
+            j = r.sim.desc.joint(r.sim.desc.head_pan)
+            final = float(np.clip(goals[-1], j.lower, j.upper))
 
         def poll() -> ActionResult | None:
-            if r.sim.head.goal != goal:
+            owner, rest = self._queue
+            if owner is not token:
                 return ActionResult(ActionStatus.CANCELLED, "overridden", r.clock.now())
-            if r.sim.head.arrived and abs(r.sim.head_pan() - goal) < 0.01:
+            if not rest and r.sim.head.arrived and abs(r.sim.head_pan() - final) < 0.01:
                 return ActionResult(ActionStatus.SUCCEEDED, "head turned", r.clock.now())
             return None
 
         def cancel() -> None:
-            r.sim.head.goal = r.sim.head.value
+            if self._queue[0] is token:
+                self._queue = (None, [])
+                r.sim.head.goal = r.sim.head.value
 
         return SimActionHandle(r, poll, cancel)
 
+    def _tick(self) -> None:
+        """Start the next pan of a sequence once the head has reached the last one."""
+        owner, rest = self._queue
+        sim = self._robot.sim
+        if rest and sim.head.arrived and abs(sim.head_pan() - sim.head.goal) < 0.03:
+            sim.set_head_pan(rest[0], sim.head.speed)
+            self._queue = (owner, rest[1:])
+
     def nod(self) -> SimActionHandle:
         r = self._robot
-        with r._lock:
+        with r._locked():
             r.sim.nod()
 
         def poll() -> ActionResult | None:
-            if r.sim.nodding:
+            if r.sim.nodding or abs(r.sim.head_nod()) > 0.02:  # done once back up
                 return None
             return ActionResult(ActionStatus.SUCCEEDED, "nodded", r.clock.now())
 
         return SimActionHandle(r, poll, lambda: None)
 
     def display(self, image: np.ndarray) -> None:
-        with self._robot._lock:
+        with self._robot._locked():
             try:
                 self._robot.sim.set_screen(image)
             except ValueError as exc:
@@ -384,6 +405,11 @@ class SimRobot:
             scenario = load_scenario(scenario, seed=seed)
         self.sim = Simulation(scenario, seed=seed, realism=realism)
         self._lock = threading.RLock()
+        # Commands from other threads must not wait for a long wait to end: the stepping
+        # loop lets them in between steps (see _locked and _advance_until).
+        self._turn = threading.Condition(self._lock)
+        self._pending = 0
+        self._pending_lock = threading.Lock()
         self._kinematics = Kinematics(self.sim.desc)
         self.realtime = realtime
         self._wall_anchor: tuple[float, float] | None = None
@@ -424,6 +450,20 @@ class SimRobot:
     def _false_failure(self, probability: float) -> bool:
         return bool(probability > 0 and self.sim.rng.random() < probability)
 
+    @contextmanager
+    def _locked(self) -> Iterator[None]:
+        """Hold the simulation for a command. A thread that is stepping through a long
+        wait sees the pending command and lets it in at the next step."""
+        with self._pending_lock:
+            self._pending += 1
+        with self._lock:
+            with self._pending_lock:
+                self._pending -= 1
+            try:
+                yield
+            finally:
+                self._turn.notify_all()
+
     def _advance_until(self, predicate: Callable[[], bool], timeout: float | None) -> bool:
         """Step until ``predicate()`` or ``timeout`` s of sim time pass (None: no limit)."""
         if timeout is not None and (not np.isfinite(timeout) or timeout < 0):
@@ -434,8 +474,12 @@ class SimRobot:
             while not predicate():
                 if deadline is not None and sim.time >= deadline:
                     return False
+                if self._pending:
+                    self._turn.wait(0.001)  # releases the lock for another thread's command
+                    continue
                 sim.step()
                 now = sim.time
+                self._head._tick()
                 for cam in self.cameras.values():
                     cam._tick(now)
                 if self.realtime:

@@ -281,6 +281,17 @@ class Simulation:
     def nod(self) -> None:
         self._nod_start = self.time
 
+    def head_nod(self) -> float:
+        """The added nod hinge's angle, rad (0 level)."""
+        return float(self.data.qpos[self.model.jnt_qposadr[self.model.joint("head_nod").id]])
+
+    def screen_texture(self) -> np.ndarray:
+        """The head screen as the renderer has it (read back from the model's texture)."""
+        m = self.model
+        adr = int(m.tex_adr[self._screen_tex])
+        size = SCREEN_SIZE[0] * SCREEN_SIZE[1] * 3
+        return np.array(m.tex_data[adr : adr + size]).reshape(SCREEN_SIZE[1], SCREEN_SIZE[0], 3)
+
     @property
     def nodding(self) -> bool:
         return self._nod_start is not None

@@ -1,0 +1,166 @@
+"""What robot states work with: the context, its blackboard, and ``TaskState``.
+
+The context is passed to every state explicitly (no hidden globals): the robot, the
+world model, the move groups, the face logger, a random generator and a small typed
+blackboard for what one state hands to the next (the piece chosen by a search, then
+grasped by the next state).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Generic, TypeVar
+
+import numpy as np
+
+from rapidbaxter.errors import ActionCancelled, ConfigurationError, UnknownName
+from rapidbaxter.hri import FaceLogger
+from rapidbaxter.robot import ActionHandle, ActionResult, Robot
+from rapidbaxter.tasks.state import State, check_name
+
+T = TypeVar("T")
+_MISSING: Any = object()
+
+
+@dataclass(frozen=True)
+class BlackboardKey(Generic[T]):
+    """A typed slot on the blackboard: ``TARGET = BlackboardKey("target", Piece)``.
+
+    Attributes:
+        name: the slot's name.
+        type: the type its values must have.
+    """
+
+    name: str
+    type: type[T]
+
+    def __post_init__(self) -> None:
+        check_name("blackboard key", self.name)
+
+
+class Blackboard:
+    """Data shared between states, under typed keys; safe from any thread."""
+
+    def __init__(self) -> None:
+        self._values: dict[str, tuple[BlackboardKey[Any], Any]] = {}
+        self._lock = threading.Lock()
+
+    def set(self, key: BlackboardKey[T], value: T) -> None:
+        if not isinstance(value, key.type):
+            raise ConfigurationError(
+                f"blackboard key {key.name!r} holds {key.type.__name__}, not {type(value).__name__}"
+            )
+        with self._lock:
+            old = self._values.get(key.name)
+            if old is not None and old[0] != key:
+                raise ConfigurationError(
+                    f"blackboard key {key.name!r} is already used with type "
+                    f"{old[0].type.__name__}; give the new key another name"
+                )
+            self._values[key.name] = (key, value)
+
+    def get(self, key: BlackboardKey[T], default: T = _MISSING) -> T:
+        """The value under ``key``; without a default, a missing key is an error that
+        lists the keys that are set."""
+        with self._lock:
+            entry = self._values.get(key.name)
+            if entry is None or entry[0] != key:
+                if default is not _MISSING:
+                    return default
+                raise UnknownName("blackboard key", key.name, sorted(self._values))
+            value: T = entry[1]
+            return value
+
+    def pop(self, key: BlackboardKey[T], default: T = _MISSING) -> T:
+        value = self.get(key, default)
+        with self._lock:
+            self._values.pop(key.name, None)
+        return value
+
+    def __contains__(self, key: BlackboardKey[Any]) -> bool:
+        with self._lock:
+            entry = self._values.get(key.name)
+            return entry is not None and entry[0] == key
+
+    def clear(self) -> None:
+        with self._lock:
+            self._values.clear()
+
+
+@dataclass
+class TaskContext:
+    """Everything a robot state may use.
+
+    Attributes:
+        robot: the robot interface (simulated or real).
+        face: the face logger (the singleton; attached to ``robot`` on creation).
+        world: the world model (``perception.KnownEnvironment``), when perception runs.
+        moves: move groups by arm side (``motion.MoveGroup``), when motion is used.
+        blackboard: data shared between states.
+        rng: the random generator states draw from (seeded for repeatable runs).
+    """
+
+    robot: Robot
+    face: FaceLogger = field(default_factory=FaceLogger.get)
+    world: Any = None
+    moves: Mapping[str, Any] = field(default_factory=dict)
+    blackboard: Blackboard = field(default_factory=Blackboard)
+    rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0))
+    attach_face: bool = True
+
+    def __post_init__(self) -> None:
+        if self.attach_face:
+            self.face.attach(self.robot)
+
+
+class TaskState(State):
+    """The base for robot states.
+
+    ``handle(ctx)`` receives a :class:`TaskContext`. Long actions started through
+    :meth:`wait` (or registered with :meth:`track`) are cancelled when the machine
+    is cancelled, so that cancelling a machine stops the arm it is moving.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._handles: list[ActionHandle] = []
+        self._handles_lock = threading.Lock()
+
+    def handle(self, ctx: TaskContext) -> str:
+        raise NotImplementedError(f"{type(self).__name__} must implement handle(ctx)")
+
+    def track(self, handle: ActionHandle) -> ActionHandle:
+        """Register a running action so that cancelling the machine cancels it."""
+        with self._handles_lock:
+            self._handles = [h for h in self._handles if not h.done]
+            self._handles.append(handle)
+        if self.cancel_requested:
+            handle.cancel()
+        return handle
+
+    def wait(self, handle: ActionHandle, timeout: float | None = None) -> ActionResult:
+        """Wait for ``handle`` (robot-time ``timeout``); raises ``ActionCancelled`` if
+        the machine was cancelled meanwhile (the machine then ends ``cancelled``)."""
+        self.track(handle)
+        result = handle.wait(timeout)
+        if self.cancel_requested:
+            raise ActionCancelled(f"{type(self).__name__} was cancelled")
+        return result
+
+    def sleep(self, ctx: TaskContext, seconds: float) -> None:
+        """Let ``seconds`` of robot time pass; cancellable."""
+        ctx.robot.clock.wait_until(lambda: self.cancel_requested, seconds)
+        if self.cancel_requested:
+            raise ActionCancelled(f"{type(self).__name__} was cancelled")
+
+    def on_cancel(self) -> None:
+        with self._handles_lock:
+            handles = list(self._handles)
+        for h in handles:
+            h.cancel()
+
+    def exit(self, ctx: TaskContext) -> None:
+        with self._handles_lock:
+            self._handles = []
