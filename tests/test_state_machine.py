@@ -306,7 +306,7 @@ def test_mermaid_names_every_state_and_transition():
         "[*] --> search",
         "search --> pick: yes",
         "search --> search: no",
-        'state "pick" as pick {',
+        "state pick {",
         "pick__grasp --> pick__end_picked: yes",
         "pick__grasp --> pick__end_missed: no",
         "pick --> end_success: picked",

@@ -87,6 +87,7 @@ class FaceLogger:
         self._robot: Robot | None = None
         self._geometry: HeadGeometry | None = None
         self._current = Shown(Faces.NEUTRAL.name, "", None)
+        self._last: Face | np.ndarray = Faces.NEUTRAL
         self.history: deque[Shown] = deque(maxlen=200)
         """The most recent faces shown, oldest first."""
 
@@ -107,7 +108,9 @@ class FaceLogger:
         with self._lock:
             self._robot = robot
             self._geometry = geometry
+            last, text = self._last, self._current.text
         log.debug("FaceLogger attached to %r", robot)
+        self.show(last, text)  # the new screen shows the face of the moment
 
     def detach(self) -> None:
         """Stop using the robot (calls are logged only, until the next attach)."""
@@ -144,6 +147,7 @@ class FaceLogger:
             if robot is not None:
                 robot.head.display(image)
             self._current = shown
+            self._last = face
             self.history.append(shown)
         log.info("[%s] %s", name, text)
 

@@ -8,6 +8,7 @@ so that a watcher knows what comes next (thesis §2.4.5, §7.1).
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,7 +33,8 @@ class HeadGeometry:
 
     @classmethod
     def from_description(cls, desc: BaxterDescription | None = None) -> HeadGeometry:
-        desc = desc or load_description()
+        if desc is None:
+            return _baxter_head()
         joint = desc.joint(desc.head_pan)
         frame = Kinematics(desc).frame_pose(joint.child, {})
         return cls((float(frame.position[0]), float(frame.position[1])), joint.lower, joint.upper)
@@ -77,3 +79,8 @@ class ShakeOptions:
         for _ in range(self.count):
             out += [c + self.amplitude, c - self.amplitude]
         return [*out, float(np.clip(centre, lower, upper))]
+
+
+@lru_cache(maxsize=1)
+def _baxter_head() -> HeadGeometry:
+    return HeadGeometry.from_description(load_description())

@@ -222,7 +222,7 @@ class StateMachine(State):
         for name, state in self.states.items():
             node = f"{prefix}{name}"
             if isinstance(state, StateMachine):
-                out.append(f'{indent}state "{name}" as {node} {{')
+                out.append(f"{indent}state {node} {{")  # Mermaid's composite state takes an id
                 out += state._mermaid_body(f"{node}__", indent + "    ")
                 out.append(f"{indent}}}")
             else:
