@@ -8,8 +8,8 @@ so that a watcher knows what comes next (thesis §2.4.5, §7.1).
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
