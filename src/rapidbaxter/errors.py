@@ -67,3 +67,34 @@ class ActionCancelled(RobotFailure):
 
 class ActionTimeout(RobotFailure, TimeoutError):
     """Waiting on a long action ran out of time; the action itself goes on."""
+
+
+class PlanningError(RobotFailure):
+    """Motion planning found no way to the goal; the message names the arm, the goal
+    and what was tried."""
+
+
+class NoIKSolution(PlanningError):
+    """No joint values put the end effector at the requested pose within the limits."""
+
+
+class StartInCollision(PlanningError):
+    """The robot's current configuration is already in collision in the planning scene."""
+
+
+class GoalInCollision(PlanningError):
+    """Every goal configuration found is in collision."""
+
+
+class PlanningTimeout(PlanningError, TimeoutError):
+    """The planner used its whole time budget without finding a path."""
+
+
+class PlanningFailed(PlanningError):
+    """Planning or path following failed for another reason (e.g. a Cartesian path
+    could not be completed, or the executed motion left the plan)."""
+
+
+class ExecutionFailed(RobotFailure):
+    """The arm did not complete a planned motion (the controller failed, or the arm
+    ended away from the goal); the message says how far off it was."""

@@ -16,6 +16,7 @@ from rapidbaxter.robot.types import (
     ActionStatus,
     CameraFrame,
     CameraIntrinsics,
+    FixedObject,
     JointTrajectory,
     TrajectoryPoint,
 )
@@ -29,6 +30,7 @@ __all__ = [
     "CameraFrame",
     "CameraIntrinsics",
     "Clock",
+    "FixedObject",
     "Gripper",
     "Head",
     "JointTrajectory",

@@ -15,7 +15,13 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from rapidbaxter.geometry import FloatArray, Pose
-from rapidbaxter.robot.types import ActionResult, CameraFrame, CameraIntrinsics, JointTrajectory
+from rapidbaxter.robot.types import (
+    ActionResult,
+    CameraFrame,
+    CameraIntrinsics,
+    FixedObject,
+    JointTrajectory,
+)
 
 
 @runtime_checkable
@@ -177,5 +183,12 @@ class Robot(Protocol):
 
     @property
     def clock(self) -> Clock: ...
+
+    @property
+    def workcell(self) -> tuple[FixedObject, ...]:
+        """The fixed parts of the cell around the robot (table, boxes), as boxes in the
+        base frame, for the planning scene. A real robot's backend reads them from the
+        cell's description."""
+        ...
 
     def close(self) -> None: ...

@@ -28,6 +28,7 @@ from rapidbaxter.robot.types import (
     ActionResult,
     ActionStatus,
     CameraFrame,
+    FixedObject,
     JointTrajectory,
 )
 from rapidbaxter.sim.controllers import JointReference, MotionStatus
@@ -442,6 +443,10 @@ class SimRobot:
     @property
     def clock(self) -> SimClock:
         return self._clock
+
+    @property
+    def workcell(self) -> tuple[FixedObject, ...]:
+        return tuple(FixedObject(n, size, pose) for n, size, pose in self.sim.fixed_boxes())
 
     def close(self) -> None:
         self.sim.close()

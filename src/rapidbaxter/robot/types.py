@@ -134,3 +134,18 @@ class CameraFrame:
     camera_pose: Pose
     intrinsics: CameraIntrinsics
     sequence: int
+
+
+@dataclass(frozen=True)
+class FixedObject:
+    """A fixed part of the workcell (table top, a leg, a box wall), as a box.
+
+    Attributes:
+        name: what it is, e.g. ``table_top`` or ``box0_red_wall2``.
+        size: full side lengths (x, y, z), m.
+        pose: the box centre's pose in the robot's base frame.
+    """
+
+    name: str
+    size: tuple[float, float, float]
+    pose: Pose

@@ -359,6 +359,27 @@ class Simulation:
             out[self.model.body(body).name] = Pose(np.array(q[:3]), np.array(q[3:]))
         return out
 
+    def fixed_boxes(self) -> list[tuple[str, tuple[float, float, float], Pose]]:
+        """The colliding box geoms of the static workcell (table, legs, box walls):
+        (name, full size in m, world pose)."""
+        m, d = self.model, self.data
+        out = []
+        for body in self.layout.static_env_bodies:
+            bid = m.body(body).id
+            for g in range(m.ngeom):
+                if (
+                    m.geom_bodyid[g] != bid
+                    or m.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX
+                    or not (m.geom_contype[g] or m.geom_conaffinity[g])
+                ):
+                    continue
+                size = tuple(float(2 * v) for v in m.geom_size[g])
+                pose = Pose.from_rotation(
+                    np.array(d.geom_xpos[g]), np.array(d.geom_xmat[g]).reshape(3, 3)
+                )
+                out.append((m.geom(g).name, (size[0], size[1], size[2]), pose))
+        return out
+
     def robot_qpos(self) -> FloatArray:
         return np.array(self.data.qpos)
 

@@ -1,0 +1,41 @@
+"""Motion: IK, the planning scene, OMPL planning, Cartesian paths, toppra timing and
+MoveGroup (the analogue of the thesis's ``acamp_moving``, §2.4.1, §4.1)."""
+
+from rapidbaxter.motion.cartesian import CartesianOptions, CartesianPath, cartesian_path
+from rapidbaxter.motion.collision import Box, Cylinder, Sphere
+from rapidbaxter.motion.ik import ArmIK, IKOptions
+from rapidbaxter.motion.move_group import (
+    DualMoveGroup,
+    ExecutionReport,
+    MotionPlan,
+    MoveGroup,
+    MoveGroupOptions,
+)
+from rapidbaxter.motion.planner import PLANNERS, JointPlanner, PlannerOptions, PlanResult
+from rapidbaxter.motion.scene import AttachedObject, PlanningScene, WorldObject
+from rapidbaxter.motion.timing import TimingOptions, time_parameterize
+
+__all__ = [
+    "PLANNERS",
+    "ArmIK",
+    "AttachedObject",
+    "Box",
+    "CartesianOptions",
+    "CartesianPath",
+    "Cylinder",
+    "DualMoveGroup",
+    "ExecutionReport",
+    "IKOptions",
+    "JointPlanner",
+    "MotionPlan",
+    "MoveGroup",
+    "MoveGroupOptions",
+    "PlanResult",
+    "PlannerOptions",
+    "PlanningScene",
+    "Sphere",
+    "TimingOptions",
+    "WorldObject",
+    "cartesian_path",
+    "time_parameterize",
+]

@@ -1,0 +1,161 @@
+"""Collision geometry for planning: the URDF's collision shapes through pinocchio + coal.
+
+The planner checks collisions on its own model of the robot — the URDF collision
+geometry (cylinders, boxes, spheres, and meshes for the torso and pedestal) loaded by
+pinocchio with coal, minus the SRDF's disabled pairs — so it works the same whether
+the robot is simulated or real. A broad phase (coal's simple sweep-and-prune, the fastest of its managers here) keeps a
+check at tens of microseconds although a scene has hundreds of pairs.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from rapidbaxter.model import BaxterDescription
+from rapidbaxter.model.kinematics import pinocchio_model
+
+
+@dataclass(frozen=True)
+class Box:
+    """A box, full side lengths (x, y, z), m."""
+
+    size: tuple[float, float, float]
+
+    def collision_geometry(self, padding: float) -> coal.CollisionGeometry:
+        sx, sy, sz = (float(s) + 2 * padding for s in self.size)
+        return coal.Box(sx, sy, sz)
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """A cylinder along its z axis: radius and full height, m."""
+
+    radius: float
+    height: float
+
+    def collision_geometry(self, padding: float) -> coal.CollisionGeometry:
+        return coal.Cylinder(self.radius + padding, self.height + 2 * padding)
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """A sphere of ``radius``, m."""
+
+    radius: float
+
+    def collision_geometry(self, padding: float) -> coal.CollisionGeometry:
+        return coal.Sphere(self.radius + padding)
+
+
+Shape = Box | Cylinder | Sphere
+
+
+@dataclass(frozen=True, eq=False)
+class RobotGeometry:
+    """Baxter's collision geometry and which of it belongs to what.
+
+    Attributes:
+        model: the pinocchio model (all joints).
+        objects: the URDF collision geometry objects.
+        links: the link each object belongs to (same order).
+        self_pairs: robot-robot pairs to check (index pairs into ``objects``), the
+            SRDF's disabled pairs removed.
+        moving: per arm side, the indices of objects that move with that arm
+            (its links and fingers).
+        gripper: per arm side, the indices of the hand, gripper base and fingers.
+        fingers: per arm side, the indices of the finger objects.
+    """
+
+    model: pin.Model
+    objects: tuple[pin.GeometryObject, ...]
+    links: tuple[str, ...]
+    self_pairs: tuple[tuple[int, int], ...]
+    moving: dict[str, frozenset[int]]
+    gripper: dict[str, frozenset[int]]
+    fingers: dict[str, frozenset[int]]
+
+
+def _package_root(desc: BaxterDescription) -> Path:
+    """The directory that ``package://example-robot-data/...`` mesh paths resolve in."""
+    root = desc.package_dir
+    while root.name != "robots" and root != root.parent:
+        root = root.parent
+    return root.parent.parent  # .../share, which holds example-robot-data/robots/...
+
+
+@functools.cache
+def robot_geometry(desc: BaxterDescription) -> RobotGeometry:
+    """Load (once per description) the collision geometry of the URDF."""
+    model = pinocchio_model(desc)
+    geom = pin.buildGeomFromUrdf(
+        model,
+        str(desc.urdf_path),
+        pin.GeometryType.COLLISION,
+        package_dirs=[str(_package_root(desc))],
+    )
+    geom.addAllCollisionPairs()
+    pin.removeCollisionPairs(model, geom, str(desc.srdf_path))
+    objects = tuple(geom.geometryObjects)
+    links = tuple(model.frames[g.parentFrame].name for g in objects)
+    pairs = tuple((int(p.first), int(p.second)) for p in geom.collisionPairs)
+    moving: dict[str, frozenset[int]] = {}
+    gripper: dict[str, frozenset[int]] = {}
+    fingers: dict[str, frozenset[int]] = {}
+    for side, arm in desc.arms.items():
+        jids = {model.getJointId(j) for j in (*arm.joints, *arm.gripper.finger_joints)}
+        moving[side] = frozenset(i for i, g in enumerate(objects) if g.parentJoint in jids)
+        finger_links = set(arm.gripper.finger_links) | set(arm.gripper.tip_links)
+        fingers[side] = frozenset(i for i, link in enumerate(links) if link in finger_links)
+        hand = {arm.gripper.base_link, f"{side}_hand", f"{side}_hand_link", arm.ee_link}
+        gripper[side] = fingers[side] | {i for i, link in enumerate(links) if link in hand}
+    return RobotGeometry(model, objects, links, pairs, moving, gripper, fingers)
+
+
+class CollisionChecker:
+    """Checks configurations against one compiled scene. Not thread-safe: each thread
+    gets its own from :meth:`PlanningScene.checker`."""
+
+    def __init__(
+        self,
+        model: pin.Model,
+        geom_model: pin.GeometryModel,
+        owners: tuple[str, ...],
+        version: int,
+    ) -> None:
+        self.model = model
+        self.geom_model = geom_model
+        self.owners = owners
+        self.version = version
+        self.data = model.createData()
+        self.geom_data = pin.GeometryData(geom_model)
+        self._broadphase = pin.BroadPhaseManager_SSaPCollisionManager(
+            model, geom_model, self.geom_data
+        )
+        self.checks = 0
+        """How many configurations this checker has checked (for benchmarks)."""
+
+    def is_free(self, q: np.ndarray) -> bool:
+        """True if configuration ``q`` (a full pinocchio configuration) collides nowhere."""
+        self.checks += 1
+        if not len(self.geom_model.collisionPairs):
+            return True
+        return not pin.computeCollisions(self.model, self.data, self._broadphase, q, True)
+
+    def colliding(self, q: np.ndarray) -> list[tuple[str, str]]:
+        """Every colliding pair at ``q``, by owner name (a link, or a world or attached
+        object), for messages."""
+        pin.computeCollisions(self.model, self.data, self.geom_model, self.geom_data, q, False)
+        out = []
+        for k, res in enumerate(self.geom_data.collisionResults):
+            if res.isCollision():
+                p = self.geom_model.collisionPairs[k]
+                pair = (self.owners[p.first], self.owners[p.second])
+                if pair not in out:
+                    out.append(pair)
+        return out

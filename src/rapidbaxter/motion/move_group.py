@@ -1,0 +1,317 @@
+"""MoveGroup: plan and move one arm (the analogue of MoveIt's, thesis §4.1).
+
+A move group reads the robot's state into the planning scene, plans (joint goals,
+pose goals through IK, Cartesian lines), time-parameterizes every trajectory with
+toppra, executes it through the robot interface and checks the motion the robot
+actually made against the plan.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rapidbaxter.errors import ConfigurationError, ExecutionFailed, NoIKSolution, PlanningFailed
+from rapidbaxter.geometry import FloatArray, Pose
+from rapidbaxter.model import SIDES, named_pose
+from rapidbaxter.motion.cartesian import CartesianOptions, cartesian_path
+from rapidbaxter.motion.ik import ArmIK, IKOptions
+from rapidbaxter.motion.planner import JointPlanner, PlannerOptions
+from rapidbaxter.motion.scene import PlanningScene
+from rapidbaxter.motion.timing import TimingOptions, time_parameterize
+from rapidbaxter.robot import ActionHandle, ActionResult, ActionStatus, JointTrajectory, Robot
+
+log = logging.getLogger(__name__)
+
+SETTLED = 0.001  # rad (≈ 1 mm at the gripper): close enough to its goal for a grasp
+
+
+@dataclass(frozen=True)
+class MotionPlan:
+    """A planned, timed motion of one arm.
+
+    Attributes:
+        side: the arm.
+        path: (N, 7) the collision-checked joint waypoints.
+        trajectory: the timed trajectory (positions, velocities, accelerations).
+        planning_time: s of planning (IK and simplification included).
+        stage: how it was found (``direct``, an OMPL planner's name, ``cartesian``).
+        fraction: share of a Cartesian path achieved (1 for other plans).
+    """
+
+    side: str
+    path: FloatArray
+    trajectory: JointTrajectory
+    planning_time: float
+    stage: str
+    fraction: float = 1.0
+
+    @property
+    def goal(self) -> FloatArray:
+        return self.path[-1]
+
+
+@dataclass(frozen=True)
+class ExecutionReport:
+    """What the arm did with a plan.
+
+    Attributes:
+        result: the controller's result.
+        final_error: largest joint error at the end, rad.
+        max_deviation: largest joint deviation from the plan seen while moving, rad.
+        ok: the controller succeeded and the arm ended within the goal tolerance.
+    """
+
+    result: ActionResult
+    final_error: float
+    max_deviation: float
+    ok: bool
+
+
+@dataclass(frozen=True)
+class MoveGroupOptions:
+    """Options of a move group (each part has its own options object).
+
+    Attributes:
+        planner: joint-space planning.
+        timing: velocity and acceleration scaling, sampling.
+        ik: IK for pose goals.
+        cartesian: straight-line paths.
+        goal_tolerance: rad; the arm must end this close to the plan's goal.
+        settle_time: s to wait at most, after the controller reports success, for the
+            arm to come within ``SETTLED`` of the goal.
+        ik_goals: distinct IK solutions tried as goals of a pose goal.
+    """
+
+    planner: PlannerOptions = field(default_factory=PlannerOptions)
+    timing: TimingOptions = field(default_factory=TimingOptions)
+    ik: IKOptions = field(default_factory=lambda: IKOptions(tool_axis="fixed"))
+    cartesian: CartesianOptions = field(default_factory=CartesianOptions)
+    goal_tolerance: float = 0.02
+    settle_time: float = 0.75
+    ik_goals: int = 4
+
+
+class MoveGroup:
+    """Plans and moves one arm of ``robot`` in ``scene``."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        side: str,
+        scene: PlanningScene,
+        options: MoveGroupOptions | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        if side not in SIDES:
+            raise ConfigurationError(f"a MoveGroup is for one arm, 'left' or 'right', not {side!r}")
+        self.robot = robot
+        self.side = side
+        self.arm = robot.arm(side)
+        self.scene = scene
+        self.options = options or MoveGroupOptions()
+        self.ik = ArmIK(side, scene.desc)
+        self.planner = JointPlanner(scene, side, self.options.planner)
+        self.rng = rng or np.random.default_rng(0)
+        arm = scene.desc.arm(side)
+        self.joint_names = arm.joints
+        self._vmax = scene.desc.velocity_limits(arm.joints)
+        self._open = arm.gripper.opening_range[1]
+        self._active: ActionHandle | None = None
+
+    # ------------------------------------------------------------------ state
+
+    def sync(self) -> FloatArray:
+        """Copy both arms' and grippers' state from the robot into the scene; return
+        this arm's joints."""
+        for side in SIDES:
+            a = self.robot.arm(side)
+            self.scene.set_arm(side, a.joint_positions, self._open * a.gripper.position / 100.0)
+        return np.asarray(self.arm.joint_positions, dtype=float)
+
+    @property
+    def joint_positions(self) -> FloatArray:
+        return np.asarray(self.arm.joint_positions, dtype=float)
+
+    def end_effector_pose(self) -> Pose:
+        return self.ik.fk(self.joint_positions)
+
+    # ------------------------------------------------------------------ planning
+
+    def plan_to_joints(self, goal: FloatArray, start: FloatArray | None = None) -> MotionPlan:
+        start = self.sync() if start is None else np.asarray(start, dtype=float)
+        res = self.planner.plan(start, [np.asarray(goal, dtype=float)])
+        return self._timed(res.path, res.planning_time, res.stage)
+
+    def plan_to_pose(
+        self,
+        pose: Pose,
+        start: FloatArray | None = None,
+        ik: IKOptions | None = None,
+    ) -> MotionPlan:
+        """Plan to an end-effector pose: goals from IK (nearest the start first, then
+        others from restarts), the planner takes the nearest one it can reach."""
+        t0 = time.perf_counter()
+        start = self.sync() if start is None else np.asarray(start, dtype=float)
+        goals = self.ik_goals(pose, start, ik)
+        label = f"pose ({', '.join(f'{v:.3f}' for v in pose.position)}) m"
+        res = self.planner.plan(start, goals, goal_label=label)
+        return self._timed(res.path, time.perf_counter() - t0, res.stage)
+
+    def ik_goals(
+        self, pose: Pose, seed: FloatArray, ik: IKOptions | None = None
+    ) -> list[FloatArray]:
+        """Distinct IK solutions for ``pose``: from ``seed`` first, then from restarts."""
+        ik = ik or self.options.ik
+        goals = [self.ik.solve(pose, seed, ik, self.rng)]  # raises NoIKSolution
+        lo, hi = self.ik.lower, self.ik.upper
+        for _ in range(4 * self.options.ik_goals):
+            if len(goals) >= self.options.ik_goals:
+                break
+            try:
+                q = self.ik.solve(pose, self.rng.uniform(lo, hi), ik, self.rng)
+            except NoIKSolution:
+                continue
+            if min(float(np.max(np.abs(q - g))) for g in goals) > 0.1:
+                goals.append(q)
+        return goals
+
+    def plan_cartesian(
+        self,
+        waypoints: Sequence[Pose],
+        start: FloatArray | None = None,
+        options: CartesianOptions | None = None,
+        min_fraction: float = 1.0,
+    ) -> MotionPlan:
+        """A straight-line motion through ``waypoints``; raises :class:`PlanningFailed`
+        when less than ``min_fraction`` of it is possible."""
+        t0 = time.perf_counter()
+        start = self.sync() if start is None else np.asarray(start, dtype=float)
+        cp = cartesian_path(
+            self.ik, self.planner, start, waypoints, options or self.options.cartesian
+        )
+        if cp.fraction < min_fraction - 1e-9:
+            end = waypoints[-1].position
+            raise PlanningFailed(
+                f"{self.side} arm: the straight line to ({end[0]:.3f}, {end[1]:.3f}, "
+                f"{end[2]:.3f}) m is only {cp.fraction:.0%} possible ({cp.stopped_because}); "
+                f"needed {min_fraction:.0%}"
+            )
+        return self._timed(cp.path, time.perf_counter() - t0, "cartesian", cp.fraction)
+
+    def _timed(
+        self, path: FloatArray, planning_time: float, stage: str, fraction: float = 1.0
+    ) -> MotionPlan:
+        traj = time_parameterize(self.joint_names, path, self._vmax, self.options.timing)
+        return MotionPlan(self.side, path, traj, planning_time, stage, fraction)
+
+    # ------------------------------------------------------------------ execution
+
+    def execute(
+        self, plan: MotionPlan | JointTrajectory, wait: bool = True
+    ) -> ExecutionReport | ActionHandle:
+        """Send the plan's trajectory to the arm. With ``wait``, follow it to the end and
+        report how the real motion compared with the plan; else return the handle."""
+        traj = plan.trajectory if isinstance(plan, MotionPlan) else plan
+        handle = self.arm.follow(traj)
+        self._active = handle
+        if not wait:
+            return handle
+        return self.monitor(handle, traj)
+
+    def monitor(self, handle: ActionHandle, traj: JointTrajectory) -> ExecutionReport:
+        """Wait for ``handle`` while comparing the arm with ``traj`` every 0.1 s."""
+        times = np.array([p.time_from_start or 0.0 for p in traj.points])
+        pos = np.array([p.positions for p in traj.points])
+        clock = self.robot.clock
+        t_start = clock.now()
+        deviation = 0.0
+        duration = float(times[-1])
+        while not handle.done:
+            clock.wait_until(lambda: handle.done, 0.1)
+            t = min(clock.now() - t_start, duration)
+            ref = np.array([np.interp(t, times, pos[:, j]) for j in range(pos.shape[1])])
+            deviation = max(deviation, float(np.max(np.abs(self.joint_positions - ref))))
+        result = handle.result
+        assert result is not None
+        if result.status is ActionStatus.SUCCEEDED and self.options.settle_time > 0:
+            # The controller reports success within its tolerance; let the arm come to
+            # rest before judging (a grasp needs the last millimetres).
+            goal = pos[-1]
+            clock.wait_until(
+                lambda: float(np.max(np.abs(self.joint_positions - goal))) < SETTLED,
+                self.options.settle_time,
+            )
+        final = float(np.max(np.abs(self.joint_positions - pos[-1])))
+        ok = result.status is ActionStatus.SUCCEEDED and final <= self.options.goal_tolerance
+        if not ok:
+            log.warning(
+                "%s arm: execution %s (%s), final error %.3f rad, max deviation %.3f rad",
+                self.side, result.status.name, result.message, final, deviation,
+            )  # fmt: skip
+        self.sync()
+        return ExecutionReport(result, final, deviation, ok)
+
+    def move_to_joints(self, goal: FloatArray) -> ExecutionReport:
+        """Plan and move to joint values; raises a :class:`PlanningError` when there is
+        no plan and :class:`ExecutionFailed` when the arm does not get there."""
+        return self._checked(self.execute(self.plan_to_joints(goal)))
+
+    def move_to_pose(self, pose: Pose) -> ExecutionReport:
+        return self._checked(self.execute(self.plan_to_pose(pose)))
+
+    def move_to_named(self, name: str) -> ExecutionReport:
+        """Move to a named pose (``neutral`` from the SRDF, ``untucked``/``ready``)."""
+        goal = np.array(named_pose(self.scene.desc, name, self.side))
+        return self.move_to_joints(goal)
+
+    def stop(self) -> None:
+        """Stop the arm where it is."""
+        if self._active is not None and not self._active.done:
+            self._active.cancel()
+        self.arm.stop()
+
+    def _checked(self, report: ExecutionReport | ActionHandle) -> ExecutionReport:
+        assert isinstance(report, ExecutionReport)
+        if not report.ok:
+            raise ExecutionFailed(
+                f"{self.side} arm: the motion ended {report.result.status.name.lower()} "
+                f"({report.result.message}); final joint error {report.final_error:.3f} rad "
+                f"(tolerance {self.options.goal_tolerance} rad), largest deviation from the "
+                f"plan {report.max_deviation:.3f} rad"
+            )
+        return report
+
+
+class DualMoveGroup:
+    """Both arms, moved one after the other (thesis §4.4: dual-arm demos)."""
+
+    def __init__(
+        self, robot: Robot, scene: PlanningScene, options: MoveGroupOptions | None = None
+    ) -> None:
+        self.groups = {side: MoveGroup(robot, side, scene, options) for side in SIDES}
+
+    def __getitem__(self, side: str) -> MoveGroup:
+        if side not in self.groups:
+            raise ConfigurationError(f"no arm {side!r}: use 'left' or 'right'")
+        return self.groups[side]
+
+    @property
+    def left(self) -> MoveGroup:
+        return self.groups["left"]
+
+    @property
+    def right(self) -> MoveGroup:
+        return self.groups["right"]
+
+    def move_to_named(self, name: str, order: Sequence[str] = SIDES) -> dict[str, ExecutionReport]:
+        """Move each arm in ``order`` to the named pose, one after the other."""
+        return {side: self[side].move_to_named(name) for side in order}
+
+    def stop(self) -> None:
+        for g in self.groups.values():
+            g.stop()

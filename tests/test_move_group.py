@@ -1,0 +1,117 @@
+"""MoveGroup on the simulated Baxter: plan, execute, compare with the real motion."""
+
+import numpy as np
+import pytest
+
+from rapidbaxter.errors import ExecutionFailed, NoIKSolution
+from rapidbaxter.geometry import Pose
+from rapidbaxter.model.reach import top_down_rotation
+from rapidbaxter.motion import Box, MoveGroup, PlanningScene, WorldObject
+from rapidbaxter.robot import ActionStatus, SimRobot
+from rapidbaxter.workpieces import DUPLO_SIZE
+
+
+@pytest.fixture(scope="module")
+def setup():
+    robot = SimRobot("rainbow", seed=3, realism="ideal")
+    scene = PlanningScene()
+    scene.add_workcell(robot.workcell)
+    # Ground truth stands in for perception here (it has its own issue).
+    for name, pose in robot.sim.piece_poses().items():
+        scene.add(WorldObject(name, Box(DUPLO_SIZE), pose))
+    group = MoveGroup(robot, "left", scene)
+    yield robot, scene, group
+    robot.close()
+
+
+def _unallowed(robot, since):
+    return [r for r in robot.sim.audit.records if not r.allowed and r.start >= since]
+
+
+def test_plan_to_pose_executes_and_lands_on_the_pose(setup):
+    robot, _, group = setup
+    target = Pose.from_rotation(np.array([0.55, 0.30, -0.08]), top_down_rotation(0.3))
+    t0 = robot.clock.now()
+    plan = group.plan_to_pose(target)
+    for p in plan.trajectory.points:  # what the controller needs for smooth motion
+        assert p.velocities is not None and p.accelerations is not None
+    report = group.execute(plan)
+    assert report.ok and report.result.status is ActionStatus.SUCCEEDED
+    assert report.max_deviation < 0.05  # the arm followed the plan
+    got = group.end_effector_pose()
+    assert np.linalg.norm(got.position - target.position) < 0.003
+    assert not _unallowed(robot, t0)
+
+
+def test_cartesian_descent_and_retreat_are_straight(setup):
+    _robot, _, group = setup
+    start = group.end_effector_pose()
+    down = Pose.from_rotation(start.position - [0, 0, 0.05], start.rotation)
+    plan = group.plan_cartesian([down])
+    assert plan.fraction == 1.0 and plan.stage == "cartesian"
+    group.execute(plan)
+    assert np.linalg.norm(group.end_effector_pose().position - down.position) < 0.003
+    group.execute(group.plan_cartesian([start]))
+    assert np.linalg.norm(group.end_effector_pose().position - start.position) < 0.003
+
+
+def test_move_to_named_and_unreachable_goals(setup):
+    _robot, _, group = setup
+    report = group.move_to_named("untucked")
+    assert report.ok and report.final_error < 0.002
+    with pytest.raises(NoIKSolution, match="left arm"):
+        group.plan_to_pose(Pose(np.array([1.6, 0.3, 0.0])))
+
+
+def test_an_obstacle_in_the_scene_is_avoided_in_the_world(setup):
+    _robot, scene, group = setup
+    # A real wall on the table would need the sim; a planning-scene wall is enough to
+    # show the plan goes round: the executed path never enters it.
+    scene.add(WorldObject("wall", Box((0.5, 0.02, 0.24)), Pose(np.array([0.55, 0.30, -0.07]))))
+    try:
+        goal = Pose.from_rotation(np.array([0.50, 0.42, -0.10]), top_down_rotation(0.0))
+        start = group.joint_positions
+        assert not group.planner.segment_free(start, group.ik.solve(goal, start))
+        plan = group.plan_to_pose(goal)
+        report = group.execute(plan)
+        assert report.ok
+        assert group.planner.path_free(plan.path)
+        for p in plan.trajectory.points:  # the timed trajectory too, not only its corners
+            assert scene.is_free("left", np.array(p.positions))
+    finally:
+        scene.remove("wall")
+    group.move_to_named("untucked")
+
+
+def test_stop_mid_motion_holds_the_arm_and_reports_it(setup):
+    robot, _, group = setup
+    target = Pose.from_rotation(np.array([0.5, 0.45, -0.05]), top_down_rotation(0.0))
+    plan = group.plan_to_pose(target)
+    handle = group.execute(plan, wait=False)
+    robot.clock.sleep(plan.trajectory.duration * 0.4)
+    group.stop()
+    assert handle.result.status is ActionStatus.CANCELLED
+    robot.clock.sleep(0.5)
+    assert np.abs(robot.left.joint_velocities).max() < 0.02
+    assert np.linalg.norm(group.end_effector_pose().position - target.position) > 0.02
+    group.move_to_named("untucked")
+
+
+def test_a_blocked_motion_is_reported_as_an_execution_failure(setup):
+    """The scene does not know the table: the plan goes into it, the real arm is stopped
+    by it, and the move group says so."""
+    _robot, scene, group = setup
+    table = scene.remove("table_top")
+    try:
+        q = group.ik.solve(
+            Pose.from_rotation(np.array([0.6, 0.3, -0.30]), top_down_rotation(0.0)),
+            group.joint_positions,
+        )
+        with pytest.raises(
+            ExecutionFailed, match=r"left arm: the motion ended aborted .*final joint error"
+        ):
+            group.move_to_joints(q)
+        group.move_to_named("untucked")  # recovers (the arm is in the table the scene lacks)
+    finally:
+        scene.add(table)
+    assert scene.collisions("left") == []
