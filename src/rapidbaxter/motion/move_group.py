@@ -142,16 +142,23 @@ class MoveGroup:
 
     # ------------------------------------------------------------------ planning
 
-    def plan_to_joints(self, goal: FloatArray, start: FloatArray | None = None) -> MotionPlan:
+    def plan_to_joints(
+        self,
+        goal: FloatArray,
+        start: FloatArray | None = None,
+        timing: TimingOptions | None = None,
+    ) -> MotionPlan:
+        """Plan to joint values (``start``: the arm's current joints)."""
         start = self.sync() if start is None else np.asarray(start, dtype=float)
         res = self.planner.plan(start, [np.asarray(goal, dtype=float)])
-        return self._timed(res.path, res.planning_time, res.stage)
+        return self._timed(res.path, res.planning_time, res.stage, timing=timing)
 
     def plan_to_pose(
         self,
         pose: Pose,
         start: FloatArray | None = None,
         ik: IKOptions | None = None,
+        timing: TimingOptions | None = None,
     ) -> MotionPlan:
         """Plan to an end-effector pose: goals from IK (nearest the start first, then
         others from restarts), the planner takes the nearest one it can reach."""
@@ -160,7 +167,7 @@ class MoveGroup:
         goals = self.ik_goals(pose, start, ik)
         label = f"pose ({', '.join(f'{v:.3f}' for v in pose.position)}) m"
         res = self.planner.plan(start, goals, goal_label=label)
-        return self._timed(res.path, time.perf_counter() - t0, res.stage)
+        return self._timed(res.path, time.perf_counter() - t0, res.stage, timing=timing)
 
     def ik_goals(
         self, pose: Pose, seed: FloatArray, ik: IKOptions | None = None
@@ -204,9 +211,14 @@ class MoveGroup:
         return self._timed(cp.path, time.perf_counter() - t0, "cartesian", cp.fraction)
 
     def _timed(
-        self, path: FloatArray, planning_time: float, stage: str, fraction: float = 1.0
+        self,
+        path: FloatArray,
+        planning_time: float,
+        stage: str,
+        fraction: float = 1.0,
+        timing: TimingOptions | None = None,
     ) -> MotionPlan:
-        traj = time_parameterize(self.joint_names, path, self._vmax, self.options.timing)
+        traj = time_parameterize(self.joint_names, path, self._vmax, timing or self.options.timing)
         return MotionPlan(self.side, path, traj, planning_time, stage, fraction)
 
     # ------------------------------------------------------------------ execution

@@ -1,0 +1,354 @@
+"""Blind search: sweep the hand cameras over a rectangle of the table (thesis §4.1).
+
+The rectangle (a corner pose, a width along the corner's x axis and a height along its
+y axis) is cut into camera footprints at a viewing height, overlapping a little; each
+arm visits its share of them in a back-and-forth order, looking straight down, and
+rests at each one for a moment, because marker detection needs still images. The
+search runs on its own thread behind a handle like a trajectory's: wait on it, or
+cancel it when perception has found what it was looking for. Its report says how
+much of the rectangle the cameras actually saw (from the arms' real joint angles).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from rapidbaxter.errors import ActionTimeout, ConfigurationError, PlanningError
+from rapidbaxter.geometry import FloatArray, Pose
+from rapidbaxter.model.kinematics import pinocchio_model
+from rapidbaxter.motion.move_group import MoveGroup
+from rapidbaxter.motion.timing import TimingOptions
+from rapidbaxter.robot import (
+    ActionHandle,
+    ActionResult,
+    ActionStatus,
+    CameraIntrinsics,
+    JointTrajectory,
+)
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SearchArea:
+    """A rectangle on the table.
+
+    Attributes:
+        corner: pose of one corner; the rectangle spans its x and y axes and its z axis
+            points up, away from the table.
+        width: extent along the corner's x axis, m.
+        height: extent along the corner's y axis, m.
+    """
+
+    corner: Pose
+    width: float
+    height: float
+
+    def __post_init__(self) -> None:
+        if not (0 < self.width <= 3 and 0 < self.height <= 3):
+            raise ConfigurationError(
+                f"search area must be 0 < width, height ≤ 3 m, got {self.width} × {self.height}"
+            )
+
+    def point(self, u: float, v: float) -> FloatArray:
+        """The point at (u, v) m from the corner along its x and y axes."""
+        R = self.corner.rotation
+        return self.corner.position + u * R[:, 0] + v * R[:, 1]
+
+
+@dataclass(frozen=True)
+class SearchOptions:
+    """How the cameras sweep.
+
+    Attributes:
+        height: camera height above the table, m (at 0.3 m a 2.25 cm marker is ~30 px
+            wide in a 640 × 400 hand-camera image; ArUco wants ≥ ~20).
+        overlap: share of a footprint that neighbouring views share.
+        dwell: s to rest at each view (several 10 Hz frames of a still scene).
+        velocity_scaling: speed of the moves between views.
+    """
+
+    height: float = 0.30
+    overlap: float = 0.15
+    dwell: float = 0.5
+    velocity_scaling: float = 0.6
+
+    def __post_init__(self) -> None:
+        if not (0.1 <= self.height <= 1.0 and 0 <= self.overlap < 0.9 and self.dwell >= 0):
+            raise ConfigurationError("height in [0.1, 1] m, overlap in [0, 0.9), dwell ≥ 0 s")
+
+
+@dataclass
+class SearchReport:
+    """What a search saw.
+
+    Attributes:
+        coverage: share of the rectangle seen by a resting camera, 0..1.
+        visited: views reached and rested at, per arm.
+        skipped: views that could not be reached (no IK or no plan), per arm.
+        planned: views planned, per arm.
+    """
+
+    coverage: float = 0.0
+    visited: dict[str, int] = field(default_factory=dict)
+    skipped: dict[str, int] = field(default_factory=dict)
+    planned: dict[str, int] = field(default_factory=dict)
+
+
+class SearchHandle:
+    """A running blind search (wait on it, cancel it, read its report)."""
+
+    def __init__(self, search: BlindSearch) -> None:
+        self._search = search
+        self._done = threading.Event()
+        self._cancel = threading.Event()
+        self._result: ActionResult | None = None
+        self._active: list[ActionHandle] = []
+        self._lock = threading.Lock()
+        self.report = SearchReport()
+
+    @property
+    def done(self) -> bool:
+        return self._done.is_set()
+
+    @property
+    def result(self) -> ActionResult | None:
+        return self._result
+
+    def wait(self, timeout: float | None = None) -> ActionResult:
+        """Wait until the search ends (``timeout`` in robot time); the search thread is
+        what moves the robot meanwhile."""
+        clock = self._search.clock
+        start = clock.now()
+        while not self._done.wait(0.01):
+            if timeout is not None and clock.now() - start > timeout:
+                raise ActionTimeout(f"the search did not finish within {timeout} s of robot time")
+        assert self._result is not None
+        return self._result
+
+    def cancel(self) -> None:
+        """Stop the search: the arms stop where they are."""
+        self._cancel.set()
+        with self._lock:
+            active = list(self._active)
+        for h in active:
+            h.cancel()
+        self._done.wait(30)
+
+
+class BlindSearch:
+    """Sweeps the hand cameras of one or both arms over a table rectangle."""
+
+    def __init__(self, groups: Sequence[MoveGroup], options: SearchOptions | None = None) -> None:
+        if not groups:
+            raise ConfigurationError("a blind search needs at least one MoveGroup")
+        self.groups = {g.side: g for g in groups}
+        if len(self.groups) != len(groups):
+            raise ConfigurationError("give each arm's MoveGroup once")
+        self.options = options or SearchOptions()
+        first = groups[0]
+        self.clock = first.robot.clock
+        desc = first.scene.desc
+        model = pinocchio_model(desc)
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, pin.neutral(model))
+        self._ee_to_camera: dict[str, Pose] = {}
+        self._intrinsics: dict[str, CameraIntrinsics] = {}
+        for side, g in self.groups.items():
+            arm = desc.arm(side)
+            ee = _pose(data.oMf[model.getFrameId(arm.ee_link)])
+            cam = _pose(data.oMf[model.getFrameId(desc.camera_link(arm.camera))])
+            self._ee_to_camera[side] = ee.inverse() @ cam @ desc.optical_frame(arm.camera)
+            self._intrinsics[side] = g.arm.camera.intrinsics
+
+    # ------------------------------------------------------------------ planning
+
+    def footprint(self, side: str) -> tuple[float, float]:
+        """Width and height (m) of the table patch one view of ``side``'s camera sees."""
+        k = self._intrinsics[side]
+        h = self.options.height
+        return k.width / k.fx * h, k.height / k.fy * h
+
+    def views(self, area: SearchArea, sides: Sequence[str]) -> dict[str, list[FloatArray]]:
+        """Camera positions per arm: the rectangle split across the arms (each arm the
+        part on its side), each part covered by a back-and-forth grid of footprints."""
+        parts = self._split(area, sides)
+        out: dict[str, list[FloatArray]] = {}
+        up = area.corner.rotation[:, 2]
+        for side, (u0, u1, v0, v1) in parts.items():
+            fw, fh = self.footprint(side)
+            step_u, step_v = fw * (1 - self.options.overlap), fh * (1 - self.options.overlap)
+            nu, nv = _count(u1 - u0, fw, step_u), _count(v1 - v0, fh, step_v)
+            us = np.linspace(u0 + min(fw, u1 - u0) / 2, u1 - min(fw, u1 - u0) / 2, nu)
+            vs = np.linspace(v0 + min(fh, v1 - v0) / 2, v1 - min(fh, v1 - v0) / 2, nv)
+            pts = []
+            for i, v in enumerate(vs):
+                for u in us if i % 2 == 0 else us[::-1]:
+                    pts.append(area.point(u, v) + up * self.options.height)
+            out[side] = pts
+        return out
+
+    def _split(
+        self, area: SearchArea, sides: Sequence[str]
+    ) -> dict[str, tuple[float, float, float, float]]:
+        for s in sides:
+            if s not in self.groups:
+                raise ConfigurationError(f"no MoveGroup for the {s} arm in this search")
+        if len(sides) == 1:
+            return {sides[0]: (0.0, area.width, 0.0, area.height)}
+        # Split along the axis closer to the robot's y axis (left–right), at the middle.
+        R = area.corner.rotation
+        along_v = abs(R[1, 1]) >= abs(R[1, 0])
+        axis = R[:, 1] if along_v else R[:, 0]
+        half = (area.height if along_v else area.width) / 2
+        low_is_left = axis[1] < 0  # the low half has the larger base y
+        lo_side, hi_side = ("left", "right") if low_is_left else ("right", "left")
+        if along_v:
+            return {
+                lo_side: (0.0, area.width, 0.0, half),
+                hi_side: (0.0, area.width, half, area.height),
+            }
+        return {
+            lo_side: (0.0, half, 0.0, area.height),
+            hi_side: (half, area.width, 0.0, area.height),
+        }
+
+    def ee_targets(self, side: str, camera_position: FloatArray, area: SearchArea) -> list[Pose]:
+        """End-effector poses putting ``side``'s camera at ``camera_position`` looking
+        straight down at the table, image x along the area's x (or turned a half turn,
+        which sees the same patch)."""
+        R = area.corner.rotation
+        x, z = R[:, 0], -R[:, 2]
+        y = np.cross(z, x)
+        out = []
+        for flip in (1.0, -1.0):
+            cam = Pose.from_rotation(
+                np.asarray(camera_position), np.stack([flip * x, flip * y, z], axis=1)
+            )
+            out.append(cam @ self._ee_to_camera[side].inverse())
+        return out
+
+    # ------------------------------------------------------------------ running
+
+    def start(self, area: SearchArea, sides: Sequence[str] | None = None) -> SearchHandle:
+        """Start the search with ``sides`` (default: every arm given) and return its
+        handle at once."""
+        sides = tuple(sides or self.groups)
+        views = self.views(area, sides)
+        handle = SearchHandle(self)
+        handle.report.planned = {s: len(v) for s, v in views.items()}
+        thread = threading.Thread(
+            target=self._run, args=(handle, area, views), daemon=True, name="blind-search"
+        )
+        thread.start()
+        return handle
+
+    def run(self, area: SearchArea, sides: Sequence[str] | None = None) -> SearchReport:
+        handle = self.start(area, sides)
+        handle.wait()
+        return handle.report
+
+    def _run(
+        self, handle: SearchHandle, area: SearchArea, views: dict[str, list[FloatArray]]
+    ) -> None:
+        report = handle.report
+        report.visited = dict.fromkeys(views, 0)
+        report.skipped = dict.fromkeys(views, 0)
+        cells = self._cells(area)
+        seen = np.zeros(len(cells), dtype=bool)
+        timing = TimingOptions(velocity_scaling=self.options.velocity_scaling)
+        status, message = ActionStatus.SUCCEEDED, ""
+        try:
+            for step in range(max(len(v) for v in views.values())):
+                if handle._cancel.is_set():
+                    break
+                moving: dict[str, ActionHandle] = {}
+                for side, pts in views.items():
+                    if step >= len(pts):
+                        continue
+                    traj = self._plan_view(side, pts[step], area, timing)
+                    if traj is None:
+                        report.skipped[side] += 1
+                        continue
+                    h = self.groups[side].arm.follow(traj)
+                    moving[side] = h
+                with handle._lock:
+                    handle._active = list(moving.values())
+                if handle._cancel.is_set():
+                    for h in moving.values():
+                        h.cancel()
+                    break
+                if moving:
+                    handles = list(moving.values())
+                    self.clock.wait_until(lambda hs=handles: all(h.done for h in hs), 60.0)
+                for side, h in moving.items():
+                    if h.result is not None and h.result.ok:
+                        report.visited[side] += 1
+                if handle._cancel.is_set():
+                    break
+                self.clock.wait_until(handle._cancel.is_set, self.options.dwell)
+                for side, h in moving.items():
+                    if h.result is not None and h.result.ok:
+                        seen |= self._seen(side, cells)
+                report.coverage = float(seen.mean())
+        except Exception as exc:  # the thread must end its handle whatever happens
+            log.exception("blind search failed")
+            status, message = ActionStatus.ABORTED, f"the search failed: {exc}"
+        if handle._cancel.is_set():
+            status, message = ActionStatus.CANCELLED, "cancelled"
+            for g in self.groups.values():
+                g.arm.stop()
+        elif status is ActionStatus.SUCCEEDED:
+            skipped = sum(report.skipped.values())
+            message = f"covered {report.coverage:.0%} of the area" + (
+                f"; {skipped} view(s) unreachable" if skipped else ""
+            )
+            if skipped:
+                status = ActionStatus.FAILED
+        handle._result = ActionResult(status, message, self.clock.now())
+        handle._done.set()
+
+    def _plan_view(
+        self, side: str, point: FloatArray, area: SearchArea, timing: TimingOptions
+    ) -> JointTrajectory | None:
+        g = self.groups[side]
+        start = g.sync()
+        for target in self.ee_targets(side, point, area):
+            try:
+                return g.plan_to_pose(target, start, timing=timing).trajectory
+            except PlanningError as exc:
+                log.info("search: %s view at %s: %s", side, np.round(point, 3), exc)
+        return None
+
+    def _cells(self, area: SearchArea, size: float = 0.01) -> FloatArray:
+        us = np.arange(size / 2, area.width, size)
+        vs = np.arange(size / 2, area.height, size)
+        return np.array([area.point(u, v) for v in vs for u in us])
+
+    def _seen(self, side: str, cells: FloatArray) -> np.ndarray:
+        g = self.groups[side]
+        cam = g.ik.fk(g.joint_positions) @ self._ee_to_camera[side]
+        p = (cells - cam.position) @ cam.rotation  # into the optical frame
+        k = self._intrinsics[side]
+        z = p[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = k.fx * p[:, 0] / z + k.cx
+            v = k.fy * p[:, 1] / z + k.cy
+        return (z > 0.05) & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
+
+
+def _count(extent: float, footprint: float, step: float) -> int:
+    """Views along one side: one if a footprint spans it, else enough at ``step``."""
+    if extent <= footprint + 1e-9:
+        return 1
+    return int(np.ceil((extent - footprint) / step - 1e-9)) + 1
+
+
+def _pose(m: pin.SE3) -> Pose:
+    return Pose.from_rotation(np.array(m.translation), np.array(m.rotation))

@@ -1,0 +1,67 @@
+"""Blind search over a table rectangle, with one arm or both; cancellation."""
+
+import time
+
+import numpy as np
+import pytest
+
+from rapidbaxter.errors import ConfigurationError
+from rapidbaxter.geometry import Pose
+from rapidbaxter.motion import MoveGroup, PlanningScene
+from rapidbaxter.motion.search import BlindSearch, SearchArea, SearchOptions
+from rapidbaxter.robot import ActionStatus, SimRobot
+
+
+@pytest.fixture(scope="module")
+def setup():
+    robot = SimRobot("rainbow", seed=1, realism="ideal")
+    scene = PlanningScene()
+    scene.add_workcell(robot.workcell)
+    groups = {s: MoveGroup(robot, s, scene) for s in ("left", "right")}
+    yield robot, groups
+    robot.close()
+
+
+# The working area: 60 × 60 cm, its corner nearest the robot on the right.
+AREA = SearchArea(Pose(np.array([0.23, -0.30, -0.19])), 0.60, 0.60)
+
+
+def test_both_arms_cover_the_rectangle_each_its_own_half(setup):
+    robot, groups = setup
+    search = BlindSearch([groups["left"], groups["right"]])
+    views = search.views(AREA, ("left", "right"))
+    assert all(v[1] > 0 for v in views["left"]) and all(v[1] < 0 for v in views["right"])
+    t0 = robot.clock.now()
+    handle = search.start(AREA)
+    result = handle.wait(timeout=120)
+    assert result.status is ActionStatus.SUCCEEDED, result.message
+    assert handle.report.coverage > 0.99
+    assert handle.report.visited == handle.report.planned
+    assert robot.clock.now() - t0 > sum(handle.report.visited.values()) / 2 * 0.5  # it rested
+
+
+def test_one_arm_covers_a_smaller_rectangle(setup):
+    robot, groups = setup
+    area = SearchArea(Pose(np.array([0.40, 0.05, -0.19])), 0.30, 0.35)
+    report = BlindSearch([groups["left"]]).run(area)
+    assert report.coverage > 0.99 and report.skipped == {"left": 0}
+
+
+def test_search_can_be_cancelled_mid_motion(setup):
+    robot, groups = setup
+    search = BlindSearch([groups["left"]], SearchOptions(velocity_scaling=0.2, dwell=1.0))
+    handle = search.start(AREA, ("left",))
+    deadline = time.monotonic() + 60
+    while np.abs(robot.left.joint_velocities).max() < 0.05:  # wait until the arm moves
+        assert time.monotonic() < deadline and not handle.done
+        time.sleep(0.005)
+    handle.cancel()
+    assert handle.result.status is ActionStatus.CANCELLED
+    assert handle.report.visited["left"] < handle.report.planned["left"]
+    robot.clock.sleep(0.5)
+    assert np.abs(robot.left.joint_velocities).max() < 0.02
+
+
+def test_bad_areas_are_refused():
+    with pytest.raises(ConfigurationError, match="width, height"):
+        SearchArea(Pose(np.zeros(3)), 0.0, 0.5)
