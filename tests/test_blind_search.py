@@ -41,7 +41,7 @@ def test_both_arms_cover_the_rectangle_each_its_own_half(setup):
 
 
 def test_one_arm_covers_a_smaller_rectangle(setup):
-    robot, groups = setup
+    _, groups = setup
     area = SearchArea(Pose(np.array([0.40, 0.05, -0.19])), 0.30, 0.35)
     report = BlindSearch([groups["left"]]).run(area)
     assert report.coverage > 0.99 and report.skipped == {"left": 0}

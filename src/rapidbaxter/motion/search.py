@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -285,8 +285,7 @@ class BlindSearch:
                         h.cancel()
                     break
                 if moving:
-                    handles = list(moving.values())
-                    self.clock.wait_until(lambda hs=handles: all(h.done for h in hs), 60.0)
+                    self.clock.wait_until(_all_done(list(moving.values())), 60.0)
                 for side, h in moving.items():
                     if h.result is not None and h.result.ok:
                         report.visited[side] += 1
@@ -341,6 +340,10 @@ class BlindSearch:
             u = k.fx * p[:, 0] / z + k.cx
             v = k.fy * p[:, 1] / z + k.cy
         return (z > 0.05) & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
+
+
+def _all_done(handles: list[ActionHandle]) -> Callable[[], bool]:
+    return lambda: all(h.done for h in handles)
 
 
 def _count(extent: float, footprint: float, step: float) -> int:
