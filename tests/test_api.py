@@ -5,6 +5,7 @@ import pytest
 import rapidbaxter
 import rapidbaxter.hri
 import rapidbaxter.model
+import rapidbaxter.motion
 import rapidbaxter.robot
 import rapidbaxter.tasks
 
@@ -23,6 +24,7 @@ def test_layers_import_alone():
         "rapidbaxter.model",
         "rapidbaxter.sim.physics",
         "rapidbaxter.robot",
+        "rapidbaxter.motion",
         "rapidbaxter.hri",
         "rapidbaxter.tasks",
         "rapidbaxter.cli",

@@ -79,17 +79,19 @@ def test_planned_path_avoids_an_obstacle_across_the_straight_line(scene, ik):
     assert direct.stage == "direct" and len(direct.path) == 2
     scene.add_box("wall", (0.5, 0.02, 0.24), Pose(np.array([0.55, 0.30, -0.07])))
     assert not planner.segment_free(start, goal)  # the wall is across the straight line
-    result = planner.plan(start, [goal])
-    assert result.stage == "RRTConnect" and len(result.path) > 2
-    assert np.allclose(result.path[0], start) and np.allclose(result.path[-1], goal)
-    assert _dense_free(scene, "left", result.path)  # dense check, 5× finer than the planner's
+    for options in (PlannerOptions(), PlannerOptions(lift_via=False)):
+        result = JointPlanner(scene, "left", options).plan(start, [goal])
+        assert result.stage == ("lift" if options.lift_via else "RRTConnect")
+        assert len(result.path) > 2
+        assert np.allclose(result.path[0], start) and np.allclose(result.path[-1], goal)
+        assert _dense_free(scene, "left", result.path)  # 2 mm joint steps: finer than the planner's
 
 
 def test_other_planners_are_selectable_by_name(scene, ik):
     goal = _top_down(ik, 0.50, 0.42, -0.10)
     scene.add_box("wall", (0.5, 0.02, 0.24), Pose(np.array([0.55, 0.30, -0.07])))
     result = JointPlanner(
-        scene, "left", PlannerOptions(planner="BKPIECE1", planning_time=3.0)
+        scene, "left", PlannerOptions(planner="BKPIECE1", planning_time=3.0, lift_via=False)
     ).plan(UNTUCKED["left"], [goal])
     assert result.stage == "BKPIECE1"
     with pytest.raises(UnknownName, match="RRTConnect"):
@@ -109,7 +111,9 @@ def test_typed_failures_say_which_arm_what_goal_and_what_was_tried(scene, ik):
     # Around a wall with no time to search: the planner gives up, typed.
     goal = _top_down(ik, 0.50, 0.42, -0.10)
     scene.add_box("wall", (0.5, 0.02, 0.24), Pose(np.array([0.55, 0.30, -0.07])))
-    hurried = JointPlanner(scene, "left", PlannerOptions(planning_time=1e-9, attempts=2))
+    hurried = JointPlanner(
+        scene, "left", PlannerOptions(planning_time=1e-9, attempts=2, lift_via=False)
+    )
     with pytest.raises(
         PlanningTimeout,
         match=r"left arm: no collision-free path to the joint goal .*straight line blocked; RRTConnect 2 attempt\(s\) × 0.00 s",

@@ -24,6 +24,12 @@ def setup():
     robot.close()
 
 
+@pytest.fixture(autouse=True)
+def _from_untucked(setup):
+    """Each test starts with the arm untucked (tests may run in any order)."""
+    setup[2].move_to_named("untucked")
+
+
 def _unallowed(robot, since):
     return [r for r in robot.sim.audit.records if not r.allowed and r.start >= since]
 

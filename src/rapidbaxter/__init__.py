@@ -21,6 +21,11 @@ _PUBLIC = {
     # geometry and scenarios
     "Pose": "rapidbaxter.geometry",
     "load_scenario": "rapidbaxter.sim.scenario",
+    # motion
+    "MoveGroup": "rapidbaxter.motion",
+    "PlanningScene": "rapidbaxter.motion",
+    "PlannerOptions": "rapidbaxter.motion",
+    "TimingOptions": "rapidbaxter.motion",
     # hri
     "FaceLogger": "rapidbaxter.hri",
     "Faces": "rapidbaxter.hri",

@@ -7,7 +7,7 @@ import logging
 import os
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
@@ -64,6 +64,64 @@ def bench_sim(
 
     with console.status("measuring the simulation's real-time factor…"):
         result = sim_rtf.run(seconds=seconds, scenario=scenario)
+    _emit(result, json_file)
+
+
+@bench_app.command("ik")
+def bench_ik(
+    json_file: Annotated[
+        Path | None, typer.Option("--json", help="also write the JSON here")
+    ] = None,
+    n: Annotated[int, typer.Option(min=10, help="random reachable poses per arm")] = 1000,
+    seed: Annotated[int, typer.Option(help="seed of the random poses")] = 0,
+) -> None:
+    """IK success rate and time per arm, against a single-seed solve and TRAC-IK."""
+    from rapidbaxter.bench import ik
+
+    with console.status(f"solving {n} random poses per arm with each solver…"):
+        result = ik.run(n=n, seed=seed)
+    rows = [(f"ours ({side})", r) for side, r in result["arms"].items()]
+    rows += list(result["baselines"].items())
+    _table("IK: random reachable poses (1 mm, 0.01 rad, within limits)", rows,
+           ["success_rate", "median_ms", "p95_ms", "n"])  # fmt: skip
+    _emit(result, json_file)
+
+
+@bench_app.command("planning")
+def bench_planning(
+    json_file: Annotated[
+        Path | None, typer.Option("--json", help="also write the JSON here")
+    ] = None,
+    scenes: Annotated[int, typer.Option(min=1, help="random layouts per workcell")] = 8,
+    seed: Annotated[int, typer.Option(help="seed of the first layout")] = 0,
+) -> None:
+    """Tabletop pick-and-place planning: ours against OMPL's defaults and a naive move,
+    every plan executed in the simulation and checked for contacts."""
+    from rapidbaxter.bench import planning
+
+    with console.status(f"planning and executing {scenes} layouts per workcell…"):
+        result = planning.run(scenes=scenes, seed=seed)
+    keys = ["success_rate", "median_ms", "p95_ms", "path_length_ratio", "collisions", "n"]
+    for title, part in (("dual", result), ("cluttered", result["cluttered"])):
+        rows = [(v, part[v]) for v in planning.VARIANTS]
+        _table(f"planning: {title} workcell", rows, keys)
+    _emit(result, json_file)
+
+
+def _table(title: str, rows: list[tuple[str, dict[str, Any]]], keys: list[str]) -> None:
+    from rich.table import Table
+
+    table = Table(title=title)
+    table.add_column("")
+    for k in keys:
+        table.add_column(k, justify="right")
+    for name, r in rows:
+        table.add_row(name, *(str(r.get(k, "")) for k in keys))
+    console.print(table)
+
+
+def _emit(result: dict[str, Any], json_file: Path | None) -> None:
+    """Print the benchmark's JSON on stdout (and write it to ``json_file``)."""
     text = json.dumps(result, indent=2)
     print(text)
     if json_file is not None:

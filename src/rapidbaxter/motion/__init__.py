@@ -13,12 +13,20 @@ from rapidbaxter.motion.move_group import (
 )
 from rapidbaxter.motion.planner import PLANNERS, JointPlanner, PlannerOptions, PlanResult
 from rapidbaxter.motion.scene import AttachedObject, PlanningScene, WorldObject
+from rapidbaxter.motion.search import (
+    BlindSearch,
+    SearchArea,
+    SearchHandle,
+    SearchOptions,
+    SearchReport,
+)
 from rapidbaxter.motion.timing import TimingOptions, time_parameterize
 
 __all__ = [
     "PLANNERS",
     "ArmIK",
     "AttachedObject",
+    "BlindSearch",
     "Box",
     "CartesianOptions",
     "CartesianPath",
@@ -33,6 +41,10 @@ __all__ = [
     "PlanResult",
     "PlannerOptions",
     "PlanningScene",
+    "SearchArea",
+    "SearchHandle",
+    "SearchOptions",
+    "SearchReport",
     "Sphere",
     "TimingOptions",
     "WorldObject",

@@ -10,6 +10,7 @@ check at tens of microseconds although a scene has hundreds of pairs.
 from __future__ import annotations
 
 import functools
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +20,9 @@ import pinocchio as pin
 
 from rapidbaxter.model import BaxterDescription
 from rapidbaxter.model.kinematics import pinocchio_model
+
+BATCH_THREADS = min(2, os.cpu_count() or 1)
+"""Threads for checking a batch of configurations (a path segment) at once."""
 
 
 @dataclass(frozen=True)
@@ -139,6 +143,7 @@ class CollisionChecker:
         )
         self.checks = 0
         """How many configurations this checker has checked (for benchmarks)."""
+        self._pool: pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager | None = None
 
     def is_free(self, q: np.ndarray) -> bool:
         """True if configuration ``q`` (a full pinocchio configuration) collides nowhere."""
@@ -146,6 +151,22 @@ class CollisionChecker:
         if not len(self.geom_model.collisionPairs):
             return True
         return not pin.computeCollisions(self.model, self.data, self._broadphase, q, True)
+
+    def all_free(self, Q: np.ndarray) -> bool:
+        """True if every column of ``Q`` (nq × n configurations) is collision-free.
+        Checked in C++ on ``BATCH_THREADS`` threads, stopping at the first collision, so
+        order the columns most-likely-to-collide first."""
+        if not len(self.geom_model.collisionPairs):
+            return True
+        if self._pool is None:  # built on first use: it copies the models (a few ms)
+            self._pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
+                self.model, self.geom_model, BATCH_THREADS
+            )
+        self.checks += Q.shape[1]
+        hits = pin.computeCollisionsInParallel(
+            BATCH_THREADS, self._pool, np.asfortranarray(Q), True, True
+        )
+        return not bool(np.any(hits))
 
     def colliding(self, q: np.ndarray) -> list[tuple[str, str]]:
         """Every colliding pair at ``q``, by owner name (a link, or a world or attached

@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -27,6 +27,7 @@ from rapidbaxter.robot import ActionHandle, ActionResult, ActionStatus, JointTra
 
 log = logging.getLogger(__name__)
 
+MAX_GOAL_STARTS = 150  # random IK starts at most when looking for a free goal posture
 SETTLED = 0.001  # rad (≈ 1 mm at the gripper): close enough to its goal for a grasp
 
 
@@ -172,20 +173,36 @@ class MoveGroup:
     def ik_goals(
         self, pose: Pose, seed: FloatArray, ik: IKOptions | None = None
     ) -> list[FloatArray]:
-        """Distinct IK solutions for ``pose``: from ``seed`` first, then from restarts."""
+        """Distinct IK solutions for ``pose``, collision-free ones first: from ``seed``,
+        then from random starts until ``ik_goals`` free ones are found (after twelve
+        starts per wanted goal it settles for fewer; with none free it keeps going up to
+        ``MAX_GOAL_STARTS``: near an obstacle few arm postures fit). Raises
+        :class:`NoIKSolution` if there is no solution at all."""
         ik = ik or self.options.ik
-        goals = [self.ik.solve(pose, seed, ik, self.rng)]  # raises NoIKSolution
+        free: list[FloatArray] = []
+        blocked: list[FloatArray] = []
+        wanted = self.options.ik_goals
         lo, hi = self.ik.lower, self.ik.upper
-        for _ in range(4 * self.options.ik_goals):
-            if len(goals) >= self.options.ik_goals:
+        error: NoIKSolution | None = None
+        # After the first solve, one attempt from each random start and no restarts:
+        # restarts from the IK's seed library would find the same solution every time.
+        single = replace(ik, time_budget=1e-9)
+        for k in range(1 + MAX_GOAL_STARTS):
+            if len(free) >= wanted or (free and k > 12 * wanted):
                 break
+            start = seed if k == 0 else self.rng.uniform(lo, hi)
             try:
-                q = self.ik.solve(pose, self.rng.uniform(lo, hi), ik, self.rng)
-            except NoIKSolution:
+                q = self.ik.solve(pose, start, ik if k == 0 else single, self.rng)
+            except NoIKSolution as exc:
+                if k == 0:
+                    error = exc
                 continue
-            if min(float(np.max(np.abs(q - g))) for g in goals) > 0.1:
-                goals.append(q)
-        return goals
+            if any(float(np.max(np.abs(q - g))) < 0.1 for g in (*free, *blocked)):
+                continue
+            (free if self.scene.is_free(self.side, q) else blocked).append(q)
+        if not free and not blocked:
+            raise error or NoIKSolution(f"{self.side} arm: no IK solution for {pose}")
+        return [*free, *blocked]
 
     def plan_cartesian(
         self,
@@ -218,7 +235,13 @@ class MoveGroup:
         fraction: float = 1.0,
         timing: TimingOptions | None = None,
     ) -> MotionPlan:
-        traj = time_parameterize(self.joint_names, path, self._vmax, timing or self.options.timing)
+        traj = time_parameterize(
+            self.joint_names,
+            path,
+            self._vmax,
+            timing or self.options.timing,
+            position_limits=(self.ik.lower, self.ik.upper),
+        )
         return MotionPlan(self.side, path, traj, planning_time, stage, fraction)
 
     # ------------------------------------------------------------------ execution

@@ -4,14 +4,17 @@ The query goes in stages, each cheaper than the next:
 
 1. the straight joint-space line from the start to each goal, checked densely — on a
    tabletop most queries end here, with the shortest possible path;
-2. an OMPL planner (RRTConnect unless another is named) within a time budget, its
+2. the tabletop detour: lift the end effector above the highest object, cross, lower
+   it (three straight joint segments through IK solutions, then shortcut);
+3. an OMPL planner (RRTConnect unless another is named) within a time budget, its
    path shortcut and simplified by OMPL's ``PathSimplifier`` and then by a greedy
    pass that joins every vertex to the farthest one it can see;
-3. on failure, fresh attempts with new random samples (thesis §2.4.1: the sampling
+4. on failure, fresh attempts with new random samples (thesis §2.4.1: the sampling
    planner may succeed on a second try) before the typed failure is raised.
 
-Every segment of the returned path is checked at ``resolution`` rad — OMPL's own
-motion validator while planning, and once more on the final path.
+Every segment of the returned path is checked densely — no point of the arm moves more
+than ``check_step`` between two checks — while planning, and once more on the final
+path.
 """
 
 from __future__ import annotations
@@ -19,10 +22,12 @@ from __future__ import annotations
 import itertools
 import logging
 import time
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
@@ -30,12 +35,15 @@ from ompl import util as ou
 from rapidbaxter.errors import (
     ConfigurationError,
     GoalInCollision,
+    NoIKSolution,
     PlanningTimeout,
     StartInCollision,
     UnknownName,
 )
-from rapidbaxter.geometry import FloatArray
-from rapidbaxter.motion.scene import PlanningScene
+from rapidbaxter.geometry import FloatArray, Pose
+from rapidbaxter.motion.collision import Box, Cylinder
+from rapidbaxter.motion.ik import ArmIK, IKOptions
+from rapidbaxter.motion.scene import PlanningScene, WorldObject
 
 log = logging.getLogger(__name__)
 ou.setLogLevel(ou.LOG_ERROR)  # OMPL prints every planner run at INFO
@@ -66,29 +74,39 @@ class PlannerOptions:
         planner: OMPL planner name (one of ``PLANNERS``).
         planning_time: s budget of one OMPL attempt.
         attempts: OMPL attempts with fresh samples before giving up.
-        resolution: rad of joint-space distance between collision checks along a
-            segment (≈ 1 cm at the gripper at full reach; the scene pads objects by 1 cm).
+        check_step: m; along a segment, configurations are checked so that no point of
+            the arm (or what it holds) moves more than this between two checks. With
+            the scene's 1 cm padding, a 2 cm step cannot step over an obstacle: a point
+            inside it halfway between two checks is within 1 cm of both.
         try_direct: first try the straight joint-space line to each goal.
+        start_repair: rad; a start in collision (e.g. just inside an object's padding)
+            is nudged to a free configuration at most this far per joint (0: never).
+        lift_via: then try the tabletop detour: lift the end effector above the highest
+            object on the table, cross, and lower it (three straight segments).
         simplify: simplify OMPL's path with OMPL's ``PathSimplifier``.
-        simplify_time: s budget of OMPL's simplification.
+        simplify_time: s budget of OMPL's simplification of an OMPL path.
+        lift_simplify_time: s budget of OMPL's simplification of a tabletop detour.
         shortcut: then join each vertex to the farthest one it sees (greedy).
     """
 
     planner: str = "RRTConnect"
     planning_time: float = 1.0
     attempts: int = 3
-    resolution: float = 0.01
+    check_step: float = 0.02
     try_direct: bool = True
+    start_repair: float = 0.03
+    lift_via: bool = True
     simplify: bool = True
     simplify_time: float = 0.05
+    lift_simplify_time: float = 0.005
     shortcut: bool = True
 
     def __post_init__(self) -> None:
         if self.planner not in PLANNERS:
             raise UnknownName("OMPL planner", self.planner, sorted(PLANNERS))
-        if self.planning_time <= 0 or self.attempts < 1 or not 1e-4 <= self.resolution <= 0.2:
+        if self.planning_time <= 0 or self.attempts < 1 or not 1e-3 <= self.check_step <= 0.1:
             raise ConfigurationError(
-                "planning_time must be > 0 s, attempts ≥ 1 and resolution in [1e-4, 0.2] rad"
+                "planning_time must be > 0 s, attempts ≥ 1 and check_step in [1 mm, 10 cm]"
             )
 
 
@@ -123,10 +141,38 @@ class _Validity(ob.StateValidityChecker):
 
     def __init__(self, si: ob.SpaceInformation, is_free: Callable[[np.ndarray], bool]) -> None:
         super().__init__(si)
-        self._is_free = is_free
+        # Weakly: OMPL holds this object from C++, where Python's collector cannot see a
+        # cycle back to the planner (it would outlive the program and be reported leaked).
+        self._is_free = weakref.WeakMethod(is_free)
 
     def isValid(self, state: ob.State) -> bool:  # noqa: N802 (OMPL's name)
-        return self._is_free(np.array([state[i] for i in range(7)]))
+        fn = self._is_free()
+        return fn is not None and fn(np.array([state[i] for i in range(7)]))
+
+
+class _Motion(ob.MotionValidator):
+    """OMPL's question "is the motion s1 → s2 valid?", answered with the planner's
+    reach-weighted steps (far fewer checks than a uniform joint-space resolution when
+    the wrist moves most)."""
+
+    def __init__(
+        self, si: ob.SpaceInformation, segment_free: Callable[[np.ndarray, np.ndarray], bool]
+    ) -> None:
+        super().__init__(si)
+        self._segment_free = weakref.WeakMethod(segment_free)
+
+    def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
+        fn = self._segment_free()
+        a = np.array([s1[i] for i in range(7)])
+        b = np.array([s2[i] for i in range(7)])
+        return fn is not None and fn(a, b)
+
+
+# Planners known to ask only "is s1 → s2 valid?" get the reach-weighted validator; the
+# others (which also ask where a motion stops being valid) keep OMPL's own.
+_OWN_MOTION_VALIDATOR = {"RRTConnect", "RRT", "PRM", "PRMstar", "FMT", "BITstar"}
+# m added to each joint's distal chain length: the hand, the fingers and a held piece.
+REACH_MARGIN = 0.12
 
 
 class JointPlanner:
@@ -150,12 +196,19 @@ class JointPlanner:
             bounds.setLow(i, float(self.lower[i]))
             bounds.setHigh(i, float(self.upper[i]))
         self._space.setBounds(bounds)
+        self._reach = _distal_reach(scene, side) + REACH_MARGIN
+        self._ik = ArmIK(side, scene.desc)
+        self._clear: tuple[int, float | None] = (-1, None)
         self._si = ob.SpaceInformation(self._space)
         self._validity = _Validity(self._si, self._is_free)
         self._si.setStateValidityChecker(self._validity)
-        self._si.setStateValidityCheckingResolution(
-            self.options.resolution / self._space.getMaximumExtent()
-        )
+        # OMPL's own validator (for planners that need it) steps uniformly in joint
+        # space: small enough for the shoulder, whose reach is the longest.
+        resolution = self.options.check_step / float(self._reach.max())
+        self._si.setStateValidityCheckingResolution(resolution / self._space.getMaximumExtent())
+        if self.options.planner in _OWN_MOTION_VALIDATOR:
+            self._motion = _Motion(self._si, self._segment_free)
+            self._si.setMotionValidator(self._motion)
         self._si.setup()
         self._full: np.ndarray | None = None
         self._index = scene._q_index[side]
@@ -179,12 +232,17 @@ class JointPlanner:
         with self.scene.reading():
             self._begin()
             checks0 = self._checker.checks
+            prefix: np.ndarray | None = None
             if not self._is_free(start):
-                pairs = self._checker.colliding(self._config(start))
-                raise StartInCollision(
-                    f"{self.side} arm: the start configuration is in collision "
-                    f"({_pairs(pairs)}); move the arm clear or allow the contact"
-                )
+                repaired = self._repair(start)
+                if repaired is None:
+                    pairs = self._checker.colliding(self._config(start))
+                    raise StartInCollision(
+                        f"{self.side} arm: the start configuration is in collision "
+                        f"({_pairs(pairs)}; nothing free within {o.start_repair} rad); move "
+                        "the arm clear or allow the contact"
+                    )
+                prefix, start = start, repaired
             free_goals = [i for i, g in enumerate(goals) if self._is_free(g)]
             if not free_goals:
                 pairs = self._checker.colliding(self._config(goals[0]))
@@ -196,9 +254,17 @@ class JointPlanner:
             if o.try_direct:
                 for i in order:
                     if self._segment_free(start, goals[i]):
-                        path = np.array([start, goals[i]])
+                        path = _prepend(prefix, np.array([start, goals[i]]))
                         return PlanResult(
                             path, i, time.perf_counter() - t0, "direct", 0,
+                            self._checker.checks - checks0,
+                        )  # fmt: skip
+            if o.lift_via:
+                for i in order[:2]:
+                    via = self._lift(start, goals[i])
+                    if via is not None:
+                        return PlanResult(
+                            _prepend(prefix, via), i, time.perf_counter() - t0, "lift", 0,
                             self._checker.checks - checks0,
                         )  # fmt: skip
             for attempt in range(1, o.attempts + 1):
@@ -210,12 +276,14 @@ class JointPlanner:
                     log.warning("%s: a simplified path failed the dense check", self.side)
                     continue
                 return PlanResult(
-                    path, order[index], time.perf_counter() - t0, o.planner, attempt,
+                    _prepend(prefix, path), order[index], time.perf_counter() - t0, o.planner, attempt,
                     self._checker.checks - checks0,
                 )  # fmt: skip
         raise PlanningTimeout(
             f"{self.side} arm: no collision-free path to {goal_label} "
-            f"({len(free_goals)} free goal configuration(s); straight line blocked; "
+            f"({len(free_goals)} free goal configuration(s); "
+            f"{'straight line blocked; ' if o.try_direct else ''}"
+            f"{'tabletop detour blocked; ' if o.lift_via else ''}"
             f"{o.planner} {o.attempts} attempt(s) × {o.planning_time:.2f} s)"
         )
 
@@ -233,12 +301,87 @@ class JointPlanner:
             return self._path_free(np.asarray(path, dtype=float))
 
     def _segment_free(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """The segment a → b checked every ``resolution`` rad, middle first (a blocked
-        segment fails fast)."""
-        n = int(np.ceil(float(np.linalg.norm(b - a)) / self.options.resolution))
-        if n <= 1:
-            return self._is_free(b)
-        return all(self._is_free(a + (b - a) * (k / n)) for k in _bisection_order(n))
+        """The segment a → b checked in ``check_step`` steps, middle first (a blocked
+        segment fails fast); ``a`` is taken as checked."""
+        n = int(np.ceil(float(np.abs(b - a) @ self._reach) / self.options.check_step))
+        if n <= 2:
+            return all(self._is_free(a + (b - a) * (k / n)) for k in range(n, 0, -1))
+        t = np.array(_bisection_order(n)) / n
+        assert self._full is not None
+        Q = np.repeat(self._full[:, None], len(t), axis=1)
+        Q[self._index, :] = a[:, None] + np.outer(b - a, t)
+        return self._checker.all_free(Q)
+
+    def _repair(self, start: np.ndarray) -> np.ndarray | None:
+        """A free configuration near a start that collides (an arm that stopped a
+        millimetre into an object's padding): random nudges of growing size, up to
+        ``start_repair`` rad per joint. The move to it is within the padding."""
+        o = self.options
+        if o.start_repair <= 0:
+            return None
+        rng = np.random.default_rng(0)
+        for k in range(60):
+            radius = o.start_repair * (k + 1) / 60
+            q = np.clip(start + rng.uniform(-radius, radius, 7), self.lower, self.upper)
+            if self._is_free(q):
+                log.info("%s arm: start in collision, repaired by %.3f rad", self.side, radius)
+                return q
+        return None
+
+    def _lift(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
+        """The tabletop detour: up from the start, across above everything on the
+        table, down to the goal — straight joint segments between IK solutions of the
+        end effector raised to a clear height (keeping its orientation). None if that
+        path is blocked."""
+        clear = self._clear_height()
+        if clear is None:
+            return None
+        a, b = self._ik.fk(start), self._ik.fk(goal)
+        for extra in (0.05, 0.15):
+            z = max(clear + extra, a.position[2], b.position[2])
+            try:
+                up_a = self._ik.solve(Pose(np.r_[a.position[:2], z], a.quaternion), start, _VIA_IK)
+                up_b = self._ik.solve(Pose(np.r_[b.position[:2], z], b.quaternion), goal, _VIA_IK)
+            except NoIKSolution:
+                continue
+            path = np.array([start, up_a, up_b, goal])
+            if all(self._is_free(q) for q in path[1:3]) and self._path_free(path):
+                if self.options.simplify:
+                    path = self._simplify(path, self.options.lift_simplify_time)
+                return self._shortcut(path) if self.options.shortcut else path
+        return None
+
+    def _simplify(self, path: np.ndarray, seconds: float) -> np.ndarray:
+        """OMPL's path simplifier (shortcuts between points along the segments, vertex
+        reduction) on a path found elsewhere; the ends are kept."""
+        si = self._si
+        geometric = og.PathGeometric(si)
+        for q in path:
+            st = si.allocState()
+            for k in range(7):
+                st[k] = float(q[k])
+            geometric.append(st)
+        simplifier = og.PathSimplifier(si)
+        geometric.subdivide()  # more vertices to shortcut between
+        simplifier.partialShortcutPath(geometric, LIFT_SHORTCUT_STEPS, LIFT_SHORTCUT_STEPS // 3)
+        simplifier.reduceVertices(geometric)
+        out = np.array([[st[k] for k in range(7)] for st in geometric.getStates()])
+        out[0], out[-1] = path[0], path[-1]
+        return out if self._path_free(out) else path
+
+    def _clear_height(self) -> float | None:
+        """m: the top of the highest world object the arm can reach over (None: none)."""
+        version = self.scene.version
+        if self._clear[0] != version:
+            # The caller holds the scene's read lock: read its objects without taking it
+            # again (a fair lock would block a nested read behind a waiting writer).
+            tops = [
+                float(o.pose.position[2] + _half_height(o))
+                for o in self.scene._world.values()
+                if np.linalg.norm(o.pose.position[:2]) < 1.3
+            ]
+            self._clear = (version, max(tops) if tops else None)
+        return self._clear[1]
 
     def _path_free(self, path: np.ndarray) -> bool:
         if not self._is_free(path[0]):
@@ -312,14 +455,49 @@ class JointPlanner:
         a = np.asarray(q, dtype=float).reshape(-1)
         if a.shape != (7,) or not np.all(np.isfinite(a)):
             raise ConfigurationError(f"{self.side} arm {what}: expected 7 finite joint values")
-        if np.any(a < self.lower - 1e-6) or np.any(a > self.upper + 1e-6):
+        # A start read from the robot may lie a little past a limit (a joint pushed
+        # against its stop, encoder noise); it is clipped. A goal must be inside.
+        tol = START_LIMIT_TOLERANCE if what == "start" else 1e-6
+        if np.any(a < self.lower - tol) or np.any(a > self.upper + tol):
             bad = [
-                self.joints[i]
+                f"{self.joints[i]} ({a[i]:.3f} not in [{self.lower[i]:.3f}, {self.upper[i]:.3f}])"
                 for i in range(7)
-                if not self.lower[i] - 1e-6 <= a[i] <= self.upper[i] + 1e-6
+                if not self.lower[i] - tol <= a[i] <= self.upper[i] + tol
             ]
-            raise ConfigurationError(f"{self.side} arm {what} is outside the joint limits of {bad}")
+            raise ConfigurationError(
+                f"{self.side} arm {what} is outside the joint limits: {', '.join(bad)}"
+            )
         return np.clip(a, self.lower, self.upper)
+
+
+_VIA_IK = IKOptions(time_budget=0.002)
+START_LIMIT_TOLERANCE = 0.05  # rad a start may lie past a joint limit (then clipped)
+LIFT_SHORTCUT_STEPS = 20  # OMPL partial-shortcut attempts on a tabletop detour
+
+
+def _half_height(obj: WorldObject) -> float:
+    """Half the vertical extent of ``obj`` (a box's along its pose's z), m."""
+    shape = obj.shape
+    if isinstance(shape, Box):
+        R = obj.pose.rotation
+        return float(np.abs(R[2, :]) @ np.array(shape.size)) / 2
+    if isinstance(shape, Cylinder):
+        return float(shape.height / 2 + shape.radius)
+    return float(shape.radius)
+
+
+def _distal_reach(scene: PlanningScene, side: str) -> np.ndarray:
+    """Per arm joint, an upper bound of how far from it the arm's chain reaches: the
+    summed lengths of the links after it (from the URDF joint origins), m. A joint
+    change of d rad then moves no chain point more than d times this."""
+    model = scene.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    arm = scene.desc.arm(side)
+    o = [data.oMi[model.getJointId(j)].translation for j in arm.joints]
+    o.append(data.oMf[model.getFrameId(arm.ee_link)].translation)
+    seg = [float(np.linalg.norm(o[k + 1] - o[k])) for k in range(len(arm.joints))]
+    return np.array([sum(seg[i:]) for i in range(len(seg))])
 
 
 def ompl_default(options: PlannerOptions | None = None) -> PlannerOptions:
@@ -330,12 +508,18 @@ def ompl_default(options: PlannerOptions | None = None) -> PlannerOptions:
         planner=o.planner,
         planning_time=o.planning_time,
         attempts=o.attempts,
-        resolution=o.resolution,
+        check_step=o.check_step,
         try_direct=False,
+        lift_via=False,
         simplify=True,
         simplify_time=o.simplify_time,
         shortcut=False,
     )
+
+
+def _prepend(prefix: np.ndarray | None, path: np.ndarray) -> np.ndarray:
+    """``path`` starting from the real start when the planning start was repaired."""
+    return path if prefix is None else np.vstack([prefix[None], path])
 
 
 def _bisection_order(n: int) -> list[int]:

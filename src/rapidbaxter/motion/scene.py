@@ -24,6 +24,7 @@ from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
+import coal
 import numpy as np
 import pinocchio as pin
 from readerwriterlock import rwlock
@@ -359,11 +360,17 @@ class PlanningScene:
     # ------------------------------------------------------------------ internals
 
     def _compile(self) -> _Compiled:
+        # Snapshots first (each dict copy is atomic under the GIL), so that a writer
+        # changing the scene meanwhile cannot break the loops; the version read before
+        # them makes the next checker() compile again if it did.
+        version = self._version
+        world_objs, attached = dict(self._world), dict(self._attached)
+        allowances = dict(self._allowed)
         rg = self.robot
         objects: list[pin.GeometryObject] = list(rg.objects)
         owners: list[str] = list(rg.links)
         world_idx: dict[str, int] = {}
-        for obj in self._world.values():
+        for obj in world_objs.values():
             pad = self.padding if obj.padding is None else obj.padding
             world_idx[obj.name] = len(objects)
             objects.append(
@@ -373,7 +380,7 @@ class PlanningScene:
             )
             owners.append(obj.name)
         attached_idx: dict[str, tuple[int, str]] = {}
-        for att in self._attached.values():
+        for att in attached.values():
             fid = self._ee_frame[att.side]
             frame = self.model.frames[fid]
             placement = frame.placement * _se3(att.in_hand)  # in the parent joint's frame
@@ -389,7 +396,7 @@ class PlanningScene:
             )
             owners.append(att.name)
 
-        allowed = self._allowed_index_pairs(owners, world_idx, attached_idx)
+        allowed = self._allowed_index_pairs(allowances, owners, world_idx, attached_idx)
         world = list(world_idx.values())
         models: dict[str, pin.GeometryModel] = {}
         for group in GROUPS:
@@ -418,22 +425,27 @@ class PlanningScene:
                     if j != i and (other != side or j > i):
                         pairs.add((min(i, j), max(i, j)))
             gm = pin.GeometryModel()
-            for o in objects:
+            for i, o in enumerate(objects):
+                if group != "both" and i < len(rg.objects) and i not in moving:
+                    # What the planned arm must avoid is padded, the rest of the robot
+                    # (the other arm, the head) as much as the world's objects.
+                    o = _padded(o, self.padding)
                 gm.addGeometryObject(o)
             for a, b in sorted(pairs):
                 if frozenset((a, b)) not in allowed:
                     gm.addCollisionPair(pin.CollisionPair(min(a, b), max(a, b)))
             models[group] = gm
-        return _Compiled(self._version, models, tuple(owners))
+        return _Compiled(version, models, tuple(owners))
 
     def _allowed_index_pairs(
         self,
+        allowances: Mapping[int, tuple[str, str]],
         owners: list[str],
         world_idx: Mapping[str, int],
         attached_idx: Mapping[str, tuple[int, str]],
     ) -> set[frozenset[int]]:
         out: set[frozenset[int]] = set()
-        for a, b in self._allowed.values():
+        for a, b in allowances.values():
             ia, ib = (
                 self._resolve(a, owners, world_idx, attached_idx),
                 self._resolve(b, owners, world_idx, attached_idx),
@@ -493,6 +505,21 @@ class PlanningScene:
             )
         if not np.all(np.isfinite(obj.pose.position)):
             raise ConfigurationError(f"world object {obj.name!r}: its pose is not finite")
+
+
+def _padded(obj: pin.GeometryObject, pad: float) -> pin.GeometryObject:
+    """A copy of a robot geometry object grown by ``pad`` m (primitives; a mesh, like
+    the torso's, is kept as it is)."""
+    g = obj.geometry
+    if isinstance(g, coal.Cylinder):
+        grown: coal.CollisionGeometry = coal.Cylinder(g.radius + pad, 2 * g.halfLength + 2 * pad)
+    elif isinstance(g, coal.Sphere):
+        grown = coal.Sphere(g.radius + pad)
+    elif isinstance(g, coal.Box):
+        grown = coal.Box(*(2 * np.asarray(g.halfSide) + 2 * pad))
+    else:
+        return obj
+    return pin.GeometryObject(obj.name, obj.parentJoint, obj.parentFrame, obj.placement, grown)
 
 
 def _se3(pose: Pose) -> pin.SE3:

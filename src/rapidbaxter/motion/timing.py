@@ -68,9 +68,11 @@ def time_parameterize(
     waypoints: FloatArray,
     velocity_limits: FloatArray,
     options: TimingOptions | None = None,
+    position_limits: tuple[FloatArray, FloatArray] | None = None,
 ) -> JointTrajectory:
     """A timed trajectory through ``waypoints`` (N × J, rad), starting and ending at
-    rest, within the velocity and acceleration limits."""
+    rest, within the velocity and acceleration limits (and, if given, the position
+    limits: the spline's overshoot by rounding near a limit is clipped)."""
     o = options or TimingOptions()
     q = _dense(np.asarray(waypoints, dtype=float), o.max_segment)
     vmax = np.asarray(velocity_limits, dtype=float) * o.velocity_scaling
@@ -104,6 +106,8 @@ def time_parameterize(
     else:
         raise PlanningFailed("time parameterization could not meet the limits")
     pos[0], pos[-1] = q[0], q[-1]
+    if position_limits is not None:
+        pos = np.clip(pos, position_limits[0], position_limits[1])
     vel[0] = vel[-1] = 0.0
     acc[0] = acc[-1] = 0.0
     return JointTrajectory.from_arrays(joint_names, pos, times, vel, acc)

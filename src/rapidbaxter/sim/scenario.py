@@ -89,6 +89,18 @@ class BoxSpec:
 
 
 @dataclass(frozen=True)
+class ObstacleSpec:
+    """A fixed block standing on the table (a post, a fixture) for the arms to avoid.
+    Attributes: x, y (m) and yaw (rad) of its centre in the table frame; size (depth,
+    width, height) in m."""
+
+    x: float
+    y: float
+    yaw: float = 0.0
+    size: tuple[float, float, float] = (0.04, 0.04, 0.25)
+
+
+@dataclass(frozen=True)
 class StripSpec:
     """The colour-spectrum strip: a row of coloured slots along one side of the table.
 
@@ -112,6 +124,7 @@ class Scenario:
     pieces: tuple[PieceSpec, ...] = ()
     boxes: tuple[BoxSpec, ...] = ()
     strip: StripSpec | None = None
+    obstacles: tuple[ObstacleSpec, ...] = ()
     arms: tuple[str, ...] = SIDES
     realism: str = "realistic"
     random: RandomPieces | None = None
@@ -155,6 +168,10 @@ def _box_rect(b: BoxSpec) -> np.ndarray:
 
 
 BOX_WALL = 0.005  # box wall thickness, m
+
+
+def _obstacle_rect(o: ObstacleSpec) -> np.ndarray:
+    return _corners(o.x, o.y, o.yaw, o.size[0], o.size[1])
 
 
 @functools.cache
@@ -238,6 +255,17 @@ def validate(s: Scenario) -> None:
             if _rects_overlap(rect, orect, 0.0):
                 raise ScenarioError(where, f"overlaps {other}; move one of them")
         rects.append((where, rect))
+    for i, o in enumerate(s.obstacles):
+        where = f"obstacles[{i}]"
+        if min(o.size) <= 0 or not all(math.isfinite(v) for v in (o.x, o.y, o.yaw, *o.size)):
+            raise ScenarioError(where, "give a finite position and a size > 0 in every direction")
+        rect = _obstacle_rect(o)
+        if (rect[:, 0] < tx0).any() or (rect[:, 0] > tx1).any() or (np.abs(rect[:, 1]) > ty).any():
+            raise ScenarioError(where, "obstacle lies (partly) off the table")
+        for other, orect in rects:
+            if _rects_overlap(rect, orect, 0.0):
+                raise ScenarioError(where, f"overlaps {other}; move one of them")
+        rects.append((where, rect))
     if s.strip is not None:
         st = s.strip
         if st.x_to - st.x_from < 0.05 * len(st.colors):
@@ -281,10 +309,15 @@ def assign_markers(pieces: Sequence[PieceSpec]) -> tuple[PieceSpec, ...]:
 
 
 def place_random(
-    rnd: RandomPieces, table: TableSpec, arms: Sequence[str], fixed: Sequence[PieceSpec]
+    rnd: RandomPieces,
+    table: TableSpec,
+    arms: Sequence[str],
+    fixed: Sequence[PieceSpec],
+    obstacles: Sequence[ObstacleSpec] = (),
 ) -> tuple[PieceSpec, ...]:
-    """Place ``rnd.count`` pieces uniformly at random (seeded), clear of one another and of
-    ``fixed`` by :data:`RANDOM_PIECE_CLEARANCE`, each reachable by one of ``arms``."""
+    """Place ``rnd.count`` pieces uniformly at random (seeded), clear of one another, of
+    ``fixed`` and of ``obstacles`` by :data:`RANDOM_PIECE_CLEARANCE` (room for the
+    fingers), each reachable by one of ``arms``."""
     for i, c in enumerate(rnd.colors):
         if c not in COLOUR_NAMES:
             raise ScenarioError(
@@ -316,6 +349,8 @@ def place_random(
         )
         rect = _piece_rect(cand)
         if any(_rects_overlap(rect, _piece_rect(p), RANDOM_PIECE_CLEARANCE) for p in placed):
+            continue
+        if any(_rects_overlap(rect, _obstacle_rect(o), RANDOM_PIECE_CLEARANCE) for o in obstacles):
             continue
         if not reachable_by(table, cand.x, cand.y, cand.yaw, arms):
             continue
@@ -369,7 +404,9 @@ def _build(cls: type, data: Any, where: str) -> Any:
 
 def scenario_from_dict(data: Mapping[str, Any], *, seed: int | None = None) -> Scenario:
     """Build and validate a scenario from parsed YAML. ``seed`` overrides the random seed."""
-    d = _take(data, "", ["name", "table", "pieces", "boxes", "strip", "arms", "realism"])
+    d = _take(
+        data, "", ["name", "table", "pieces", "boxes", "strip", "obstacles", "arms", "realism"]
+    )
     table = _build(TableSpec, d.get("table") or {}, "table")
     arms = tuple(d.get("arms", SIDES))
     pieces_data = d.get("pieces", [])
@@ -389,8 +426,11 @@ def scenario_from_dict(data: Mapping[str, Any], *, seed: int | None = None) -> S
             )
     if random is not None and seed is not None:
         random = dataclasses.replace(random, seed=seed)
+    obstacles = tuple(
+        _build(ObstacleSpec, o, f"obstacles[{i}]") for i, o in enumerate(d.get("obstacles") or [])
+    )
     pieces = (
-        place_random(random, table, arms, fixed=explicit)
+        place_random(random, table, arms, fixed=explicit, obstacles=obstacles)
         if random is not None
         else assign_markers(explicit)
     )
@@ -403,6 +443,7 @@ def scenario_from_dict(data: Mapping[str, Any], *, seed: int | None = None) -> S
         pieces=pieces,
         boxes=boxes,
         strip=strip,
+        obstacles=obstacles,
         arms=arms,
         realism=str(d.get("realism", "realistic")),
         random=random,

@@ -270,6 +270,20 @@ def build_workcell(
             )
         boxes.append(name)
 
+    if scenario.obstacles:
+        obstacles = world.add_body(name="obstacles", pos=[0, 0, 0])
+        for i, o in enumerate(scenario.obstacles):
+            x, y, z = scenario.table_to_base(o.x, o.y, o.size[2] / 2)
+            obstacles.add_geom(
+                name=f"obstacle{i}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[v / 2 for v in o.size],
+                pos=[x, y, z],
+                quat=_quat_about((0, 0, 1), o.yaw),
+                rgba=[0.45, 0.47, 0.5, 1],
+                friction=TABLE_FRICTION,
+            )
+
     if scenario.strip is not None:
         st = scenario.strip
         slot = (st.x_to - st.x_from) / len(st.colors)
@@ -442,6 +456,6 @@ def build_workcell(
         cameras=tuple(cams),
         scene_camera=scene_cam,
         screen_texture="head_screen",
-        static_env_bodies=("table", *boxes),
+        static_env_bodies=("table", *boxes, *(["obstacles"] if scenario.obstacles else [])),
     )
     return spec, layout

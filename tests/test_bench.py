@@ -1,0 +1,43 @@
+"""The IK and planning benchmarks run end to end and say what they measured."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from rapidbaxter.bench import ik, planning
+
+KEYS = {"success_rate", "median_ms", "p95_ms", "n"}
+
+
+@pytest.mark.slow
+def test_bench_ik_reports_ours_and_the_baselines():
+    result = ik.run(n=30)
+    for side in ("left", "right"):
+        assert set(result["arms"][side]) >= KEYS and result["arms"][side]["n"] == 30
+        assert result["arms"][side]["success_rate"] >= 0.95
+    assert set(result["baselines"]["single_seed_dls"]) >= KEYS
+    assert "trac_ik" in result["baselines"] or "trac_ik" in result["baselines_missing"]
+
+
+@pytest.mark.slow
+def test_bench_planning_in_clutter_ours_avoids_what_the_naive_move_hits():
+    result = planning._run_workcell("cluttered", scenes=1, seed=0, planning_time=1.0)
+    ours, naive = result["ours"], result["naive"]
+    for variant in planning.VARIANTS:
+        assert {*KEYS, "path_length_ratio", "collisions"} <= set(result[variant])
+    assert ours["n"] >= 10 and ours["success_rate"] >= 0.9
+    assert ours["collisions"] == 0
+    assert naive["collisions"] >= 3  # the straight moves run into the posts and walls
+
+
+@pytest.mark.slow
+def test_bench_cli_prints_json():
+    out = subprocess.run(
+        [sys.executable, "-m", "rapidbaxter.cli", "bench", "ik", "--n", "10"],
+        capture_output=True, text=True, timeout=300, check=True,
+    )  # fmt: skip
+    data = json.loads(out.stdout)
+    assert set(data["arms"]) == {"left", "right"}
+    assert "success_rate" in out.stderr  # the table
