@@ -357,10 +357,7 @@ class JointPlanner:
         si = self._si
         geometric = og.PathGeometric(si)
         for q in path:
-            st = si.allocState()
-            for k in range(7):
-                st[k] = float(q[k])
-            geometric.append(st)
+            geometric.append(self._state(q))
         simplifier = og.PathSimplifier(si)
         geometric.subdivide()  # more vertices to shortcut between
         simplifier.partialShortcutPath(geometric, LIFT_SHORTCUT_STEPS, LIFT_SHORTCUT_STEPS // 3)
@@ -424,16 +421,10 @@ class JointPlanner:
         o = self.options
         si = self._si
         pdef = ob.ProblemDefinition(si)
-        s = si.allocState()
-        for k in range(7):
-            s[k] = float(start[k])
-        pdef.addStartState(s)
+        pdef.addStartState(self._state(start))
         goal = ob.GoalStates(si)
         for g in goals:
-            st = si.allocState()
-            for k in range(7):
-                st[k] = float(g[k])
-            goal.addState(st)
+            goal.addState(self._state(g))
         pdef.setGoal(goal)
         planner = PLANNERS[o.planner](si)
         planner.setProblemDefinition(pdef)
@@ -450,6 +441,13 @@ class JointPlanner:
         index = int(np.argmin([np.linalg.norm(end - g) for g in goals]))
         q[-1] = goals[index]
         return q, index
+
+    def _state(self, q: np.ndarray) -> ob.State:
+        """An OMPL state holding joint values ``q``."""
+        st = self._si.allocState()
+        for k in range(7):
+            st[k] = float(q[k])
+        return st
 
     def _arm(self, q: FloatArray, what: str) -> np.ndarray:
         a = np.asarray(q, dtype=float).reshape(-1)

@@ -248,24 +248,12 @@ def validate(s: Scenario) -> None:
         where = f"boxes[{i}]"
         if b.color not in COLOUR_NAMES:
             raise ScenarioError(f"{where}.color", str(UnknownName("colour", b.color, COLOUR_NAMES)))
-        rect = _box_rect(b)
-        if (rect[:, 0] < tx0).any() or (rect[:, 0] > tx1).any() or (np.abs(rect[:, 1]) > ty).any():
-            raise ScenarioError(where, "box lies (partly) off the table")
-        for other, orect in rects:
-            if _rects_overlap(rect, orect, 0.0):
-                raise ScenarioError(where, f"overlaps {other}; move one of them")
-        rects.append((where, rect))
+        _place_on_table(where, "box", _box_rect(b), (tx0, tx1, ty), rects)
     for i, o in enumerate(s.obstacles):
         where = f"obstacles[{i}]"
         if min(o.size) <= 0 or not all(math.isfinite(v) for v in (o.x, o.y, o.yaw, *o.size)):
             raise ScenarioError(where, "give a finite position and a size > 0 in every direction")
-        rect = _obstacle_rect(o)
-        if (rect[:, 0] < tx0).any() or (rect[:, 0] > tx1).any() or (np.abs(rect[:, 1]) > ty).any():
-            raise ScenarioError(where, "obstacle lies (partly) off the table")
-        for other, orect in rects:
-            if _rects_overlap(rect, orect, 0.0):
-                raise ScenarioError(where, f"overlaps {other}; move one of them")
-        rects.append((where, rect))
+        _place_on_table(where, "obstacle", _obstacle_rect(o), (tx0, tx1, ty), rects)
     if s.strip is not None:
         st = s.strip
         if st.x_to - st.x_from < 0.05 * len(st.colors):
@@ -288,6 +276,23 @@ def validate(s: Scenario) -> None:
                 f"no arm of {list(s.arms)} can reach the piece at x={p.x:.3f}, y={p.y:.3f} m "
                 "from above; move it nearer the robot or add the other arm to 'arms'",
             )
+
+
+def _place_on_table(
+    where: str,
+    what: str,
+    rect: np.ndarray,
+    bounds: tuple[float, float, float],
+    rects: list[tuple[str, np.ndarray]],
+) -> None:
+    """Check that ``rect`` lies on the table and overlaps nothing in ``rects``; add it."""
+    x0, x1, ty = bounds
+    if (rect[:, 0] < x0).any() or (rect[:, 0] > x1).any() or (np.abs(rect[:, 1]) > ty).any():
+        raise ScenarioError(where, f"{what} lies (partly) off the table")
+    for other, orect in rects:
+        if _rects_overlap(rect, orect, 0.0):
+            raise ScenarioError(where, f"overlaps {other}; move one of them")
+    rects.append((where, rect))
 
 
 def assign_markers(pieces: Sequence[PieceSpec]) -> tuple[PieceSpec, ...]:
