@@ -35,6 +35,13 @@ from rapidbaxter.robot import (
 log = logging.getLogger(__name__)
 
 
+FINGER_ROWS = 0.40
+"""Share of the hand camera image, from its top, that the gripper fingers hide (thesis
+§4.4, figure 31; on the simulated hand camera the fingers fill the top ~35 % of the
+middle of the image)."""
+FINGER_HALF_WIDTH = 0.30  # half the width of the hidden band, as a share of the image
+
+
 @dataclass(frozen=True)
 class SearchArea:
     """A rectangle on the table.
@@ -70,13 +77,14 @@ class SearchOptions:
         height: camera height above the table, m (at 0.3 m a 2.25 cm marker is ~30 px
             wide in a 640 × 400 hand-camera image; ArUco wants ≥ ~20).
         overlap: share of a footprint that neighbouring views share.
-        dwell: s to rest at each view (several 10 Hz frames of a still scene).
+        dwell: s to rest at each view: perception accepts a marker after more than 5
+            consecutive frames (thesis §5.5), 0.6 s at 10 Hz; 0.8 s leaves a margin.
         velocity_scaling: speed of the moves between views.
     """
 
     height: float = 0.30
     overlap: float = 0.15
-    dwell: float = 0.5
+    dwell: float = 0.8
     velocity_scaling: float = 0.6
 
     def __post_init__(self) -> None:
@@ -170,10 +178,11 @@ class BlindSearch:
     # ------------------------------------------------------------------ planning
 
     def footprint(self, side: str) -> tuple[float, float]:
-        """Width and height (m) of the table patch one view of ``side``'s camera sees."""
+        """Width and height (m) of the table patch one view of ``side``'s camera sees
+        clear of the fingers (the image below ``FINGER_ROWS``)."""
         k = self._intrinsics[side]
         h = self.options.height
-        return k.width / k.fx * h, k.height / k.fy * h
+        return k.width / k.fx * h, k.height / k.fy * h * (1.0 - FINGER_ROWS)
 
     def views(self, area: SearchArea, sides: Sequence[str]) -> dict[str, list[FloatArray]]:
         """Camera positions per arm: the rectangle split across the arms (each arm the
@@ -226,11 +235,14 @@ class BlindSearch:
         R = area.corner.rotation
         x, z = R[:, 0], -R[:, 2]
         y = np.cross(z, x)
+        k = self._intrinsics[side]
+        # The clear part of the image is its lower part (image y points down): shift the
+        # camera so that part's centre looks at the point.
+        shift = k.height / k.fy * self.options.height * FINGER_ROWS / 2
         out = []
         for flip in (1.0, -1.0):
-            cam = Pose.from_rotation(
-                np.asarray(camera_position), np.stack([flip * x, flip * y, z], axis=1)
-            )
+            position = np.asarray(camera_position) - flip * y * shift
+            cam = Pose.from_rotation(position, np.stack([flip * x, flip * y, z], axis=1))
             out.append(cam @ self._ee_to_camera[side].inverse())
         return out
 
@@ -339,7 +351,9 @@ class BlindSearch:
         with np.errstate(divide="ignore", invalid="ignore"):
             u = k.fx * p[:, 0] / z + k.cx
             v = k.fy * p[:, 1] / z + k.cy
-        return (z > 0.05) & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
+        inside = (z > 0.05) & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
+        hidden = (v < FINGER_ROWS * k.height) & (np.abs(u / k.width - 0.5) < FINGER_HALF_WIDTH)
+        return inside & ~hidden
 
 
 def _all_done(handles: list[ActionHandle]) -> Callable[[], bool]:

@@ -8,6 +8,7 @@ texture is uploaded to each renderer before it next draws.
 from __future__ import annotations
 
 import math
+import os
 
 import mujoco
 import numpy as np
@@ -47,6 +48,7 @@ class CameraRenderer:
             self._renderers[key] = mujoco.Renderer(self.model, height=height, width=width)
             self._stale_textures[key] = set(range(self.model.ntex))
         r = self._renderers[key]
+        r._gl_context.make_current()
         for tex in self._stale_textures[key]:
             mujoco.mjr_uploadTexture(self.model, r._mjr_context, tex)
         self._stale_textures[key].clear()
@@ -59,6 +61,7 @@ class CameraRenderer:
         option = self.head_option if camera == "head_camera" else self.option
         r.update_scene(data, camera=camera, scene_option=option)
         image = r.render()
+        _release_context()
         p = self.realism
         if noisy and (p.image_noise_std > 0 or p.exposure_jitter > 0):
             gain = 1.0 + self.rng.normal(0.0, p.exposure_jitter)
@@ -70,3 +73,15 @@ class CameraRenderer:
         for r in self._renderers.values():
             r.close()
         self._renderers.clear()
+
+
+def _release_context() -> None:
+    """Leave no OpenGL context current on this thread. An EGL context can be current on
+    one thread at a time, and the simulation is stepped (and renders) from whichever
+    thread waits — the main one, a blind search's, a state machine's."""
+    if os.environ.get("MUJOCO_GL") == "egl":
+        from OpenGL import EGL
+
+        EGL.eglMakeCurrent(
+            EGL.eglGetCurrentDisplay(), EGL.EGL_NO_SURFACE, EGL.EGL_NO_SURFACE, EGL.EGL_NO_CONTEXT
+        )

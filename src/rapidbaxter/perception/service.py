@@ -1,0 +1,233 @@
+"""The perception service: hand cameras → filtered markers → world model and scene.
+
+It subscribes to both hand cameras through the robot interface and handles each frame
+as it arrives (at the cameras' rate, while the arms move): detect the markers, update
+that camera's cache, merge the caches (the nearer camera's estimate wins), replace the
+:class:`KnownEnvironment` and — at most ``publish_rate`` times a second — the
+perceived pieces in the planning scene. Perception pauses per camera or as a whole,
+and an id can be excluded while it is held (thesis §4.2: the camera beside the
+gripper sees the held piece; the planner would otherwise see two copies).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rapidbaxter.errors import ConfigurationError, UnknownName
+from rapidbaxter.geometry import Pose
+from rapidbaxter.model import SIDES
+from rapidbaxter.motion import Box, PlanningScene, WorldObject
+from rapidbaxter.motion.search import FINGER_HALF_WIDTH, FINGER_ROWS
+from rapidbaxter.perception.detector import DetectorOptions, MarkerDetector, MarkerObservation
+from rapidbaxter.perception.filters import (
+    CameraCache,
+    MarkerFilterOptions,
+    Track,
+    merge_by_distance,
+)
+from rapidbaxter.perception.world import KnownEnvironment, MarkerRegistry, PerceivedObject
+from rapidbaxter.robot import CameraFrame, Robot, Subscription
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PerceptionOptions:
+    """Attributes:
+    filters: the marker filters (thesis defaults).
+    detector: marker size and detection.
+    max_age: s; a frame older than this when it is handled is dropped (stale pose).
+    publish_rate: Hz at most of planning-scene updates (each locks the scene).
+    """
+
+    filters: MarkerFilterOptions = field(default_factory=MarkerFilterOptions)
+    detector: DetectorOptions = field(default_factory=DetectorOptions)
+    max_age: float = 0.5
+    publish_rate: float = 10.0
+
+    def __post_init__(self) -> None:
+        if self.max_age <= 0 or self.publish_rate <= 0:
+            raise ConfigurationError("max_age and publish_rate must be > 0")
+
+
+def piece_name(marker_id: int) -> str:
+    """The planning-scene name of the piece with marker ``marker_id``."""
+    return f"piece_{marker_id}"
+
+
+class PerceptionService:
+    """Runs perception on ``robot``'s hand cameras into ``world`` (and ``scene``)."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        scene: PlanningScene | None = None,
+        world: KnownEnvironment | None = None,
+        registry: MarkerRegistry | None = None,
+        options: PerceptionOptions | None = None,
+        cameras: Sequence[str] = SIDES,
+    ) -> None:
+        self.robot = robot
+        self.scene = scene
+        self.world = world or KnownEnvironment()
+        self.registry = registry or MarkerRegistry()
+        self.options = options or PerceptionOptions()
+        self._cameras = {side: robot.arm(side).camera for side in cameras}
+        self.caches = {
+            c.name: CameraCache(c.name, self.options.filters) for c in self._cameras.values()
+        }
+        self._detectors = {name: MarkerDetector(self.options.detector) for name in self.caches}
+        self._subs: list[Subscription] = []
+        self._paused: set[str] = set()
+        self._excluded: frozenset[int] = frozenset()
+        self._lock = threading.Lock()
+        self._last_publish = -np.inf
+        self._published: set[str] = set()
+        self.stats = {"frames": 0, "dropped_stale": 0, "handle_ms": 0.0}
+
+    # ------------------------------------------------------------------ control
+
+    def start(self) -> PerceptionService:
+        """Subscribe to the cameras (frames are handled from the robot's thread)."""
+        if not self._subs:
+            self._subs = [cam.subscribe(self.handle) for cam in self._cameras.values()]
+        return self
+
+    def stop(self) -> None:
+        for s in self._subs:
+            s.cancel()
+        self._subs = []
+
+    def pause(self, camera: str | None = None) -> None:
+        """Ignore frames of ``camera`` (a camera name or arm side), or of all cameras."""
+        with self._lock:
+            self._paused |= set(self.caches) if camera is None else {self._camera(camera)}
+
+    def resume(self, camera: str | None = None) -> None:
+        with self._lock:
+            self._paused -= set(self.caches) if camera is None else {self._camera(camera)}
+
+    def exclude(self, marker_id: int) -> None:
+        """Ignore ``marker_id`` (a held piece) until :meth:`include`; it leaves the world
+        model and the scene at once."""
+        with self._lock:
+            self._excluded = self._excluded | {marker_id}
+            for cache in self.caches.values():
+                cache.forget(marker_id)
+        self._refresh(force_publish=True)
+
+    def include(self, marker_id: int) -> None:
+        with self._lock:
+            self._excluded = self._excluded - {marker_id}
+
+    @property
+    def excluded(self) -> frozenset[int]:
+        return self._excluded
+
+    # ------------------------------------------------------------------ frames
+
+    def handle(self, frame: CameraFrame) -> None:
+        """One frame: detect, filter, merge, publish."""
+        t0 = time.perf_counter()
+        with self._lock:
+            if frame.camera in self._paused or frame.camera not in self.caches:
+                return
+            if self.robot.clock.now() - frame.stamp > self.options.max_age:
+                self.stats["dropped_stale"] += 1
+                return
+            observations = self._detectors[frame.camera].detect(frame)
+            self.caches[frame.camera].update(
+                self._known(observations), self._excluded, _in_view(frame)
+            )
+            self.stats["frames"] += 1
+        self._refresh()
+        self.stats["handle_ms"] += (time.perf_counter() - t0) * 1000
+
+    def _known(self, observations: list[MarkerObservation]) -> list[MarkerObservation]:
+        return [o for o in observations if self.registry.lookup(o.marker_id) is not None]
+
+    def _refresh(self, force_publish: bool = False) -> None:
+        with self._lock:
+            caches = list(self.caches.values())
+            merged: list[Track] = caches[0].accepted()
+            for cache in caches[1:]:
+                merged = merge_by_distance(merged, cache.accepted())
+            objects = []
+            for t in merged:
+                kind = self.registry.lookup(t.marker_id)
+                if kind is None or t.marker_id in self._excluded:
+                    continue
+                # The marker is on the top face: the piece's centre is half its height below.
+                centre = t.pose @ Pose(np.array([0.0, 0.0, -kind.size[2] / 2]))
+                objects.append(
+                    PerceivedObject(
+                        t.marker_id, piece_name(t.marker_id), kind.colour, kind.size, centre,
+                        t.stamp, t.camera,
+                    )
+                )  # fmt: skip
+        self.world.replace(objects)
+        now = self.robot.clock.now()
+        if self.scene is not None and (
+            force_publish or now - self._last_publish >= 1.0 / self.options.publish_rate
+        ):
+            self._last_publish = now
+            self._publish(objects)
+
+    def _publish(self, objects: list[PerceivedObject]) -> None:
+        """Perceived pieces into the planning scene: add or move them, remove the gone
+        (but never touch a piece the scene holds as attached)."""
+        assert self.scene is not None
+        attached = set(self.scene.attached())
+        current = self.scene.objects()
+        names = set()
+        for o in objects:
+            if o.name in attached:
+                continue
+            names.add(o.name)
+            old = current.get(o.name)
+            if old is not None and _same_place(old.pose, o.pose):
+                continue  # each change recompiles the planner's collision data
+            self.scene.add(WorldObject(o.name, Box(o.size), o.pose))
+        for gone in self._published - names:
+            if gone in self.scene.objects():
+                self.scene.remove(gone)
+        self._published = names
+
+    def _camera(self, name: str) -> str:
+        if name in SIDES:
+            name = self._cameras[name].name if name in self._cameras else name
+        if name not in self.caches:
+            raise UnknownName("perception camera", name, sorted(self.caches))
+        return name
+
+
+def _same_place(a: Pose, b: Pose, position: float = 0.001, angle: float = 0.01) -> bool:
+    """Within 1 mm and 0.01 rad."""
+    if float(np.linalg.norm(a.position - b.position)) > position:
+        return False
+    return abs(float(a.quaternion @ b.quaternion)) > np.cos(angle / 2)
+
+
+def _in_view(frame: CameraFrame, margin: float = 15.0) -> Callable[[np.ndarray], bool]:
+    """Whether a point could be seen in ``frame``: in front of the camera, inside the
+    image by ``margin`` px, and not behind the gripper's fingers."""
+    world_to_cam = frame.camera_pose.inverse()
+    k = frame.intrinsics
+
+    def visible(point: np.ndarray) -> bool:
+        p = world_to_cam.transform_point(point)
+        if p[2] < 0.05:
+            return False
+        u, v = k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy
+        if not (margin <= u < k.width - margin and margin <= v < k.height - margin):
+            return False
+        behind_fingers = v < FINGER_ROWS * k.height and abs(u / k.width - 0.5) < FINGER_HALF_WIDTH
+        return not behind_fingers
+
+    return visible

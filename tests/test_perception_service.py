@@ -1,0 +1,64 @@
+"""Perception on the simulated robot: a sweep of the table finds every piece, and only them."""
+
+import numpy as np
+import pytest
+
+from rapidbaxter.geometry import Pose
+from rapidbaxter.motion import BlindSearch, MoveGroup, PlanningScene, SearchArea
+from rapidbaxter.perception import PerceptionService, piece_name
+from rapidbaxter.robot import SimRobot
+
+
+@pytest.fixture(scope="module")
+def run():
+    robot = SimRobot("dual", seed=4, realism="realistic")
+    scene = PlanningScene()
+    scene.add_workcell(robot.workcell)
+    perception = PerceptionService(robot, scene).start()
+    groups = [MoveGroup(robot, s, scene) for s in ("left", "right")]
+    area = SearchArea(Pose(np.array([0.23, -0.30, -0.19])), 0.60, 0.60)
+    result = BlindSearch(groups).start(area).wait(timeout=120)
+    yield robot, scene, perception, result
+    perception.stop()
+    robot.close()
+
+
+@pytest.mark.slow
+def test_a_sweep_finds_every_piece_and_nothing_else(run):
+    """Within 15 mm at search height under the realistic profile (its camera mount and
+    joint encoder errors are ~1 cm there; ideal gives ~2 mm): what focusing refines."""
+    robot, _, perception, result = run
+    assert result.ok, result.message
+    truth = robot.sim.piece_poses()
+    markers = robot.sim.layout.piece_markers
+    found = {o.marker_id: o for o in perception.world.objects()}
+    assert set(found) == {markers[name] for name in truth}  # every piece, no others
+    for name, pose in truth.items():
+        o = found[markers[name]]
+        assert np.linalg.norm(o.position - pose.position) < 0.015, name
+        assert o.colour == robot.sim.layout.piece_colors[name]
+    assert perception.stats["frames"] > 20
+
+
+@pytest.mark.slow
+def test_perceived_pieces_are_in_the_planning_scene(run):
+    _, scene, perception, _ = run
+    names = {n for n in scene.objects() if n.startswith("piece_")}
+    assert names == {piece_name(o.marker_id) for o in perception.world.objects()}
+
+
+@pytest.mark.slow
+def test_pause_and_exclude(run):
+    robot, scene, perception, _ = run
+    some = perception.world.objects()[0]
+    perception.exclude(some.marker_id)
+    assert some.marker_id not in {o.marker_id for o in perception.world.objects()}
+    assert piece_name(some.marker_id) not in scene.objects()
+    perception.pause()
+    frames = perception.stats["frames"]
+    robot.clock.sleep(0.5)
+    assert perception.stats["frames"] == frames  # paused: frames are not handled
+    perception.resume()
+    perception.include(some.marker_id)
+    robot.clock.sleep(1.5)
+    assert perception.stats["frames"] > frames
