@@ -41,3 +41,20 @@ def test_bench_cli_prints_json():
     data = json.loads(out.stdout)
     assert set(data["arms"]) == {"left", "right"}
     assert "success_rate" in out.stderr  # the table
+
+
+@pytest.mark.slow
+def test_bench_perception_filters_out_the_decoys():
+    from rapidbaxter.bench import perception
+
+    robot_free = perception._run(views=4, seed=0, realism="realistic")
+    assert robot_free["frames"] == 4 * perception.FRAMES_PER_VIEW
+    assert robot_free["false_positives"] == 0  # the decoys never become objects
+    assert robot_free["raw"]["false_positives"] > 0  # though the detector sees them
+    for key in (
+        "detect_ms_median",
+        "update_ms_10_markers",
+        "position_error_mm",
+        "orientation_error_deg",
+    ):
+        assert key in robot_free

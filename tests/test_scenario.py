@@ -94,7 +94,9 @@ def test_yaml_errors(tmp_path: Path):
     bad.write_text("pieces: [ {color: red, x: 0, y: 0\n")
     with pytest.raises(ScenarioError, match="not valid YAML"):
         load_scenario(bad)
-    with pytest.raises(ScenarioError, match="shipped ones: boxes, cluttered, dual, rainbow"):
+    with pytest.raises(
+        ScenarioError, match="shipped ones: boxes, cluttered, dual, perception, rainbow"
+    ):
         load_scenario("nope")
     ok = tmp_path / "ok.yaml"
     ok.write_text("arms: [right]\npieces:\n  - {color: blue, x: 0.0, y: -0.1, yaw: 0.5}\n")

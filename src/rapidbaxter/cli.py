@@ -108,6 +108,30 @@ def bench_planning(
     _emit(result, json_file)
 
 
+@bench_app.command("perception")
+def bench_perception(
+    json_file: Annotated[
+        Path | None, typer.Option("--json", help="also write the JSON here")
+    ] = None,
+    views: Annotated[int, typer.Option(min=2, help="camera views (half search, half focus)")] = 24,
+    seed: Annotated[int, typer.Option(help="seed of the views")] = 0,
+) -> None:
+    """Marker detection, filtering and pose error on rendered images with decoys and
+    glare; the raw single-frame detections measured beside the filtered ones."""
+    from rapidbaxter.bench import perception
+
+    with console.status(f"rendering and detecting {views} views × 8 frames…"):
+        result = perception.run(views=views, seed=seed)
+    rows = []
+    for label, part in (("filtered", result), ("raw", result["raw"])):
+        for h in ("search", "focus"):
+            e = part["position_error_mm"][h] or {}
+            rows.append((f"{label} {h}", {"median_mm": e.get("median"), "p95_mm": e.get("p95"),
+                         "orientation_deg": part["orientation_error_deg"][h]}))  # fmt: skip
+    _table("perception: pose errors", rows, ["median_mm", "p95_mm", "orientation_deg"])
+    _emit(result, json_file)
+
+
 def _table(title: str, rows: list[tuple[str, dict[str, Any]]], keys: list[str]) -> None:
     from rich.table import Table
 

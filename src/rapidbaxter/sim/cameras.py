@@ -31,6 +31,8 @@ class CameraRenderer:
         self.realism = realism
         self.rng = rng
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self.last_glare = False
+        self.glare_frames = 0  # frames given a glare (for the perception benchmark)
         self._stale_textures: dict[tuple[int, int], set[int]] = {}
         self.option = mujoco.MjvOption()
         self.option.geomgroup[HEAD_SHELL_GROUP] = 1
@@ -63,6 +65,11 @@ class CameraRenderer:
         image = r.render()
         _release_context()
         p = self.realism
+        self.last_glare = False
+        if noisy and p.glare_probability > 0 and self.rng.random() < p.glare_probability:
+            image = _glare(image, self.rng)
+            self.last_glare = True
+            self.glare_frames += 1
         if noisy and (p.image_noise_std > 0 or p.exposure_jitter > 0):
             gain = 1.0 + self.rng.normal(0.0, p.exposure_jitter)
             noise = self.rng.normal(0.0, p.image_noise_std, image.shape)
@@ -73,6 +80,17 @@ class CameraRenderer:
         for r in self._renderers.values():
             r.close()
         self._renderers.clear()
+
+
+def _glare(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A specular reflection: a bright, saturating Gaussian patch."""
+    h, w = image.shape[:2]
+    cx, cy = rng.uniform(0, w), rng.uniform(0, h)
+    radius = rng.uniform(20, 90)
+    yy, xx = np.ogrid[:h, :w]
+    blob = np.exp(-((xx - cx) ** 2 + (yy - cy) ** 2) / (2 * (radius / 2) ** 2))
+    out = image.astype(np.float32) + 300.0 * blob[:, :, None]
+    return np.clip(out, 0, 255).astype(np.uint8)
 
 
 def _release_context() -> None:

@@ -35,6 +35,8 @@ class RealismProfile:
             reported as failed (thesis §4.4: Baxter's controllers "sometimes return a
             failure even though the actual action is still possible").
         false_gripper_failure: the same for a gripper command.
+        glare_probability: chance per camera frame of a specular glare: a saturated
+            bright patch (20–90 px) somewhere in the image, which can wash out a marker.
     """
 
     name: str
@@ -46,6 +48,7 @@ class RealismProfile:
     tracking_stiffness_scale: float = 1.0
     false_trajectory_failure: float = 0.0
     false_gripper_failure: float = 0.0
+    glare_probability: float = 0.0
 
 
 PROFILES = MappingProxyType(
@@ -66,6 +69,8 @@ PROFILES = MappingProxyType(
             tracking_stiffness_scale=0.7,
             false_trajectory_failure=0.03,
             false_gripper_failure=0.03,
+            # Glossy plastic under office lights: a reflection in about 1 frame in 20.
+            glare_probability=0.05,
         ),
         # `harsh`: a dim room, a knocked camera, an uncalibrated robot, flaky controllers.
         "harsh": RealismProfile(
@@ -78,6 +83,7 @@ PROFILES = MappingProxyType(
             tracking_stiffness_scale=0.5,
             false_trajectory_failure=0.10,
             false_gripper_failure=0.10,
+            glare_probability=0.15,
         ),
     }
 )

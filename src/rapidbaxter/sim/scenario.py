@@ -27,7 +27,13 @@ from rapidbaxter.errors import ScenarioError, UnknownName
 from rapidbaxter.model import SIDES, load_description
 from rapidbaxter.model.reach import TopDownReach
 from rapidbaxter.sim.realism import PROFILES
-from rapidbaxter.workpieces import COLOUR_NAMES, DUPLO_SIZE, IDS_PER_COLOUR, marker_id
+from rapidbaxter.workpieces import (
+    COLOUR_NAMES,
+    DUPLO_SIZE,
+    IDS_PER_COLOUR,
+    colour_of_marker,
+    marker_id,
+)
 
 # Gap kept free around a randomly placed piece so the open gripper (57.7 mm between
 # the pads, 6.5 mm pads) fits beside it when closing across its short side.
@@ -101,6 +107,18 @@ class ObstacleSpec:
 
 
 @dataclass(frozen=True)
+class DecoySpec:
+    """A printed marker lying flat on the table that marks no piece (a perception test:
+    it must not become an object). Attributes: x, y (m), yaw (rad) in the table frame;
+    marker: an ArUco id no piece uses (60 and above)."""
+
+    x: float
+    y: float
+    marker: int
+    yaw: float = 0.0
+
+
+@dataclass(frozen=True)
 class StripSpec:
     """The colour-spectrum strip: a row of coloured slots along one side of the table.
 
@@ -125,6 +143,7 @@ class Scenario:
     boxes: tuple[BoxSpec, ...] = ()
     strip: StripSpec | None = None
     obstacles: tuple[ObstacleSpec, ...] = ()
+    decoys: tuple[DecoySpec, ...] = ()
     arms: tuple[str, ...] = SIDES
     realism: str = "realistic"
     random: RandomPieces | None = None
@@ -410,7 +429,9 @@ def _build(cls: type, data: Any, where: str) -> Any:
 def scenario_from_dict(data: Mapping[str, Any], *, seed: int | None = None) -> Scenario:
     """Build and validate a scenario from parsed YAML. ``seed`` overrides the random seed."""
     d = _take(
-        data, "", ["name", "table", "pieces", "boxes", "strip", "obstacles", "arms", "realism"]
+        data,
+        "",
+        ["name", "table", "pieces", "boxes", "strip", "obstacles", "decoys", "arms", "realism"],
     )
     table = _build(TableSpec, d.get("table") or {}, "table")
     arms = tuple(d.get("arms", SIDES))
@@ -434,8 +455,19 @@ def scenario_from_dict(data: Mapping[str, Any], *, seed: int | None = None) -> S
     obstacles = tuple(
         _build(ObstacleSpec, o, f"obstacles[{i}]") for i, o in enumerate(d.get("obstacles") or [])
     )
+    decoys = tuple(
+        _build(DecoySpec, o, f"decoys[{i}]") for i, o in enumerate(d.get("decoys") or [])
+    )
+    for i, dc in enumerate(decoys):
+        if colour_of_marker(dc.marker) is not None or not 0 <= dc.marker < 100:
+            raise ScenarioError(
+                f"decoys[{i}].marker",
+                f"{dc.marker} is a piece's id or outside DICT_4X4_100; use 60–99",
+            )
+    # Random pieces keep clear of the decoys as of obstacles (a label's footprint).
+    clear = (*obstacles, *(ObstacleSpec(dc.x, dc.y, dc.yaw, (0.03, 0.03, 0.001)) for dc in decoys))
     pieces = (
-        place_random(random, table, arms, fixed=explicit, obstacles=obstacles)
+        place_random(random, table, arms, fixed=explicit, obstacles=clear)
         if random is not None
         else assign_markers(explicit)
     )
@@ -449,6 +481,7 @@ def scenario_from_dict(data: Mapping[str, Any], *, seed: int | None = None) -> S
         boxes=boxes,
         strip=strip,
         obstacles=obstacles,
+        decoys=decoys,
         arms=arms,
         realism=str(d.get("realism", "realistic")),
         random=random,

@@ -284,6 +284,23 @@ def build_workcell(
                 friction=TABLE_FRICTION,
             )
 
+    for i, dc in enumerate(scenario.decoys):
+        tex = f"decoy{dc.marker}"
+        _texture(spec, tex, marker_label_image(dc.marker))
+        _textured_slab(spec, f"{tex}_slab", MARKER_LABEL_SIZE, MARKER_LABEL_SIZE)
+        x, y, _ = scenario.table_to_base(dc.x, dc.y)
+        table.add_geom(
+            name=f"decoy{i}_{dc.marker}",
+            type=mujoco.mjtGeom.mjGEOM_MESH,
+            meshname=f"{tex}_slab",
+            material=tex,
+            pos=[x - table.pos[0], y, 0.0],
+            quat=_quat_about((0, 0, 1), dc.yaw),
+            contype=0,
+            conaffinity=0,
+            group=2,
+        )
+
     if scenario.strip is not None:
         st = scenario.strip
         slot = (st.x_to - st.x_from) / len(st.colors)

@@ -1,0 +1,236 @@
+"""``rapidbaxter bench perception``: marker detection and filtering on rendered images.
+
+The ``perception`` workcell (eight pieces, three decoy labels with ids no piece uses,
+the ``realistic`` profile: image noise, exposure drift, glare in ~5 % of frames,
+camera mount and joint encoder errors). A seeded sweep of views, half at the search
+height (camera 0.30 m above the table) and half at a focus distance (0.20 m), each
+seen for eight frames by a hand camera brought there by the motion layer. Ground
+truth comes from the simulator.
+
+Measured in the same run, so that the filters' effect is measured and not assumed:
+
+- *raw*: every single-frame detection — its pose error, and false positives (an id no
+  piece in the cell carries, or a piece id more than 5 cm from that piece);
+- *filtered*: what the camera cache (thesis rules, registry) holds after each view —
+  its pose errors, false positives, and false negatives (a piece in clear view in at
+  least six of the view's frames that the cache does not hold).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from typing import Any
+
+import numpy as np
+
+from rapidbaxter.errors import RapidBaxterError
+from rapidbaxter.geometry import Pose
+from rapidbaxter.motion import ExecutionReport, MoveGroup, PlanningScene, SearchArea
+from rapidbaxter.motion.search import FINGER_HALF_WIDTH, FINGER_ROWS, BlindSearch
+from rapidbaxter.perception import CameraCache, MarkerDetector, MarkerObservation, MarkerRegistry
+from rapidbaxter.robot import CameraFrame, SimRobot
+from rapidbaxter.workpieces import DUPLO_SIZE
+
+log = logging.getLogger(__name__)
+
+HEIGHTS = {
+    "search": 0.30,
+    "focus": 0.20,
+}  # camera above the table, m (at 0.20 m the fingertips clear it by 6 cm)
+FRAMES_PER_VIEW = 8
+LABEL_TOP = DUPLO_SIZE[2] / 2 + 0.0002  # the label slab's top face above the piece centre
+MISREAD = 0.05  # m: a detection this far from its piece is a false positive
+
+
+def _visible(frame: CameraFrame, point: np.ndarray, margin: float = 20.0) -> bool:
+    p = frame.camera_pose.inverse().transform_point(point)
+    k = frame.intrinsics
+    if p[2] < 0.05:
+        return False
+    u, v = k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy
+    if not (margin <= u < k.width - margin and margin <= v < k.height - margin):
+        return False
+    return not (v < FINGER_ROWS * k.height and abs(u / k.width - 0.5) < FINGER_HALF_WIDTH)
+
+
+def _errors(est: Pose, truth: Pose) -> tuple[float, float]:
+    """(position error in mm, orientation error in degrees)."""
+    d = float(np.linalg.norm(est.position - truth.position)) * 1000
+    R = truth.rotation.T @ est.rotation
+    a = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))))
+    return d, a
+
+
+def _update_ms(packets: int = 2000) -> float:
+    """Median time of one cache update with ten markers in the packet."""
+    rng = np.random.default_rng(0)
+    cache = CameraCache("bench")
+    base = rng.uniform([0.3, -0.3, -0.18], [0.8, 0.3, -0.18], (10, 3))
+    times = []
+    for k in range(packets):
+        obs = [
+            MarkerObservation(
+                i, Pose(base[i] + rng.normal(0, 0.001, 3)), "bench", k * 0.1, 0.3, np.zeros((4, 2))
+            )
+            for i in range(10)
+        ]
+        t0 = time.perf_counter()
+        cache.update(obs)
+        times.append(time.perf_counter() - t0)
+    return round(float(np.median(times)) * 1000, 4)
+
+
+def run(views: int = 24, seed: int = 0) -> dict[str, Any]:
+    """The sweep under the ``realistic`` profile; the same sweep under ``ideal`` (no
+    image noise, no calibration errors) is reported beside it, to tell the detector's
+    own error from the simulated robot's calibration error."""
+    result = _run(views, seed, "realistic")
+    ideal = _run(views, seed, "ideal")
+    result["ideal_reference"] = {
+        k: ideal[k]
+        for k in (
+            "position_error_mm",
+            "orientation_error_deg",
+            "false_positives",
+            "false_negatives",
+        )
+    }
+    return result
+
+
+def _run(views: int, seed: int, realism: str) -> dict[str, Any]:
+    robot = SimRobot("perception", seed=seed, realism=realism)
+    try:
+        return _sweep(robot, views, seed)
+    finally:
+        robot.close()
+
+
+def _sweep(robot: SimRobot, views: int, seed: int) -> dict[str, Any]:
+    sim = robot.sim
+    truth = {
+        sim.layout.piece_markers[n]: p @ Pose(np.array([0.0, 0.0, LABEL_TOP]))
+        for n, p in sim.piece_poses().items()
+    }
+    scene = PlanningScene()
+    scene.add_workcell(robot.workcell)
+    groups = {s: MoveGroup(robot, s, scene) for s in ("left", "right")}
+    search = BlindSearch(list(groups.values()))
+    area = SearchArea(Pose(np.array([0.23, -0.30, -0.19])), 0.60, 0.60)
+    registry = MarkerRegistry()
+    detector = MarkerDetector()
+    rng = np.random.default_rng(seed)
+    detect_ms: list[float] = []
+    raw: dict[str, dict[str, list[float]]] = {h: {"pos": [], "rot": []} for h in HEIGHTS}
+    filt: dict[str, dict[str, list[float]]] = {h: {"pos": [], "rot": []} for h in HEIGHTS}
+    raw_fp = filt_fp = filt_fn = raw_fn_frames = frames = 0
+    glare0 = sim.cameras.glare_frames
+    names = list(HEIGHTS)
+    done = 0
+    attempts = 0
+    while done < views and attempts < 4 * views:
+        attempts += 1
+        height = names[done % 2]
+        # A view over a random point of the table, by the arm on that side.
+        target = np.array([rng.uniform(0.35, 0.72), rng.uniform(-0.22, 0.22), -0.19])
+        side = "left" if target[1] > 0 else "right"
+        cam_at = target + np.array([0.0, 0.0, HEIGHTS[height]])
+        group = groups[side]
+        try:
+            search.options = type(search.options)(height=HEIGHTS[height])
+            plan = None
+            for ee in search.ee_targets(side, cam_at, area):
+                try:
+                    plan = group.plan_to_pose(ee)
+                    break
+                except RapidBaxterError as exc:
+                    log.info("view %s at %s: %s", height, np.round(cam_at, 3), exc)
+            if plan is None:
+                continue
+            report = group.execute(plan)
+            if not isinstance(report, ExecutionReport) or not report.ok:
+                continue
+        except RapidBaxterError as exc:
+            log.info("view %s at %s: %s", height, np.round(cam_at, 3), exc)
+            continue
+        done += 1
+        robot.clock.sleep(0.2)
+        cache = CameraCache(group.arm.camera.name)
+        in_view = {mid: 0 for mid in truth}
+        for _ in range(FRAMES_PER_VIEW):
+            frame = robot.cameras[group.arm.camera.name].capture()
+            frames += 1
+            t0 = time.perf_counter()
+            obs = detector.detect(frame)
+            detect_ms.append((time.perf_counter() - t0) * 1000)
+            for mid, pose in truth.items():
+                if _visible(frame, pose.position):
+                    in_view[mid] += 1
+            seen = {o.marker_id for o in obs}
+            raw_fn_frames += sum(
+                1
+                for mid, pose in truth.items()
+                if _visible(frame, pose.position) and mid not in seen
+            )
+            for o in obs:
+                if (
+                    o.marker_id not in truth
+                    or np.linalg.norm(o.pose.position - truth[o.marker_id].position) > MISREAD
+                ):
+                    raw_fp += 1
+                    continue
+                d, a = _errors(o.pose, truth[o.marker_id])
+                raw[height]["pos"].append(d)
+                raw[height]["rot"].append(a)
+            cache.update([o for o in obs if registry.lookup(o.marker_id) is not None])
+            robot.clock.sleep(0.1)
+        accepted = {t.marker_id: t for t in cache.accepted()}
+        for mid, t in accepted.items():
+            if mid not in truth or np.linalg.norm(t.position - truth[mid].position) > MISREAD:
+                filt_fp += 1
+                continue
+            d, a = _errors(t.pose, truth[mid])
+            filt[height]["pos"].append(d)
+            filt[height]["rot"].append(a)
+        filt_fn += sum(1 for mid, n in in_view.items() if n >= 6 and mid not in accepted)
+
+    def stats(errs: dict[str, dict[str, list[float]]]) -> tuple[dict[str, Any], dict[str, Any]]:
+        pos = {
+            h: {
+                "median": _r(np.median(e["pos"])),
+                "p95": _r(np.percentile(e["pos"], 95)),
+                "n": len(e["pos"]),
+            }
+            if e["pos"]
+            else None
+            for h, e in errs.items()
+        }
+        rot = {h: _r(np.median(e["rot"])) if e["rot"] else None for h, e in errs.items()}
+        return pos, rot
+
+    pos, rot = stats(filt)
+    raw_pos, raw_rot = stats(raw)
+    return {
+        "detect_ms_median": _r(np.median(detect_ms)),
+        "update_ms_10_markers": _update_ms(),
+        "position_error_mm": pos,
+        "orientation_error_deg": rot,
+        "false_positives": filt_fp,
+        "false_negatives": filt_fn,
+        "frames": frames,
+        "views": done,
+        "glare_frames": sim.cameras.glare_frames - glare0,
+        "raw": {
+            "position_error_mm": raw_pos,
+            "orientation_error_deg": raw_rot,
+            "false_positives": raw_fp,
+            "false_negatives_per_frame": raw_fn_frames,
+            "detections": sum(len(e["pos"]) for e in raw.values()) + raw_fp,
+        },
+        "decoys_in_cell": len(sim.scenario.decoys),
+    }
+
+
+def _r(x: Any) -> float:
+    return round(float(x), 3)
