@@ -62,3 +62,15 @@ def test_pause_and_exclude(run):
     perception.include(some.marker_id)
     robot.clock.sleep(1.5)
     assert perception.stats["frames"] > frames
+
+
+@pytest.mark.slow
+def test_stale_frames_are_dropped(run):
+    import dataclasses
+
+    robot, _, perception, _ = run
+    frame = robot.cameras["left_hand_camera"].capture()
+    stale = dataclasses.replace(frame, stamp=frame.stamp - 1.0)  # a second old: its pose is stale
+    before = perception.stats["dropped_stale"]
+    perception.handle(stale)
+    assert perception.stats["dropped_stale"] == before + 1
