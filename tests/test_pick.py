@@ -1,0 +1,71 @@
+"""Picking a piece on the simulated robot (perception's estimate stood in for by the
+ground truth here, or by a deliberately wrong one)."""
+
+import dataclasses
+
+import pytest
+
+from rapidbaxter.geometry import Pose
+from rapidbaxter.hri import FaceLogger
+from rapidbaxter.manipulation import MissedGrasp, TopGrasp, pick
+from rapidbaxter.motion import Box, MoveGroup, PlanningScene, WorldObject
+from rapidbaxter.perception import PerceivedObject
+from rapidbaxter.robot import SimRobot
+from rapidbaxter.workpieces import DUPLO_SIZE
+
+
+def _setup(realism):
+    robot = SimRobot("rainbow", seed=1, realism=realism)
+    scene = PlanningScene()
+    scene.add_workcell(robot.workcell)
+    objs = []
+    for name, pose in robot.sim.piece_poses().items():
+        mid = robot.sim.layout.piece_markers[name]
+        scene.add(WorldObject(f"piece_{mid}", Box(DUPLO_SIZE), pose))
+        colour = robot.sim.layout.piece_colors[name]
+        objs.append(PerceivedObject(mid, f"piece_{mid}", colour, DUPLO_SIZE, pose, 0.0, "truth"))
+    FaceLogger.get().attach(robot)
+    return robot, scene, MoveGroup(robot, "left", scene), objs
+
+
+def _height(robot, marker):
+    names = {m: n for n, m in robot.sim.layout.piece_markers.items()}
+    return robot.sim.piece_poses()[names[marker]].position[2]
+
+
+@pytest.mark.slow
+def test_a_top_grasp_lifts_the_piece_without_touching_anything_else():
+    robot, scene, group, objs = _setup("realistic")
+    try:
+        obj = objs[0]
+        result = pick(group, obj, TopGrasp())
+        assert robot.left.gripper.is_gripping
+        assert _height(robot, obj.marker_id) > obj.position[2] + 0.08
+        assert obj.name in scene.attached()
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+        assert result.choice.grasp.label.startswith("top")
+    finally:
+        FaceLogger.get().detach()
+        robot.close()
+
+
+@pytest.mark.slow
+def test_a_missed_grasp_is_typed_and_shown_and_leaves_the_arm_clear():
+    robot, scene, group, objs = _setup("ideal")
+    try:
+        obj = objs[0]
+        # Perception was wrong by 6 cm along the piece's long side: the fingers close on air.
+        R = obj.pose.rotation
+        wrong = dataclasses.replace(
+            obj, pose=Pose(obj.position + 0.06 * R[:, 1], obj.pose.quaternion)
+        )
+        scene.remove(obj.name)
+        with pytest.raises(MissedGrasp, match="closed on nothing"):
+            pick(group, wrong, TopGrasp())
+        assert not robot.left.gripper.is_gripping
+        assert FaceLogger.get().current.face == "confused"
+        assert group.end_effector_pose().position[2] > obj.position[2] + 0.05  # backed off
+        assert abs(_height(robot, obj.marker_id) - obj.position[2]) < 0.005  # untouched
+    finally:
+        FaceLogger.get().detach()
+        robot.close()
