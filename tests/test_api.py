@@ -4,6 +4,7 @@ import pytest
 
 import rapidbaxter
 import rapidbaxter.hri
+import rapidbaxter.manipulation
 import rapidbaxter.model
 import rapidbaxter.motion
 import rapidbaxter.robot

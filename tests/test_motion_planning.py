@@ -213,7 +213,7 @@ def test_cartesian_path_is_straight_and_timed(scene, ik):
     # Into the table: only part of the line is possible, and the fraction says how much.
     into = Pose.from_rotation(a.position + np.array([0.0, 0.0, -0.30]), a.rotation)
     part = cartesian_path(ik, planner, start, [into], CartesianOptions())
-    assert 0.2 < part.fraction < 0.6 and part.stopped_because == "collision on the line"
+    assert 0.2 < part.fraction < 0.6 and part.stopped_because.startswith("collision on the line")
 
 
 def test_time_parameterization_respects_the_limits():

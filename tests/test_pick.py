@@ -3,6 +3,7 @@ ground truth here, or by a deliberately wrong one)."""
 
 import dataclasses
 
+import numpy as np
 import pytest
 
 from rapidbaxter.geometry import Pose
@@ -68,4 +69,45 @@ def test_a_missed_grasp_is_typed_and_shown_and_leaves_the_arm_clear():
         assert abs(_height(robot, obj.marker_id) - obj.position[2]) < 0.005  # untouched
     finally:
         FaceLogger.get().detach()
+        robot.close()
+
+
+@pytest.mark.slow
+def test_pick_and_place_into_the_box_of_the_colour():
+    from rapidbaxter.manipulation import BoxPlace, place
+
+    robot = SimRobot("boxes", seed=2, realism="realistic")
+    try:
+        scene = PlanningScene()
+        scene.add_workcell(robot.workcell)
+        names = {}
+        objs = []
+        for name, pose in robot.sim.piece_poses().items():
+            mid = robot.sim.layout.piece_markers[name]
+            names[mid] = name
+            scene.add(WorldObject(f"piece_{mid}", Box(DUPLO_SIZE), pose))
+            objs.append(
+                PerceivedObject(
+                    mid,
+                    f"piece_{mid}",
+                    robot.sim.layout.piece_colors[name],
+                    DUPLO_SIZE,
+                    pose,
+                    0.0,
+                    "truth",
+                )
+            )
+        group = MoveGroup(robot, "right", scene)
+        boxes = BoxPlace.from_workcell(robot.workcell)
+        assert set(boxes.boxes) == {"red", "yellow", "green", "blue"}
+        for obj in objs[:2]:
+            pick(group, obj)
+            target = place(group, obj, boxes)
+            now = robot.sim.piece_poses()[names[obj.marker_id]].position
+            floor = boxes.boxes[obj.colour][0].position
+            assert np.linalg.norm(now[:2] - floor[:2]) < 0.02  # in its box
+            assert abs(now[2] - target.position[2]) < 0.01
+            assert not robot.right.gripper.is_gripping and obj.name not in scene.attached()
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+    finally:
         robot.close()

@@ -103,7 +103,11 @@ def cartesian_path(
                         np.array(out), done / total, f"a joint would jump {jump:.2f} rad"
                     )
                 if not planner._segment_free(q, q_next):
-                    return CartesianPath(np.array(out), done / total, "collision on the line")
+                    pairs = planner._checker.colliding(planner._config(q_next))
+                    what = ", ".join(f"{a} with {b}" for a, b in pairs[:3]) or "between steps"
+                    return CartesianPath(
+                        np.array(out), done / total, f"collision on the line: {what}"
+                    )
                 q = q_next
                 out.append(q)
                 done += seg / n

@@ -48,6 +48,12 @@ at the gripper at full reach), so a 1 cm margin keeps points between checks clea
 
 GROUPS = (*SIDES, "both")
 
+# The URDF's head and sonar shapes are already generous spheres around them: padding
+# them too would forbid reaching near the robot's front (the elbow passes close by).
+UNPADDED_LINKS = frozenset(
+    {"collision_head_link_1", "collision_head_link_2", "head", "screen", "sonar_ring"}
+)
+
 
 @dataclass(frozen=True)
 class WorldObject:
@@ -427,7 +433,12 @@ class PlanningScene:
                         pairs.add((min(i, j), max(i, j)))
             gm = pin.GeometryModel()
             for i, o in enumerate(objects):
-                if group != "both" and i < len(rg.objects) and i not in moving:
+                if (
+                    group != "both"
+                    and i < len(rg.objects)
+                    and i not in moving
+                    and rg.links[i] not in UNPADDED_LINKS
+                ):
                     # What the planned arm must avoid is padded, the rest of the robot
                     # (the other arm, the head) as much as the world's objects.
                     o = _padded(o, self.padding)

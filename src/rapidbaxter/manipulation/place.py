@@ -1,0 +1,190 @@
+"""Place: the pick's stages in reverse, with a strategy for where (thesis §4.4).
+
+A :class:`PlaceGenerator` says where the held piece goes: :class:`BoxPlace` (the box
+of the piece's colour, the next free spot in it), :class:`SpectrumPlace` (the piece's
+colour picks its slot along the colour strip, the next free position in the slot), or
+any callable from the piece to a pose. The place itself: above the spot, straight
+down, open, let the scene and perception have the piece back, straight up.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from collections.abc import Callable, Iterable, Sequence
+from contextlib import ExitStack
+
+import numpy as np
+
+from rapidbaxter.errors import ConfigurationError, PlanningFailed
+from rapidbaxter.geometry import Pose
+from rapidbaxter.hri import FaceLogger, Faces
+from rapidbaxter.manipulation.grasp import TopGrasp
+from rapidbaxter.manipulation.pick import TABLE, _stage
+from rapidbaxter.model.reach import top_down_rotation
+from rapidbaxter.motion import MoveGroup
+from rapidbaxter.perception import PerceivedObject, PerceptionService
+from rapidbaxter.robot import FixedObject
+
+log = logging.getLogger(__name__)
+
+RELEASE_GAP = 0.01  # m between the piece's bottom and the surface when the gripper opens
+
+
+class PlaceGenerator:
+    """The place strategy: ``pose(obj)`` is where the piece's centre goes (its
+    orientation: the gripper's yaw about the vertical)."""
+
+    def pose(self, obj: PerceivedObject) -> Pose:
+        raise NotImplementedError
+
+    def contacts(self, obj: PerceivedObject) -> list[str]:
+        """Scene objects the piece may touch in the last centimetres (a box's walls)."""
+        return []
+
+    def __call__(self, obj: PerceivedObject) -> Pose:
+        return self.pose(obj)
+
+
+class BoxPlace(PlaceGenerator):
+    """Into the box of the piece's colour, in its middle; successive pieces of a colour
+    go on top of one another (Duplo stacks)."""
+
+    def __init__(
+        self,
+        boxes: dict[str, tuple[Pose, tuple[float, float]]],
+        walls: dict[str, list[str]] | None = None,
+    ) -> None:
+        """``boxes``: colour → (pose of the box floor's top centre, inner (x, y) size);
+        ``walls``: colour → the box's scene objects the piece may touch going in."""
+        if not boxes:
+            raise ConfigurationError("BoxPlace needs at least one box")
+        self.boxes = boxes
+        self.walls = walls or {}
+        self._count: dict[str, int] = {}
+
+    @classmethod
+    def from_workcell(cls, objects: Iterable[FixedObject]) -> BoxPlace:
+        """The boxes of a workcell (its ``box<i>_<colour>_wall0`` floors)."""
+        boxes = {}
+        walls: dict[str, list[str]] = {}
+        for o in objects:
+            m = re.fullmatch(r"box\d+_([a-z]+)_wall(\d)", o.name)
+            if not m:
+                continue
+            walls.setdefault(m.group(1), []).append(o.name)
+            if m.group(2) == "0":  # the floor
+                top = o.pose @ Pose(np.array([0.0, 0.0, o.size[2] / 2]))
+                boxes[m.group(1)] = (top, (o.size[0] - 0.01, o.size[1] - 0.01))
+        return cls(boxes, walls)
+
+    def contacts(self, obj: PerceivedObject) -> list[str]:
+        return list(self.walls.get(obj.colour, []))
+
+    def pose(self, obj: PerceivedObject) -> Pose:
+        if obj.colour not in self.boxes:
+            raise ConfigurationError(f"no box for {obj.colour} pieces; boxes: {sorted(self.boxes)}")
+        floor, (ix, iy) = self.boxes[obj.colour]
+        # The centre of the box (the fingers, 6.5 cm across when closed on a brick, fit
+        # the 10 cm box only there); the next piece goes on top of the last.
+        k = self._count.get(obj.colour, 0)
+        self._count[obj.colour] = k + 1
+        centre = floor.position + np.array([0.0, 0.0, (k + 0.5) * obj.size[2]])
+        # The piece's long side (its y) along the box's longer side.
+        axis = floor.rotation[:, 1] if iy >= ix else floor.rotation[:, 0]
+        return Pose.from_rotation(centre, _rz(float(np.arctan2(axis[1], axis[0])) - np.pi / 2))
+
+
+class SpectrumPlace(PlaceGenerator):
+    """Along the colour strip: each colour has a slot, pieces of a colour line up in
+    it (next free position along the strip's width)."""
+
+    def __init__(
+        self,
+        y: float,
+        x_from: float,
+        x_to: float,
+        colours: Sequence[str],
+        table_z: float = -0.19,
+        width: float = 0.07,
+    ) -> None:
+        """Strip geometry in the base frame: its centre line at ``y``, from ``x_from``
+        to ``x_to``, ``colours`` in order."""
+        self.y, self.x_from, self.x_to = y, x_from, x_to
+        self.colours = tuple(colours)
+        self.table_z, self.width = table_z, width
+        self._count: dict[str, int] = {}
+
+    def pose(self, obj: PerceivedObject) -> Pose:
+        if obj.colour not in self.colours:
+            raise ConfigurationError(
+                f"the strip has no slot for {obj.colour}; it has {self.colours}"
+            )
+        slot = (self.x_to - self.x_from) / len(self.colours)
+        x = self.x_from + (self.colours.index(obj.colour) + 0.5) * slot
+        k = self._count.get(obj.colour, 0)
+        self._count[obj.colour] = k + 1
+        y = self.y + (k % 2 - 0.5) * self.width / 2
+        centre = np.array([x, y, self.table_z + obj.size[2] / 2])
+        return Pose.from_rotation(centre, np.eye(3))
+
+
+def place(
+    group: MoveGroup,
+    obj: PerceivedObject,
+    where: PlaceGenerator | Callable[[PerceivedObject], Pose],
+    perception: PerceptionService | None = None,
+    face: FaceLogger | None = None,
+    approach: float = 0.10,
+) -> Pose:
+    """Put the held ``obj`` down where the strategy says; returns the piece's pose."""
+    face = face or FaceLogger.get()
+    scene, side = group.scene, group.side
+    target = where(obj)
+    yaw = float(np.arctan2(target.rotation[1, 0], target.rotation[0, 0])) + np.pi / 2
+    held = scene.attached().get(obj.name)
+    lift = np.array([0.0, 0.0, RELEASE_GAP])
+
+    def release_pose(gripper_yaw: float) -> Pose:
+        R = top_down_rotation(gripper_yaw)
+        # Where the hand must be for the piece (held as grasped) to be over the spot.
+        offset = (
+            R @ held.in_hand.position
+            if held is not None
+            else np.array([0.0, 0.0, -TopGrasp().height])
+        )
+        return Pose.from_rotation(target.position - offset + lift, R)
+
+    down = release_pose(yaw)
+    above = Pose(down.position + np.array([0.0, 0.0, approach]), down.quaternion)
+    face.show(Faces.CONCENTRATING, f"Placing the {obj.colour} piece")
+    face.look_at(target.position)
+    try:
+        _stage(group, lambda: group.plan_to_pose(above))
+    except PlanningFailed:
+        # The other way round holds the piece as well (a parallel gripper).
+        down = release_pose(yaw + np.pi)
+        above = Pose(down.position + np.array([0.0, 0.0, approach]), down.quaternion)
+        _stage(group, lambda: group.plan_to_pose(above))
+    generator = where if isinstance(where, PlaceGenerator) else None
+    touch = [TABLE, *(generator.contacts(obj) if generator is not None else [])]
+    with ExitStack() as stack:
+        stack.enter_context(scene.allow(f"{side}_fingers", obj.name))
+        for name in touch:
+            stack.enter_context(scene.allow(obj.name, name))
+            stack.enter_context(scene.allow(f"{side}_fingers", name))
+        _stage(group, lambda: group.plan_cartesian([down]))
+        group.arm.gripper.open().wait(timeout=3.0)
+        group.robot.clock.sleep(0.3)
+        if obj.name in scene.attached():
+            scene.detach(obj.name, keep=False)  # perception will report where it lies
+        if perception is not None:
+            perception.include(obj.marker_id)
+        _stage(group, lambda: group.plan_cartesian([above], min_fraction=0.5))
+    face.show(Faces.HAPPY, f"The {obj.colour} piece is in place")
+    return target
+
+
+def _rz(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
