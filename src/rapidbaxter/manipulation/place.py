@@ -13,10 +13,11 @@ import logging
 import re
 from collections.abc import Callable, Iterable, Sequence
 from contextlib import ExitStack
+from functools import partial
 
 import numpy as np
 
-from rapidbaxter.errors import ConfigurationError, PlanningFailed
+from rapidbaxter.errors import ConfigurationError, PlanningFailed, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger, Faces
 from rapidbaxter.manipulation.grasp import TopGrasp
@@ -155,32 +156,46 @@ def place(
         )
         return Pose.from_rotation(target.position - offset + lift, R)
 
-    down = release_pose(yaw)
-    above = Pose(down.position + np.array([0.0, 0.0, approach]), down.quaternion)
     face.show(Faces.CONCENTRATING, f"Placing the {obj.colour} piece")
     face.look_at(target.position)
-    try:
-        _stage(group, lambda: group.plan_to_pose(above))
-    except PlanningFailed:
-        # The other way round holds the piece as well (a parallel gripper).
-        down = release_pose(yaw + np.pi)
-        above = Pose(down.position + np.array([0.0, 0.0, approach]), down.quaternion)
-        _stage(group, lambda: group.plan_to_pose(above))
     generator = where if isinstance(where, PlaceGenerator) else None
     touch = [TABLE, *(generator.contacts(obj) if generator is not None else [])]
-    with ExitStack() as stack:
-        stack.enter_context(scene.allow(f"{side}_fingers", obj.name))
-        for name in touch:
-            stack.enter_context(scene.allow(obj.name, name))
-            stack.enter_context(scene.allow(f"{side}_fingers", name))
-        _stage(group, lambda: group.plan_cartesian([down]))
-        group.arm.gripper.open().wait(timeout=3.0)
-        group.robot.clock.sleep(0.3)
-        if obj.name in scene.attached():
-            scene.detach(obj.name, keep=False)  # perception will report where it lies
-        if perception is not None:
-            perception.include(obj.marker_id)
-        _stage(group, lambda: group.plan_cartesian([above], min_fraction=0.5))
+    # The other way round holds the piece as well (a parallel gripper): if one way has
+    # no plan above the spot or no straight way down, the other is tried.
+    error: RobotFailure | None = None
+    for gripper_yaw in (yaw, yaw + np.pi):
+        down = release_pose(gripper_yaw)
+        above = Pose(down.position + np.array([0.0, 0.0, approach]), down.quaternion)
+        with ExitStack() as stack:
+            stack.enter_context(scene.allow(f"{side}_fingers", obj.name))
+            for name in touch:
+                stack.enter_context(scene.allow(obj.name, name))
+                stack.enter_context(scene.allow(f"{side}_fingers", name))
+            try:  # is there a straight way down from above the spot?
+                group.plan_cartesian([down], start=group.ik.solve(above, group.sync()))
+            except RobotFailure as exc:
+                error = exc
+                continue
+        _stage(group, partial(group.plan_to_pose, above))
+        with ExitStack() as stack:
+            stack.enter_context(scene.allow(f"{side}_fingers", obj.name))
+            for name in touch:
+                stack.enter_context(scene.allow(obj.name, name))
+                stack.enter_context(scene.allow(f"{side}_fingers", name))
+            _stage(group, partial(group.plan_cartesian, [down]))
+            group.arm.gripper.open().wait(timeout=3.0)
+            group.robot.clock.sleep(0.3)
+            if obj.name in scene.attached():
+                scene.detach(obj.name, keep=False)  # perception will report where it lies
+            if perception is not None:
+                perception.include(obj.marker_id)
+            _stage(group, partial(group.plan_cartesian, [above], min_fraction=0.5))
+        break
+    else:
+        raise PlanningFailed(
+            f"{side} arm: no way to put the {obj.colour} piece down at "
+            f"({', '.join(f'{v:.3f}' for v in target.position)}) m ({error})"
+        )
     face.show(Faces.HAPPY, f"The {obj.colour} piece is in place")
     return target
 

@@ -4,15 +4,37 @@ from rapidbaxter.tasks.builder import MachineDefinitionError, StateMachineBuilde
 from rapidbaxter.tasks.context import Blackboard, BlackboardKey, TaskContext, TaskState
 from rapidbaxter.tasks.machine import InvalidOutcome, StateMachine, TransitionRecord
 from rapidbaxter.tasks.state import CANCELLED, FAILURE, SUCCESS, State
+from rapidbaxter.tasks.states import (
+    ARM,
+    HELD,
+    LAST_ARM,
+    TARGET,
+    DecideArmState,
+    FocusState,
+    GraspState,
+    LeaveSharedAreaState,
+    PlaceState,
+    SearchState,
+)
 
 __all__ = [
+    "ARM",
     "CANCELLED",
     "FAILURE",
+    "HELD",
+    "LAST_ARM",
     "SUCCESS",
+    "TARGET",
     "Blackboard",
     "BlackboardKey",
+    "DecideArmState",
+    "FocusState",
+    "GraspState",
     "InvalidOutcome",
+    "LeaveSharedAreaState",
     "MachineDefinitionError",
+    "PlaceState",
+    "SearchState",
     "State",
     "StateMachine",
     "StateMachineBuilder",

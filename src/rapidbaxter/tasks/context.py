@@ -98,6 +98,7 @@ class TaskContext:
         face: the face logger (the singleton; attached to ``robot`` on creation).
         world: the world model (``perception.KnownEnvironment``), when perception runs.
         moves: move groups by arm side (``motion.MoveGroup``), when motion is used.
+        perception: the perception service (to exclude a held piece's marker).
         blackboard: data shared between states.
         rng: the random generator states draw from (seeded for repeatable runs).
     """
@@ -106,6 +107,7 @@ class TaskContext:
     face: FaceLogger = field(default_factory=FaceLogger.get)
     world: Any = None
     moves: Mapping[str, Any] = field(default_factory=dict)
+    perception: Any = None
     blackboard: Blackboard = field(default_factory=Blackboard)
     rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0))
     attach_face: bool = True

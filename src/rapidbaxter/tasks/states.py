@@ -1,0 +1,248 @@
+"""The stock states (thesis §4.4): search, focus, grasp, place, decide arm, leave the
+shared area. They read and write the blackboard under the keys below, so that a
+machine of them needs no glue: search chooses ``TARGET``, focus refines it, grasp
+holds it (``HELD``), place puts it down."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from rapidbaxter.errors import ConfigurationError, RobotFailure
+from rapidbaxter.geometry import Pose
+from rapidbaxter.hri import Faces
+from rapidbaxter.manipulation import (
+    GraspGenerator,
+    MissedGrasp,
+    PlaceGenerator,
+    TopGrasp,
+    pick,
+    place,
+)
+from rapidbaxter.motion import BlindSearch, MoveGroup, SearchArea, SearchOptions
+from rapidbaxter.perception import KnownEnvironment, PerceivedObject
+from rapidbaxter.tasks.context import BlackboardKey, TaskContext, TaskState
+
+log = logging.getLogger(__name__)
+
+TARGET = BlackboardKey("target", PerceivedObject)
+"""The object the next states work on."""
+HELD = BlackboardKey("held", PerceivedObject)
+"""The object in a gripper."""
+ARM = BlackboardKey("arm", str)
+"""The arm that works on ``TARGET`` (set by ``DecideArmState``; default: the only one)."""
+LAST_ARM = BlackboardKey("last_arm", str)
+"""The arm that worked last (for ``LeaveSharedAreaState``)."""
+
+Predicate = Callable[[PerceivedObject], bool]
+
+
+def _arm(ctx: TaskContext) -> MoveGroup:
+    side = ctx.blackboard.get(ARM, "")
+    if not side:
+        if len(ctx.moves) != 1:
+            raise ConfigurationError(
+                "more than one move group and no ARM on the blackboard: put DecideArmState "
+                "before this state, or give the context one move group"
+            )
+        side = next(iter(ctx.moves))
+    if side not in ctx.moves:
+        raise ConfigurationError(f"no move group for the {side} arm in the context")
+    return ctx.moves[side]
+
+
+def _world(ctx: TaskContext) -> KnownEnvironment:
+    if not isinstance(ctx.world, KnownEnvironment):
+        raise ConfigurationError("this state needs ctx.world: the perception's KnownEnvironment")
+    return ctx.world
+
+
+class SearchState(TaskState):
+    """Sweeps the cameras over ``area`` until the world holds an object inside the area
+    matching ``predicate``; it becomes ``TARGET`` (the one nearest the table's near
+    edge). Outcomes: ``found``, ``not_found`` (the sweep ended without one)."""
+
+    outcomes = ("found", "not_found")
+
+    def __init__(
+        self,
+        area: SearchArea,
+        predicate: Predicate | None = None,
+        sides: Sequence[str] | None = None,
+        options: SearchOptions | None = None,
+    ) -> None:
+        super().__init__()
+        self.area, self.predicate, self.sides, self.options = area, predicate, sides, options
+
+    def handle(self, ctx: TaskContext) -> str:
+        world = _world(ctx)
+        extra = self.predicate or (lambda o: True)
+
+        def wanted(o: PerceivedObject) -> bool:
+            return _inside(self.area, o.position) and extra(o)
+
+        found = [o for o in world.objects() if wanted(o)]
+        if not found:
+            ctx.face.show(Faces.SEARCHING, "Looking for pieces")
+            groups = [ctx.moves[s] for s in (self.sides or ctx.moves)]
+            search = BlindSearch(groups, self.options).start(self.area, self.sides)
+            self.track(search)
+            tick = threading.Event()
+            # The search's own thread moves the robot (and the clock); this one watches.
+            while not search.done and not self.cancel_requested:
+                found = [o for o in world.objects() if wanted(o)]
+                if found:
+                    break
+                tick.wait(0.02)
+            if not search.done:
+                search.cancel()
+            found = found or [o for o in world.objects() if wanted(o)]
+        if not found:
+            return "not_found"
+        target = min(found, key=lambda o: float(o.position[0]))
+        ctx.blackboard.set(TARGET, target)
+        ctx.face.show(Faces.HAPPY, f"Found a {target.colour} piece")
+        return "found"
+
+
+def _inside(area: SearchArea, point: np.ndarray) -> bool:
+    local = area.corner.inverse().transform_point(point)
+    return bool(0.0 <= local[0] <= area.width and 0.0 <= local[1] <= area.height)
+
+
+class FocusState(TaskState):
+    """Moves a hand camera above ``TARGET`` at ``height``, offset so the fingers do not
+    hide it (thesis figure 31), and waits until its estimate is steady (moves less than
+    ``steady`` m between looks); ``TARGET`` is updated."""
+
+    def __init__(self, height: float = 0.20, steady: float = 0.002, looks: int = 3) -> None:
+        super().__init__()
+        self.height, self.steady, self.looks = height, steady, looks
+
+    def handle(self, ctx: TaskContext) -> str:
+        world = _world(ctx)
+        group = _arm(ctx)
+        target = ctx.blackboard.get(TARGET)
+        ctx.face.show(Faces.CONCENTRATING, f"Taking a closer look at the {target.colour} piece")
+        search = BlindSearch([group], SearchOptions(height=self.height))
+        area = SearchArea(Pose(np.array([0.0, 0.0, target.position[2] - 0.0096])), 1.0, 1.0)
+        last = target.position
+        for _ in range(self.looks):
+            cam_at = np.array(
+                [target.position[0], target.position[1], area.corner.position[2] + self.height]
+            )
+            moved = False
+            for ee in search.ee_targets(group.side, cam_at, area):
+                try:
+                    self.wait(group.execute(group.plan_to_pose(ee), wait=False))  # type: ignore[arg-type]
+                    moved = True
+                    break
+                except RobotFailure as exc:
+                    log.info("focus: %s", exc)
+            if not moved:
+                return "failure"
+            self.sleep(ctx, 1.0)  # perception refines from still images
+            try:
+                target = world.get(target.marker_id)
+            except ConfigurationError:
+                return "failure"  # lost sight of it
+            ctx.blackboard.set(TARGET, target)
+            if float(np.linalg.norm(target.position - last)) < self.steady:
+                break
+            last = target.position
+        return "success"
+
+
+class GraspState(TaskState):
+    """Grasps ``TARGET`` (or the object nearest the gripper) with a ``GraspGenerator``.
+    Outcomes: ``success`` (now ``HELD``), ``missed`` (closed on nothing: locate it
+    again), ``failure`` (no grasp reachable, no plan)."""
+
+    outcomes = ("success", "missed", "failure")
+
+    def __init__(self, generator: GraspGenerator | None = None) -> None:
+        super().__init__()
+        self.generator = generator or TopGrasp()
+
+    def handle(self, ctx: TaskContext) -> str:
+        group = _arm(ctx)
+        if TARGET in ctx.blackboard:
+            target = ctx.blackboard.get(TARGET)
+        else:
+            nearest = _world(ctx).nearest(group.end_effector_pose())
+            if nearest is None:
+                ctx.face.failure("Nothing to grasp")
+                return "failure"
+            target = nearest
+        try:
+            pick(group, target, self.generator, ctx.perception, ctx.face)
+        except MissedGrasp as exc:
+            log.info("%s", exc)
+            return "missed"
+        ctx.blackboard.set(HELD, target)
+        ctx.blackboard.set(LAST_ARM, group.side)
+        return "success"
+
+
+class PlaceState(TaskState):
+    """Places ``HELD`` with a ``PlaceGenerator`` (or any callable giving a pose)."""
+
+    def __init__(self, where: PlaceGenerator | Callable[[PerceivedObject], Pose]) -> None:
+        super().__init__()
+        self.where = where
+
+    def handle(self, ctx: TaskContext) -> str:
+        group = _arm(ctx)
+        held = ctx.blackboard.get(HELD)
+        place(group, held, self.where, ctx.perception, ctx.face)
+        ctx.blackboard.pop(HELD)
+        if TARGET in ctx.blackboard:
+            ctx.blackboard.pop(TARGET)
+        return "success"
+
+
+class DecideArmState(TaskState):
+    """Chooses the arm for ``TARGET`` (thesis §4.4): each arm owns its side of the
+    table (``y`` > ``border`` is the left arm's); a target within ``threshold`` of the
+    border goes to the arm whose gripper is nearer. Sets ``ARM``."""
+
+    def __init__(self, border: float = 0.0, threshold: float = 0.08) -> None:
+        super().__init__()
+        self.border, self.threshold = border, threshold
+
+    def handle(self, ctx: TaskContext) -> str:
+        target = ctx.blackboard.get(TARGET)
+        ctx.blackboard.set(ARM, self.decide(target, ctx.moves))
+        return "success"
+
+    def decide(self, target: PerceivedObject, moves: dict[str, MoveGroup] | object) -> str:
+        y = float(target.position[1])
+        if abs(y - self.border) > self.threshold or not isinstance(moves, dict):
+            return "left" if y > self.border else "right"
+        dist = {
+            s: float(np.linalg.norm(g.end_effector_pose().position - target.position))
+            for s, g in moves.items()
+        }
+        return min(dist, key=dist.__getitem__)
+
+
+class LeaveSharedAreaState(TaskState):
+    """If the arm that worked last has its gripper within ``half_width`` of the border,
+    it moves to the middle of its own side, so the other arm finds the shared area
+    free (thesis §2.4.2, figure 10)."""
+
+    def __init__(self, border: float = 0.0, half_width: float = 0.10, home: str = "ready") -> None:
+        super().__init__()
+        self.border, self.half_width, self.home = border, half_width, home
+
+    def handle(self, ctx: TaskContext) -> str:
+        side = ctx.blackboard.get(LAST_ARM, "")
+        if not side or side not in ctx.moves:
+            return "success"
+        group = ctx.moves[side]
+        if abs(float(group.end_effector_pose().position[1]) - self.border) < self.half_width:
+            group.move_to_named(self.home)
+        return "success"

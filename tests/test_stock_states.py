@@ -1,0 +1,89 @@
+"""The stock states in machines on the simulated robot (realistic profile)."""
+
+import numpy as np
+import pytest
+
+from rapidbaxter.geometry import Pose
+from rapidbaxter.manipulation import BoxPlace
+from rapidbaxter.motion import MoveGroup, PlanningScene, SearchArea
+from rapidbaxter.perception import PerceivedObject, PerceptionService
+from rapidbaxter.robot import SimRobot
+from rapidbaxter.tasks import StateMachineBuilder, TaskContext
+from rapidbaxter.tasks.states import (
+    TARGET,
+    DecideArmState,
+    FocusState,
+    GraspState,
+    PlaceState,
+    SearchState,
+)
+
+AREA = SearchArea(Pose(np.array([0.23, -0.30, -0.19])), 0.60, 0.30)  # the right half
+
+
+@pytest.mark.slow
+def test_one_arm_searches_focuses_picks_and_places_a_piece_in_its_box():
+    robot = SimRobot("boxes", seed=2, realism="realistic")
+    try:
+        scene = PlanningScene()
+        scene.add_workcell(robot.workcell)
+        perception = PerceptionService(robot, scene).start()
+        moves = {"right": MoveGroup(robot, "right", scene)}
+        ctx = TaskContext(robot, world=perception.world, moves=moves, perception=perception)
+        machine = (
+            StateMachineBuilder("sort_one")
+            .add("search", SearchState(AREA, sides=["right"]), found="focus", not_found="failure")
+            .add("focus", FocusState(), success="grasp", failure="search")
+            .add("grasp", GraspState(), success="place", missed="search", failure="failure")
+            .add(
+                "place",
+                PlaceState(BoxPlace.from_workcell(robot.workcell)),
+                success="success",
+                failure="failure",
+            )
+            .initial("search")
+            .build()
+        )
+        outcome = machine.run(ctx)
+        path = [(r.source, r.outcome) for r in machine.history]
+        assert outcome == "success", path
+        placed = [r for r in machine.history if r.source == "place"]
+        assert placed
+        # Some piece now lies in the box of its colour.
+        boxes = BoxPlace.from_workcell(robot.workcell).boxes
+        in_box = [
+            n
+            for n, p in robot.sim.piece_poses().items()
+            if np.linalg.norm(
+                p.position[:2] - boxes[robot.sim.layout.piece_colors[n]][0].position[:2]
+            )
+            < 0.03
+        ]
+        assert len(in_box) == 1, path
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+        perception.stop()
+    finally:
+        robot.close()
+
+
+def test_decide_arm_by_side_and_near_the_border_by_distance():
+    state = DecideArmState(threshold=0.08)
+
+    def obj(y):
+        return PerceivedObject(
+            1, "p", "red", (0.03, 0.06, 0.02), Pose(np.array([0.5, y, -0.18])), 0.0, "c"
+        )
+
+    assert state.decide(obj(0.20), None) == "left"
+    assert state.decide(obj(-0.20), None) == "right"
+
+    class Arm:
+        def __init__(self, y):
+            self.y = y
+
+        def end_effector_pose(self):
+            return Pose(np.array([0.5, self.y, 0.0]))
+
+    # Near the border the nearer gripper takes it, even across the line.
+    assert state.decide(obj(0.03), {"left": Arm(0.5), "right": Arm(0.0)}) == "right"
+    assert TARGET.name == "target"
