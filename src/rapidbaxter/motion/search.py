@@ -281,6 +281,7 @@ class BlindSearch:
                 if handle._cancel.is_set():
                     break
                 moving: dict[str, ActionHandle] = {}
+                ends: dict[str, np.ndarray] = {}
                 for side, pts in views.items():
                     if step >= len(pts):
                         continue
@@ -290,6 +291,7 @@ class BlindSearch:
                         continue
                     h = self.groups[side].arm.follow(traj)
                     moving[side] = h
+                    ends[side] = np.array(traj.points[-1].positions)
                 with handle._lock:
                     handle._active = list(moving.values())
                 if handle._cancel.is_set():
@@ -298,15 +300,20 @@ class BlindSearch:
                     break
                 if moving:
                     self.clock.wait_until(_all_done(list(moving.values())), 60.0)
-                for side, h in moving.items():
-                    if h.result is not None and h.result.ok:
-                        report.visited[side] += 1
+                # A view is reached when the arm is there, whatever the controller said
+                # (Baxter's controllers sometimes report a failure that did not happen).
+                reached = [
+                    side
+                    for side in moving
+                    if float(np.max(np.abs(self.groups[side].joint_positions - ends[side]))) < 0.02
+                ]
+                for side in reached:
+                    report.visited[side] += 1
                 if handle._cancel.is_set():
                     break
                 self.clock.wait_until(handle._cancel.is_set, self.options.dwell)
-                for side, h in moving.items():
-                    if h.result is not None and h.result.ok:
-                        seen |= self._seen(side, cells)
+                for side in reached:
+                    seen |= self._seen(side, cells)
                 report.coverage = float(seen.mean())
         except Exception as exc:  # the thread must end its handle whatever happens
             log.exception("blind search failed")
