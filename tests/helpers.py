@@ -46,3 +46,21 @@ def top_down_joints(side: str, position: np.ndarray, piece_yaw: float) -> np.nda
 def piece_yaw(robot: SimRobot, name: str) -> float:
     R = robot.sim.piece_poses()[name].rotation
     return float(np.arctan2(R[1, 0], R[0, 0]))
+
+
+def scene_from_truth(robot: SimRobot):
+    """A planning scene with the workcell and every piece where it truly is, and the
+    pieces as perception would report them: ground truth standing in for perception."""
+    from rapidbaxter.motion import Box, PlanningScene, WorldObject
+    from rapidbaxter.perception import PerceivedObject
+    from rapidbaxter.workpieces import DUPLO_SIZE
+
+    scene = PlanningScene()
+    scene.add_workcell(robot.workcell)
+    objs = []
+    for name, pose in robot.sim.piece_poses().items():
+        mid = robot.sim.layout.piece_markers[name]
+        scene.add(WorldObject(f"piece_{mid}", Box(DUPLO_SIZE), pose))
+        colour = robot.sim.layout.piece_colors[name]
+        objs.append(PerceivedObject(mid, f"piece_{mid}", colour, DUPLO_SIZE, pose, 0.0, "truth"))
+    return scene, objs

@@ -9,22 +9,14 @@ import pytest
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger
 from rapidbaxter.manipulation import MissedGrasp, TopGrasp, pick
-from rapidbaxter.motion import Box, MoveGroup, PlanningScene, WorldObject
-from rapidbaxter.perception import PerceivedObject
+from rapidbaxter.motion import MoveGroup
 from rapidbaxter.robot import SimRobot
-from rapidbaxter.workpieces import DUPLO_SIZE
+from tests.helpers import scene_from_truth
 
 
 def _setup(realism):
     robot = SimRobot("rainbow", seed=1, realism=realism)
-    scene = PlanningScene()
-    scene.add_workcell(robot.workcell)
-    objs = []
-    for name, pose in robot.sim.piece_poses().items():
-        mid = robot.sim.layout.piece_markers[name]
-        scene.add(WorldObject(f"piece_{mid}", Box(DUPLO_SIZE), pose))
-        colour = robot.sim.layout.piece_colors[name]
-        objs.append(PerceivedObject(mid, f"piece_{mid}", colour, DUPLO_SIZE, pose, 0.0, "truth"))
+    scene, objs = scene_from_truth(robot)
     FaceLogger.get().attach(robot)
     return robot, scene, MoveGroup(robot, "left", scene), objs
 
@@ -78,25 +70,8 @@ def test_pick_and_place_into_the_box_of_the_colour():
 
     robot = SimRobot("boxes", seed=2, realism="realistic")
     try:
-        scene = PlanningScene()
-        scene.add_workcell(robot.workcell)
-        names = {}
-        objs = []
-        for name, pose in robot.sim.piece_poses().items():
-            mid = robot.sim.layout.piece_markers[name]
-            names[mid] = name
-            scene.add(WorldObject(f"piece_{mid}", Box(DUPLO_SIZE), pose))
-            objs.append(
-                PerceivedObject(
-                    mid,
-                    f"piece_{mid}",
-                    robot.sim.layout.piece_colors[name],
-                    DUPLO_SIZE,
-                    pose,
-                    0.0,
-                    "truth",
-                )
-            )
+        scene, objs = scene_from_truth(robot)
+        names = {m: n for n, m in robot.sim.layout.piece_markers.items()}
         group = MoveGroup(robot, "right", scene)
         boxes = BoxPlace.from_workcell(robot.workcell)
         assert set(boxes.boxes) == {"red", "yellow", "green", "blue"}
