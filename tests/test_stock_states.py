@@ -8,7 +8,7 @@ from rapidbaxter.manipulation import BoxPlace
 from rapidbaxter.motion import MoveGroup, PlanningScene, SearchArea
 from rapidbaxter.perception import PerceivedObject, PerceptionService
 from rapidbaxter.robot import SimRobot
-from rapidbaxter.tasks import StateMachineBuilder, TaskContext
+from rapidbaxter.tasks import StateMachineBuilder, TaskContext, TaskState
 from rapidbaxter.tasks.states import (
     TARGET,
     DecideArmState,
@@ -87,3 +87,57 @@ def test_decide_arm_by_side_and_near_the_border_by_distance():
     # Near the border the nearer gripper takes it, even across the line.
     assert state.decide(obj(0.03), {"left": Arm(0.5), "right": Arm(0.0)}) == "right"
     assert TARGET.name == "target"
+
+
+class MovePieceOnce(TaskState):
+    """Test-only: the first time, someone moves the target piece 4 cm along its length
+    just before the grasp, so the grasp closes on air."""
+
+    def __init__(self, robot):
+        super().__init__()
+        self.robot, self.done = robot, False
+
+    def handle(self, ctx):
+        if not self.done:
+            self.done = True
+            target = ctx.blackboard.get(TARGET)
+            names = {m: n for n, m in self.robot.sim.layout.piece_markers.items()}
+            name = names[target.marker_id]
+            pose = self.robot.sim.piece_poses()[name]
+            moved = Pose(pose.position + 0.04 * pose.rotation[:, 1], pose.quaternion)
+            self.robot.sim.move_piece(name, moved)
+        return "success"
+
+
+@pytest.mark.slow
+def test_a_missed_grasp_goes_back_to_locating_the_piece_and_then_succeeds():
+    robot = SimRobot("boxes", seed=2, realism="realistic")
+    try:
+        scene = PlanningScene()
+        scene.add_workcell(robot.workcell)
+        perception = PerceptionService(robot, scene).start()
+        moves = {"right": MoveGroup(robot, "right", scene)}
+        ctx = TaskContext(robot, world=perception.world, moves=moves, perception=perception)
+        machine = (
+            StateMachineBuilder("sort_one")
+            .add("search", SearchState(AREA, sides=["right"]), found="focus", not_found="failure")
+            .add("focus", FocusState(), success="nudge", failure="search")
+            .add("nudge", MovePieceOnce(robot), success="grasp", failure="failure")
+            .add("grasp", GraspState(), success="place", missed="search", failure="failure")
+            .add(
+                "place",
+                PlaceState(BoxPlace.from_workcell(robot.workcell)),
+                success="success",
+                failure="failure",
+            )
+            .initial("search")
+            .build()
+        )
+        outcome = machine.run(ctx)
+        path = [(r.source, r.outcome) for r in machine.history]
+        assert outcome == "success", path
+        assert ("grasp", "missed") in path and path[-1] == ("place", "success")
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+        perception.stop()
+    finally:
+        robot.close()

@@ -24,7 +24,8 @@ class ContactRecord:
         body1, body2: the bodies (robot side first).
         max_depth: deepest penetration seen, m (positive = interpenetrating).
         allowed: whether the contact is part of grasping or placing.
-        kind: ``grasp``, ``place``, ``self`` or ``robot-world``.
+        kind: ``grasp``, ``place``, ``gripper`` (a gripper's own fingertips meeting),
+            ``self`` or ``robot-world``.
     """
 
     start: float
@@ -139,7 +140,7 @@ class ContactAudit:
                         body1=self._name(r1),
                         body2=self._name(r2),
                         max_depth=depth,
-                        allowed=kind in ("grasp", "place"),
+                        allowed=kind in ("grasp", "place", "gripper"),
                         kind=kind,
                     )
                     self._active[key] = rec
@@ -190,6 +191,8 @@ class ContactAudit:
     def _classify(self, b1: int, b2: int) -> str | None:
         r1, r2 = self._is_robot(b1), self._is_robot(b2)
         if r1 and r2:
+            if b1 in self._finger and b2 in self._finger and self._finger[b1] == self._finger[b2]:
+                return "gripper"  # one gripper's fingertips meet when it closes on nothing
             return "self"
         if r1 or r2:
             robot, other = (b1, b2) if r1 else (b2, b1)

@@ -359,6 +359,19 @@ class Simulation:
             out[self.model.body(body).name] = Pose(np.array(q[:3]), np.array(q[3:]))
         return out
 
+    def move_piece(self, name: str, pose: Pose) -> None:
+        """Put piece ``name`` at ``pose`` at rest (tests and benchmarks only: what a
+        person moving a piece behind the robot's back does)."""
+        for body, adr in self._piece_qadr.items():
+            if self.model.body(body).name == name:
+                self.data.qpos[adr : adr + 3] = pose.position
+                self.data.qpos[adr + 3 : adr + 7] = pose.quaternion
+                dof = self.model.body_dofadr[body]
+                self.data.qvel[dof : dof + 6] = 0.0
+                mujoco.mj_forward(self.model, self.data)
+                return
+        raise UnknownName("piece", name, list(self.layout.pieces))
+
     def fixed_boxes(self) -> list[tuple[str, tuple[float, float, float], Pose]]:
         """The colliding box geoms of the static workcell (table, legs, box walls):
         (name, full size in m, world pose)."""
