@@ -86,3 +86,31 @@ def test_pick_and_place_into_the_box_of_the_colour():
         assert [r for r in robot.sim.audit.records if not r.allowed] == []
     finally:
         robot.close()
+
+
+@pytest.mark.slow
+def test_spectrum_place_lines_pieces_up_by_colour_along_the_strip():
+    from rapidbaxter.manipulation import SpectrumPlace, place
+
+    robot = SimRobot("rainbow", seed=1, realism="realistic")
+    try:
+        scene, objs = scene_from_truth(robot)
+        strip, table = robot.sim.scenario.strip, robot.sim.scenario.table
+        spectrum = SpectrumPlace(
+            strip.y, table.center_x + strip.x_from, table.center_x + strip.x_to,
+            strip.colors, table.top_z, strip.width,
+        )  # fmt: skip
+        group = MoveGroup(robot, "left", scene)
+        names = {m: n for n, m in robot.sim.layout.piece_markers.items()}
+        slot = (strip.x_to - strip.x_from) / len(strip.colors)
+        for obj in objs[:2]:
+            pick(group, obj)
+            place(group, obj, spectrum)
+            now = robot.sim.piece_poses()[names[obj.marker_id]].position
+            k = strip.colors.index(obj.colour)
+            x0 = table.center_x + strip.x_from + k * slot
+            assert x0 <= now[0] <= x0 + slot  # in its colour's slot
+            assert abs(now[1] - strip.y) < strip.width / 2
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+    finally:
+        robot.close()

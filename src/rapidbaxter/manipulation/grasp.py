@@ -128,11 +128,12 @@ class TopGrasp(GraspGenerator):
     """From above, the fingers closing across the piece's short side (its x axis);
     the yaw turned by π is the second candidate (the same grip, the other way round)."""
 
-    def __init__(self, height: float = 0.003, **kwargs: float) -> None:
+    def __init__(self, height: float = 0.005, **kwargs: float) -> None:
         super().__init__(**kwargs)
         # m above the piece's centre for the end-effector frame: low enough for the pads
         # to hold the brick, high enough that the fingertips clear the table (measured
-        # in the simulation: at the centre they graze it by 0.2 mm).
+        # in the simulation: at the centre they graze it by 0.2 mm; 3 mm above cleared
+        # it with an ideal arm, but the realistic encoder bias moves the hand ~2 mm).
         self.height = height
 
     def poses(self, obj: PerceivedObject) -> list[tuple[Pose, FloatArray, str]]:
