@@ -21,15 +21,22 @@ from rapidbaxter.tasks.states import (
 AREA = SearchArea(Pose(np.array([0.23, -0.30, -0.19])), 0.60, 0.30)  # the right half
 
 
+def _boxes_cell(robot):
+    """Perception into a planning scene, and a context with the right arm."""
+    scene = PlanningScene()
+    scene.add_workcell(robot.workcell)
+    perception = PerceptionService(robot, scene).start()
+    moves = {"right": MoveGroup(robot, "right", scene)}
+    return perception, TaskContext(
+        robot, world=perception.world, moves=moves, perception=perception
+    )
+
+
 @pytest.mark.slow
 def test_one_arm_searches_focuses_picks_and_places_a_piece_in_its_box():
     robot = SimRobot("boxes", seed=2, realism="realistic")
     try:
-        scene = PlanningScene()
-        scene.add_workcell(robot.workcell)
-        perception = PerceptionService(robot, scene).start()
-        moves = {"right": MoveGroup(robot, "right", scene)}
-        ctx = TaskContext(robot, world=perception.world, moves=moves, perception=perception)
+        perception, ctx = _boxes_cell(robot)
         machine = (
             StateMachineBuilder("sort_one")
             .add("search", SearchState(AREA, sides=["right"]), found="focus", not_found="failure")
@@ -113,11 +120,7 @@ class MovePieceOnce(TaskState):
 def test_a_missed_grasp_goes_back_to_locating_the_piece_and_then_succeeds():
     robot = SimRobot("boxes", seed=2, realism="realistic")
     try:
-        scene = PlanningScene()
-        scene.add_workcell(robot.workcell)
-        perception = PerceptionService(robot, scene).start()
-        moves = {"right": MoveGroup(robot, "right", scene)}
-        ctx = TaskContext(robot, world=perception.world, moves=moves, perception=perception)
+        perception, ctx = _boxes_cell(robot)
         machine = (
             StateMachineBuilder("sort_one")
             .add("search", SearchState(AREA, sides=["right"]), found="focus", not_found="failure")

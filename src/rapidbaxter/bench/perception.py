@@ -27,9 +27,10 @@ import numpy as np
 from rapidbaxter.errors import RapidBaxterError
 from rapidbaxter.geometry import Pose
 from rapidbaxter.motion import ExecutionReport, MoveGroup, PlanningScene, SearchArea
-from rapidbaxter.motion.search import FINGER_HALF_WIDTH, FINGER_ROWS, BlindSearch
+from rapidbaxter.motion.search import BlindSearch, SearchOptions
 from rapidbaxter.perception import CameraCache, MarkerDetector, MarkerObservation, MarkerRegistry
-from rapidbaxter.robot import CameraFrame, SimRobot
+from rapidbaxter.perception.visibility import in_view
+from rapidbaxter.robot import SimRobot
 from rapidbaxter.workpieces import DUPLO_SIZE
 
 log = logging.getLogger(__name__)
@@ -41,17 +42,6 @@ HEIGHTS = {
 FRAMES_PER_VIEW = 8
 LABEL_TOP = DUPLO_SIZE[2] / 2 + 0.0002  # the label slab's top face above the piece centre
 MISREAD = 0.05  # m: a detection this far from its piece is a false positive
-
-
-def _visible(frame: CameraFrame, point: np.ndarray, margin: float = 20.0) -> bool:
-    p = frame.camera_pose.inverse().transform_point(point)
-    k = frame.intrinsics
-    if p[2] < 0.05:
-        return False
-    u, v = k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy
-    if not (margin <= u < k.width - margin and margin <= v < k.height - margin):
-        return False
-    return not (v < FINGER_ROWS * k.height and abs(u / k.width - 0.5) < FINGER_HALF_WIDTH)
 
 
 def _errors(est: Pose, truth: Pose) -> tuple[float, float]:
@@ -116,7 +106,9 @@ def _sweep(robot: SimRobot, views: int, seed: int) -> dict[str, Any]:
     scene = PlanningScene()
     scene.add_workcell(robot.workcell)
     groups = {s: MoveGroup(robot, s, scene) for s in ("left", "right")}
-    search = BlindSearch(list(groups.values()))
+    searches = {
+        h: BlindSearch(list(groups.values()), SearchOptions(height=z)) for h, z in HEIGHTS.items()
+    }
     area = SearchArea(Pose(np.array([0.23, -0.30, -0.19])), 0.60, 0.60)
     registry = MarkerRegistry()
     detector = MarkerDetector()
@@ -138,9 +130,8 @@ def _sweep(robot: SimRobot, views: int, seed: int) -> dict[str, Any]:
         cam_at = target + np.array([0.0, 0.0, HEIGHTS[height]])
         group = groups[side]
         try:
-            search.options = type(search.options)(height=HEIGHTS[height])
             plan = None
-            for ee in search.ee_targets(side, cam_at, area):
+            for ee in searches[height].ee_targets(side, cam_at, area):
                 try:
                     plan = group.plan_to_pose(ee)
                     break
@@ -157,21 +148,20 @@ def _sweep(robot: SimRobot, views: int, seed: int) -> dict[str, Any]:
         done += 1
         robot.clock.sleep(0.2)
         cache = CameraCache(group.arm.camera.name)
-        in_view = {mid: 0 for mid in truth}
+        frames_in_view = {mid: 0 for mid in truth}
         for _ in range(FRAMES_PER_VIEW):
             frame = robot.cameras[group.arm.camera.name].capture()
             frames += 1
             t0 = time.perf_counter()
             obs = detector.detect(frame)
             detect_ms.append((time.perf_counter() - t0) * 1000)
+            visible = in_view(frame, margin=20.0)
             for mid, pose in truth.items():
-                if _visible(frame, pose.position):
-                    in_view[mid] += 1
+                if visible(pose.position):
+                    frames_in_view[mid] += 1
             seen = {o.marker_id for o in obs}
             raw_fn_frames += sum(
-                1
-                for mid, pose in truth.items()
-                if _visible(frame, pose.position) and mid not in seen
+                1 for mid, pose in truth.items() if visible(pose.position) and mid not in seen
             )
             for o in obs:
                 if (
@@ -193,7 +183,7 @@ def _sweep(robot: SimRobot, views: int, seed: int) -> dict[str, Any]:
             d, a = _errors(t.pose, truth[mid])
             filt[height]["pos"].append(d)
             filt[height]["rot"].append(a)
-        filt_fn += sum(1 for mid, n in in_view.items() if n >= 6 and mid not in accepted)
+        filt_fn += sum(1 for mid, n in frames_in_view.items() if n >= 6 and mid not in accepted)
 
     def stats(errs: dict[str, dict[str, list[float]]]) -> tuple[dict[str, Any], dict[str, Any]]:
         pos = {

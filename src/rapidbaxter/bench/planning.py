@@ -156,7 +156,10 @@ def _reset(robot: SimRobot, group: MoveGroup, q: FloatArray) -> None:
         _execute(robot, group, np.array([here, q]))
 
 
-def _run_variant(variant: str, workcell: str, seed: int, planning_time: float) -> list[_Outcome]:
+def _run_variant(
+    variant: str, workcell: str, seed: int, planning_time: float
+) -> tuple[list[_Outcome], int]:
+    """The variant's outcomes on one layout, and how many of its pieces were dropped."""
     robot = SimRobot(workcell, seed=seed, realism="ideal")
     try:
         scene = _scene(robot)
@@ -171,7 +174,6 @@ def _run_variant(variant: str, workcell: str, seed: int, planning_time: float) -
         ready = {s: np.array(named_pose(scene.desc, "ready", s)) for s in SIDES}
         outcomes = []
         pairs, dropped = _queries(robot, scene)
-        _DROPPED[variant] = _DROPPED.get(variant, 0) + dropped
         for pair in pairs:
             side = pair[0].side
             g, planner = groups[side], planners[side]
@@ -207,12 +209,9 @@ def _run_variant(variant: str, workcell: str, seed: int, planning_time: float) -
                 )
                 start = g.sync()
             _reset(robot, g, ready[side])  # not measured
-        return outcomes
+        return outcomes, dropped
     finally:
         robot.close()
-
-
-_DROPPED: dict[str, int] = {}
 
 
 def _median(values: list[float | None]) -> float | None:
@@ -235,11 +234,14 @@ def run(scenes: int = 8, seed: int = 0, planning_time: float = 1.0) -> dict[str,
 
 def _run_workcell(workcell: str, scenes: int, seed: int, planning_time: float) -> dict[str, Any]:
     out: dict[str, Any] = {"workcell": workcell}
-    _DROPPED.clear()
+    dropped = 0
     for variant in VARIANTS:
         outcomes: list[_Outcome] = []
         for k in range(scenes):
-            outcomes += _run_variant(variant, workcell, seed + k, planning_time)
+            got, lost = _run_variant(variant, workcell, seed + k, planning_time)
+            outcomes += got
+            if variant == "ours":  # the same layouts for every variant: count once
+                dropped += lost
         ok = [o for o in outcomes if o.ok]
         ms = np.array([o.ms for o in outcomes])
         entry = {
@@ -264,7 +266,7 @@ def _run_workcell(workcell: str, scenes: int, seed: int, planning_time: float) -
                 )
         out[variant] = entry
     out["queries_dropped"] = {
-        "pieces": _DROPPED.get("ours", 0),
+        "pieces": dropped,
         "why": "no collision-free IK solution for either arm (100 random starts)",
     }
     return out

@@ -58,15 +58,17 @@ def pick(
     gripper = group.arm.gripper
     gripper.open().wait(timeout=3.0)
     retries = 0
-    retries += _stage(group, lambda: group.plan_to_joints(choice.q_pregrasp))
+    retries += run_stage(group, lambda: group.plan_to_joints(choice.q_pregrasp))
     # The last centimetres: the fingers may touch the piece and the table surface.
     with scene.allow(f"{side}_fingers", obj.name), scene.allow(f"{side}_fingers", TABLE):
-        retries += _stage(group, lambda: group.plan_cartesian([choice.grasp.pose]))
+        retries += run_stage(group, lambda: group.plan_cartesian([choice.grasp.pose]))
         gripper.close().wait(timeout=3.0)  # its report may be false: check the state
         group.robot.clock.sleep(0.2)
         if not gripper.is_gripping:
             gripper.open().wait(timeout=3.0)
-            _stage(group, lambda: group.plan_cartesian([choice.grasp.pregrasp], min_fraction=0.5))
+            run_stage(
+                group, lambda: group.plan_cartesian([choice.grasp.pregrasp], min_fraction=0.5)
+            )
             face.failure(f"Missed the {obj.colour} piece", Faces.CONFUSED)
             raise MissedGrasp(
                 f"{side} arm: the gripper closed on nothing at the {obj.colour} piece "
@@ -77,11 +79,11 @@ def pick(
         if perception is not None:
             perception.exclude(obj.marker_id)
         with scene.allow(obj.name, TABLE):  # the held piece leaves the table
-            retries += _stage(group, lambda: group.plan_cartesian([choice.grasp.postgrasp]))
+            retries += run_stage(group, lambda: group.plan_cartesian([choice.grasp.postgrasp]))
     return PickResult(obj, choice, retries)
 
 
-def _stage(group: MoveGroup, plan: Callable[[], MotionPlan]) -> int:
+def run_stage(group: MoveGroup, plan: Callable[[], MotionPlan]) -> int:
     """Plan and execute one stage; a failure is retried once (thesis §4.4). Returns the
     number of retries used."""
     for attempt in range(2):

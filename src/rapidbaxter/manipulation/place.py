@@ -21,7 +21,7 @@ from rapidbaxter.errors import ConfigurationError, PlanningFailed, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger, Faces
 from rapidbaxter.manipulation.grasp import TopGrasp
-from rapidbaxter.manipulation.pick import TABLE, _stage
+from rapidbaxter.manipulation.pick import TABLE, run_stage
 from rapidbaxter.model.reach import top_down_rotation
 from rapidbaxter.motion import MoveGroup
 from rapidbaxter.perception import PerceivedObject, PerceptionService
@@ -176,20 +176,20 @@ def place(
             except RobotFailure as exc:
                 error = exc
                 continue
-        _stage(group, partial(group.plan_to_pose, above))
+        run_stage(group, partial(group.plan_to_pose, above))
         with ExitStack() as stack:
             stack.enter_context(scene.allow(f"{side}_fingers", obj.name))
             for name in touch:
                 stack.enter_context(scene.allow(obj.name, name))
                 stack.enter_context(scene.allow(f"{side}_fingers", name))
-            _stage(group, partial(group.plan_cartesian, [down]))
+            run_stage(group, partial(group.plan_cartesian, [down]))
             group.arm.gripper.open().wait(timeout=3.0)
             group.robot.clock.sleep(0.3)
             if obj.name in scene.attached():
                 scene.detach(obj.name, keep=False)  # perception will report where it lies
             if perception is not None:
                 perception.include(obj.marker_id)
-            _stage(group, partial(group.plan_cartesian, [above], min_fraction=0.5))
+            run_stage(group, partial(group.plan_cartesian, [above], min_fraction=0.5))
         break
     else:
         raise PlanningFailed(

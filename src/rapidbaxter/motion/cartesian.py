@@ -82,8 +82,7 @@ def cartesian_path(
     total = sum(max(ln, 0.1 * an) for ln, an in zip(lengths, angles, strict=False)) or 1e-12
     done = 0.0
     out = [q]
-    with planner.scene.reading():
-        planner._begin()
+    with planner.checking():
         for a, b, ln, an in zip(poses, poses[1:], lengths, angles, strict=False):
             seg = max(ln, 0.1 * an)
             n = max(int(np.ceil(seg / o.max_step)), 1)
@@ -102,8 +101,8 @@ def cartesian_path(
                     return CartesianPath(
                         np.array(out), done / total, f"a joint would jump {jump:.2f} rad"
                     )
-                if not planner._segment_free(q, q_next):
-                    pairs = planner._checker.colliding(planner._config(q_next))
+                pairs = planner.segment_blocked(q, q_next)
+                if pairs is not None:
                     what = ", ".join(f"{a} with {b}" for a, b in pairs[:3]) or "between steps"
                     return CartesianPath(
                         np.array(out), done / total, f"collision on the line: {what}"

@@ -23,7 +23,8 @@ import itertools
 import logging
 import time
 import weakref
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,9 +42,8 @@ from rapidbaxter.errors import (
     UnknownName,
 )
 from rapidbaxter.geometry import FloatArray, Pose
-from rapidbaxter.motion.collision import Box, Cylinder
 from rapidbaxter.motion.ik import ArmIK, IKOptions
-from rapidbaxter.motion.scene import PlanningScene, WorldObject
+from rapidbaxter.motion.scene import PlanningScene
 
 log = logging.getLogger(__name__)
 ou.setLogLevel(ou.LOG_ERROR)  # OMPL prints every planner run at INFO
@@ -300,6 +300,20 @@ class JointPlanner:
             self._begin()
             return self._path_free(np.asarray(path, dtype=float))
 
+    @contextmanager
+    def checking(self) -> Iterator[JointPlanner]:
+        """Hold the scene unchanged for a run of :meth:`segment_blocked` checks."""
+        with self.scene.reading():
+            self._begin()
+            yield self
+
+    def segment_blocked(self, a: np.ndarray, b: np.ndarray) -> list[tuple[str, str]] | None:
+        """None if the segment a → b is free; else the pairs colliding at ``b`` (empty
+        when the collision lies between). Call inside :meth:`checking`."""
+        if self._segment_free(a, b):
+            return None
+        return self._checker.colliding(self._config(b))
+
     def _segment_free(self, a: np.ndarray, b: np.ndarray) -> bool:
         """The segment a → b checked in ``check_step`` steps, middle first (a blocked
         segment fails fast); ``a`` is taken as checked."""
@@ -370,14 +384,7 @@ class JointPlanner:
         """m: the top of the highest world object the arm can reach over (None: none)."""
         version = self.scene.version
         if self._clear[0] != version:
-            # The caller holds the scene's read lock: read its objects without taking it
-            # again (a fair lock would block a nested read behind a waiting writer).
-            tops = [
-                float(o.pose.position[2] + _half_height(o))
-                for o in self.scene._world.values()
-                if np.linalg.norm(o.pose.position[:2]) < 1.3
-            ]
-            self._clear = (version, max(tops) if tops else None)
+            self._clear = (version, self.scene.highest_top(within=1.3))
         return self._clear[1]
 
     def _path_free(self, path: np.ndarray) -> bool:
@@ -471,17 +478,6 @@ class JointPlanner:
 _VIA_IK = IKOptions(time_budget=0.002)
 START_LIMIT_TOLERANCE = 0.05  # rad a start may lie past a joint limit (then clipped)
 LIFT_SHORTCUT_STEPS = 20  # OMPL partial-shortcut attempts on a tabletop detour
-
-
-def _half_height(obj: WorldObject) -> float:
-    """Half the vertical extent of ``obj`` (a box's along its pose's z), m."""
-    shape = obj.shape
-    if isinstance(shape, Box):
-        R = obj.pose.rotation
-        return float(np.abs(R[2, :]) @ np.array(shape.size)) / 2
-    if isinstance(shape, Cylinder):
-        return float(shape.height / 2 + shape.radius)
-    return float(shape.radius)
 
 
 def _distal_reach(scene: PlanningScene, side: str) -> np.ndarray:

@@ -36,6 +36,7 @@ from rapidbaxter.model import SIDES, BaxterDescription, load_description
 from rapidbaxter.motion.collision import (
     Box,
     CollisionChecker,
+    Cylinder,
     RobotGeometry,
     Shape,
     robot_geometry,
@@ -267,6 +268,17 @@ class PlanningScene:
         """The world objects by name (a snapshot)."""
         with self._lock.gen_rlock():
             return dict(self._world)
+
+    def highest_top(self, within: float) -> float | None:
+        """m: the top of the highest world object within ``within`` m of the base's
+        vertical axis (None: none). It takes no lock: a planner calls it while it holds
+        :meth:`reading` (a fair lock would block a nested read behind a waiting writer)."""
+        tops = [
+            float(o.pose.position[2] + _half_height(o))
+            for o in list(self._world.values())
+            if np.linalg.norm(o.pose.position[:2]) < within
+        ]
+        return max(tops) if tops else None
 
     def get(self, name: str) -> WorldObject:
         with self._lock.gen_rlock():
@@ -517,6 +529,16 @@ class PlanningScene:
             )
         if not np.all(np.isfinite(obj.pose.position)):
             raise ConfigurationError(f"world object {obj.name!r}: its pose is not finite")
+
+
+def _half_height(obj: WorldObject) -> float:
+    """Half the vertical extent of ``obj`` (a box's along its pose's z), m."""
+    shape = obj.shape
+    if isinstance(shape, Box):
+        return float(np.abs(obj.pose.rotation[2, :]) @ np.array(shape.size)) / 2
+    if isinstance(shape, Cylinder):
+        return float(shape.height / 2 + shape.radius)
+    return float(shape.radius)
 
 
 def _padded(obj: pin.GeometryObject, pad: float) -> pin.GeometryObject:

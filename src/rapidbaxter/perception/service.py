@@ -14,7 +14,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,7 +23,6 @@ from rapidbaxter.errors import ConfigurationError, UnknownName
 from rapidbaxter.geometry import Pose
 from rapidbaxter.model import SIDES
 from rapidbaxter.motion import Box, PlanningScene, WorldObject
-from rapidbaxter.motion.search import FINGER_HALF_WIDTH, FINGER_ROWS
 from rapidbaxter.perception.detector import DetectorOptions, MarkerDetector, MarkerObservation
 from rapidbaxter.perception.filters import (
     CameraCache,
@@ -31,6 +30,7 @@ from rapidbaxter.perception.filters import (
     Track,
     merge_by_distance,
 )
+from rapidbaxter.perception.visibility import in_view
 from rapidbaxter.perception.world import KnownEnvironment, MarkerRegistry, PerceivedObject
 from rapidbaxter.robot import CameraFrame, Robot, Subscription
 
@@ -143,7 +143,7 @@ class PerceptionService:
                 return
             observations = self._detectors[frame.camera].detect(frame)
             self.caches[frame.camera].update(
-                self._known(observations), self._excluded, _in_view(frame)
+                self._known(observations), self._excluded, in_view(frame)
             )
             self.stats["frames"] += 1
         self._refresh()
@@ -212,22 +212,3 @@ def _same_place(a: Pose, b: Pose, position: float = 0.001, angle: float = 0.01) 
     if float(np.linalg.norm(a.position - b.position)) > position:
         return False
     return abs(float(a.quaternion @ b.quaternion)) > np.cos(angle / 2)
-
-
-def _in_view(frame: CameraFrame, margin: float = 15.0) -> Callable[[np.ndarray], bool]:
-    """Whether a point could be seen in ``frame``: in front of the camera, inside the
-    image by ``margin`` px, and not behind the gripper's fingers."""
-    world_to_cam = frame.camera_pose.inverse()
-    k = frame.intrinsics
-
-    def visible(point: np.ndarray) -> bool:
-        p = world_to_cam.transform_point(point)
-        if p[2] < 0.05:
-            return False
-        u, v = k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy
-        if not (margin <= u < k.width - margin and margin <= v < k.height - margin):
-            return False
-        behind_fingers = v < FINGER_ROWS * k.height and abs(u / k.width - 0.5) < FINGER_HALF_WIDTH
-        return not behind_fingers
-
-    return visible

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import logging
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -218,9 +218,11 @@ class DecideArmState(TaskState):
         ctx.blackboard.set(ARM, self.decide(target, ctx.moves))
         return "success"
 
-    def decide(self, target: PerceivedObject, moves: dict[str, MoveGroup] | object) -> str:
+    def decide(self, target: PerceivedObject, moves: Mapping[str, MoveGroup] | None) -> str:
+        """The arm for ``target``; ``moves`` gives the grippers' positions near the border
+        (None: by side only)."""
         y = float(target.position[1])
-        if abs(y - self.border) > self.threshold or not isinstance(moves, dict):
+        if abs(y - self.border) > self.threshold or not moves:
             return "left" if y > self.border else "right"
         dist = {
             s: float(np.linalg.norm(g.end_effector_pose().position - target.position))
