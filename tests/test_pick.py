@@ -8,7 +8,7 @@ import pytest
 
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger
-from rapidbaxter.manipulation import MissedGrasp, TopGrasp, pick
+from rapidbaxter.manipulation import MissedGrasp, SideGrasp, TopGrasp, pick
 from rapidbaxter.motion import MoveGroup
 from rapidbaxter.robot import SimRobot
 from tests.helpers import scene_from_truth
@@ -27,16 +27,20 @@ def _height(robot, marker):
 
 
 @pytest.mark.slow
-def test_a_top_grasp_lifts_the_piece_without_touching_anything_else():
+@pytest.mark.parametrize("generator", [TopGrasp(), SideGrasp()], ids=["top", "side"])
+def test_a_grasp_lifts_the_piece_without_touching_anything_else(generator):
     robot, scene, group, objs = _setup("realistic")
     try:
         obj = objs[0]
-        result = pick(group, obj, TopGrasp())
+        result = pick(group, obj, generator)
         assert robot.left.gripper.is_gripping
         assert _height(robot, obj.marker_id) > obj.position[2] + 0.08
         assert obj.name in scene.attached()
         assert [r for r in robot.sim.audit.records if not r.allowed] == []
-        assert result.choice.grasp.label.startswith("top")
+        assert result.choice.grasp.label.startswith(type(generator).__name__[:-5].lower())
+        # Held, not creeping: still in the hand after a few seconds up there.
+        robot.clock.sleep(3.0)
+        assert _height(robot, obj.marker_id) > obj.position[2] + 0.08
     finally:
         FaceLogger.get().detach()
         robot.close()
@@ -112,5 +116,26 @@ def test_spectrum_place_lines_pieces_up_by_colour_along_the_strip():
             assert x0 <= now[0] <= x0 + slot  # in its colour's slot
             assert abs(now[1] - strip.y) < strip.width / 2
         assert [r for r in robot.sim.audit.records if not r.allowed] == []
+    finally:
+        robot.close()
+
+
+@pytest.mark.slow
+def test_a_piece_that_slips_out_on_the_way_is_reported_dropped_and_given_back():
+    from rapidbaxter.manipulation import BoxPlace, DroppedPiece, place
+
+    robot = SimRobot("boxes", seed=2, realism="ideal")
+    try:
+        scene, objs = scene_from_truth(robot)
+        names = {m: n for n, m in robot.sim.layout.piece_markers.items()}
+        group = MoveGroup(robot, "right", scene)
+        obj = objs[0]
+        pick(group, obj)
+        # Someone takes it out of the hand and puts it back on the table.
+        robot.sim.move_piece(names[obj.marker_id], obj.pose)
+        with pytest.raises(DroppedPiece, match="slipped out"):
+            place(group, obj, BoxPlace.from_workcell(robot.workcell))
+        assert obj.name not in scene.attached()
+        assert FaceLogger.get().current.face == "surprised"
     finally:
         robot.close()

@@ -46,6 +46,7 @@ def test_one_arm_searches_focuses_picks_and_places_a_piece_in_its_box():
                 "place",
                 PlaceState(BoxPlace.from_workcell(robot.workcell)),
                 success="success",
+                dropped="search",
                 failure="failure",
             )
             .initial("search")
@@ -93,6 +94,10 @@ def test_decide_arm_by_side_and_near_the_border_by_distance():
 
     # Near the border the nearer gripper takes it, even across the line.
     assert state.decide(obj(0.03), {"left": Arm(0.5), "right": Arm(0.0)}) == "right"
+    # ... unless an owner says which arm can put it where it belongs.
+    owned = DecideArmState(threshold=0.08, owner=lambda o: "left")
+    assert owned.decide(obj(0.03), {"left": Arm(0.5), "right": Arm(0.0)}) == "left"
+    assert owned.decide(obj(-0.20), {"left": Arm(0.5), "right": Arm(0.0)}) == "right"
     assert TARGET.name == "target"
 
 
@@ -131,6 +136,7 @@ def test_a_missed_grasp_goes_back_to_locating_the_piece_and_then_succeeds():
                 "place",
                 PlaceState(BoxPlace.from_workcell(robot.workcell)),
                 success="success",
+                dropped="search",
                 failure="failure",
             )
             .initial("search")

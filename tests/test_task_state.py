@@ -105,3 +105,25 @@ def test_the_example_runs():
     finally:
         robot.close()
     assert len((EXAMPLES / "hello_machine.py").read_text().splitlines()) < 40
+
+
+def test_the_task_log_tallies_grasps_misses_retries_and_places():
+    from rapidbaxter.tasks import TaskLog
+
+    log = TaskLog()
+    heard = []
+    log.subscribe(heard.append)
+    for t, (marker, result) in enumerate(
+        [(1, "missed"), (1, "missed"), (1, "success"), (2, "failure"), (3, "success")]
+    ):
+        log.record(float(t), "grasp", marker=marker, result=result, stage_retries=t % 2)
+    log.record(5.0, "place", marker=1, result="success")
+    log.record(6.0, "skip", marker=2)
+    tally = log.tally()
+    assert (tally.grasps, tally.missed, tally.failed) == (5, 2, 1)
+    assert tally.max_retries == 2  # piece 1 took two misses before its grasp
+    assert tally.stage_retries == 2
+    assert (tally.placed, tally.skipped) == (1, 1)
+    assert tally.reliability == pytest.approx(2 / 5)
+    assert [e.time for e in heard] == [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    assert log.events("skip")[0].data == {"marker": 2}

@@ -107,7 +107,7 @@ def run(n: int = 1000, seed: int = 0) -> dict[str, Any]:
         targets = [ik.fk(rng.uniform(ik.lower, ik.upper)) for _ in range(n)]
         start = np.array(named_pose(desc, "untucked", side))
         out["arms"][side] = _stats([_measure(ik, _ours(ik, IKOptions(), rng), targets, start)])
-        single = IKOptions(time_budget=1e-9)  # one attempt from the seed, no restarts
+        single = IKOptions(max_attempts=1)  # one attempt from the seed, no restarts
         singles.append(_measure(ik, _ours(ik, single, rng), targets, start))
         tracik = _tracik(side)
         if tracik is not None:

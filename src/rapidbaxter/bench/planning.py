@@ -84,7 +84,7 @@ def _scene(robot: SimRobot) -> PlanningScene:
 def _feasible(scene: PlanningScene, ik: ArmIK, pose: Pose, rng: np.random.Generator) -> bool:
     """Whether some collision-free IK solution exists (100 random starts): a query no
     arm can reach without touching something is not a planning problem."""
-    single = IKOptions(tool_axis="half_turn", time_budget=1e-9)
+    single = IKOptions(tool_axis="half_turn", max_attempts=1)
     for _ in range(100):
         try:
             q = ik.solve(pose, rng.uniform(ik.lower, ik.upper), single, rng)

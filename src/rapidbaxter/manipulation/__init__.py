@@ -1,17 +1,25 @@
 """Manipulation: grasp and place strategies, pick and place (thesis §2.4.4, §4.1)."""
 
-from rapidbaxter.manipulation.grasp import Grasp, GraspChoice, GraspGenerator, TopGrasp
+from rapidbaxter.manipulation.grasp import Grasp, GraspChoice, GraspGenerator, SideGrasp, TopGrasp
 from rapidbaxter.manipulation.pick import MissedGrasp, PickResult, pick
-from rapidbaxter.manipulation.place import BoxPlace, PlaceGenerator, SpectrumPlace, place
+from rapidbaxter.manipulation.place import (
+    BoxPlace,
+    DroppedPiece,
+    PlaceGenerator,
+    SpectrumPlace,
+    place,
+)
 
 __all__ = [
     "BoxPlace",
+    "DroppedPiece",
     "Grasp",
     "GraspChoice",
     "GraspGenerator",
     "MissedGrasp",
     "PickResult",
     "PlaceGenerator",
+    "SideGrasp",
     "SpectrumPlace",
     "TopGrasp",
     "pick",

@@ -13,17 +13,25 @@ depends on the object to subclasses (a template method, thesis §4.1).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from rapidbaxter.errors import NoIKSolution
+from rapidbaxter.errors import ConfigurationError, NoIKSolution, PlanningError
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model.reach import top_down_rotation
-from rapidbaxter.motion import MoveGroup
+from rapidbaxter.motion import MoveGroup, PlanningScene
 from rapidbaxter.perception import PerceivedObject
 
+TABLE = "table_top"
+"""The planning scene's name for the table surface."""
+REST_SNAP = 0.01
+"""m: an object seen within this of lying on the table is taken to lie on it."""
 DOWN = np.array([0.0, 0.0, -1.0])
+PRE_POSTURES = 4
+"""Arm postures (IK samples) tried for a pre-grasp before the pose is adjusted."""
+ADJUST_YAW = np.radians(8.0)
+"""rad a grasp is turned when it has no IK solution (the pads still cover the piece)."""
 UP = -DOWN
 
 
@@ -84,6 +92,20 @@ class GraspGenerator(ABC):
     def poses(self, obj: PerceivedObject) -> list[tuple[Pose, FloatArray, str]]:
         """Candidate (end-effector pose, approach direction, label), best first."""
 
+    def resting(self, obj: PerceivedObject, scene: PlanningScene) -> PerceivedObject:
+        """``obj`` with its height taken from the table it lies on: the table is a
+        measured fixture, and a marker's height from a hand camera is its least certain
+        coordinate (a few mm in the realistic profile, enough to put fingertips into
+        the table). Objects more than ``REST_SNAP`` off the table are left as seen."""
+        table = scene.objects().get(TABLE)
+        if table is None:
+            return obj
+        centre = table.top + obj.size[2] / 2
+        if abs(float(obj.position[2]) - centre) > REST_SNAP:
+            return obj
+        at = np.array([obj.position[0], obj.position[1], centre])
+        return replace(obj, pose=Pose(at, obj.pose.quaternion))
+
     def candidates(self, obj: PerceivedObject) -> list[Grasp]:
         out = []
         for pose, approach, label in self.poses(obj):
@@ -101,22 +123,57 @@ class GraspGenerator(ABC):
             )
         return out
 
+    def adjusted(self, grasp: Grasp) -> list[Grasp]:
+        """The grasp with its pose changed slightly, for when it has no IK solution
+        (thesis §2.4.4): turned by ±``ADJUST_YAW`` about the vertical through the grasp
+        point, approach and retreat turned with it (a parallel gripper still holds)."""
+        out = []
+        for d in (ADJUST_YAW, -ADJUST_YAW):
+            Rz = _rz(d)
+            a = Rz @ np.asarray(grasp.approach)
+            out.append(
+                replace(
+                    grasp,
+                    pose=Pose.from_rotation(grasp.pose.position, Rz @ grasp.pose.rotation),
+                    approach=(float(a[0]), float(a[1]), float(a[2])),
+                    label=f"{grasp.label} turned {np.degrees(d):+.0f}°",
+                )
+            )
+        return out
+
     def choose(self, obj: PerceivedObject, group: MoveGroup) -> GraspChoice | None:
-        """The first candidate whose pre-grasp and grasp have IK solutions, nearest the
-        arm, with the pre-grasp free (the grasp itself touches the object by design)."""
+        """The first candidate, best first, with a collision-free pre-grasp posture from
+        which the straight approach is possible (the fingers may touch the object and
+        the table on the way, nothing else: a piece between posts closer than the
+        fingers has none). Several arm postures are tried for each pre-grasp (new IK
+        samples); a candidate without one is adjusted slightly (an IK failure always
+        adjusts the pose) before the next candidate is tried."""
         start = group.sync()
-        for g in self.candidates(obj):
-            try:
-                q_pre = group.ik.solve(g.pregrasp, start, group.options.ik)
-                q_grasp = group.ik.solve(g.pose, q_pre, group.options.ik)
-            except NoIKSolution:
-                continue
-            if float(np.max(np.abs(q_grasp - q_pre))) > 1.0:
-                continue  # the approach would swing the arm round, not go straight
-            if not group.scene.is_free(group.side, q_pre):
-                continue
-            return GraspChoice(g, q_pre, q_grasp)
+        side = group.side
+        for g in self.candidates(self.resting(obj, group.scene)):
+            for variant in (g, *self.adjusted(g)):
+                try:
+                    postures = group.ik_goals(variant.pregrasp, start)[:PRE_POSTURES]
+                except NoIKSolution:
+                    continue
+                for q_pre in postures:
+                    if not group.scene.is_free(side, q_pre):
+                        break  # the free ones come first
+                    with (
+                        group.scene.allow(f"{side}_fingers", obj.name),
+                        group.scene.allow(f"{side}_fingers", TABLE),
+                    ):
+                        try:
+                            approach = group.plan_cartesian([variant.pose], start=q_pre)
+                        except PlanningError:
+                            continue
+                    return GraspChoice(variant, q_pre, approach.path[-1])
         return None
+
+
+def _rz(yaw: float) -> FloatArray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _yaw_of(pose: Pose) -> float:
@@ -128,12 +185,13 @@ class TopGrasp(GraspGenerator):
     """From above, the fingers closing across the piece's short side (its x axis);
     the yaw turned by π is the second candidate (the same grip, the other way round)."""
 
-    def __init__(self, height: float = 0.005, **kwargs: float) -> None:
+    def __init__(self, height: float = 0.007, **kwargs: float) -> None:
         super().__init__(**kwargs)
         # m above the piece's centre for the end-effector frame: low enough for the pads
-        # to hold the brick, high enough that the fingertips clear the table (measured
-        # in the simulation: at the centre they graze it by 0.2 mm; 3 mm above cleared
-        # it with an ideal arm, but the realistic encoder bias moves the hand ~2 mm).
+        # to hold the brick, high enough that the fingers clear the table (measured in
+        # the simulation: at the centre they graze it by 0.2 mm; 3 mm above cleared it
+        # with an ideal arm; with the realistic encoder bias 5 mm still let a right-arm
+        # finger graze the table by up to 0.4 mm).
         self.height = height
 
     def poses(self, obj: PerceivedObject) -> list[tuple[Pose, FloatArray, str]]:
@@ -143,3 +201,38 @@ class TopGrasp(GraspGenerator):
             (Pose.from_rotation(at, top_down_rotation(yaw + flip)), DOWN, f"top {name}")
             for flip, name in ((0.0, "0°"), (np.pi, "180°"))
         ]
+
+
+class SideGrasp(GraspGenerator):
+    """From the piece's short side (thesis figure 12): the hand comes in along the
+    piece's long axis, tilted ``tilt`` from the vertical (a horizontal hand would put
+    its palm on the table), the fingers closing across the piece's short side. The two
+    ends of the piece are the two candidates, the one facing the robot first."""
+
+    def __init__(
+        self, tilt: float = np.radians(35.0), height: float = 0.017, **kwargs: float
+    ) -> None:
+        super().__init__(**kwargs)
+        if not 0.0 < tilt < np.pi / 2:
+            raise ConfigurationError(
+                f"SideGrasp tilt must be between 0 and 90° from the vertical, "
+                f"got {np.degrees(tilt):.0f}°"
+            )
+        self.tilt = tilt
+        # m above the piece's centre: the tilted fingertips' lower edges dip below the
+        # hand frame (measured in the simulation, realistic profile: 13 mm still grazed
+        # the table at 35°, 17 mm cleared it and the pads still hold the piece's top half).
+        self.height = height
+
+    def poses(self, obj: PerceivedObject) -> list[tuple[Pose, FloatArray, str]]:
+        yaw = _yaw_of(obj.pose) + np.pi / 2
+        at = obj.position + np.array([0.0, 0.0, self.height])
+        c, s = np.cos(self.tilt), np.sin(self.tilt)
+        tilt = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # about the closing axis
+        out = []
+        for flip in (0.0, np.pi):
+            R = top_down_rotation(yaw + flip) @ tilt
+            out.append((Pose.from_rotation(at, R), R[:, 2], f"side {np.degrees(flip):.0f}°"))
+        # The end nearer the robot first (the hand comes in moving away from it).
+        out.sort(key=lambda p: -float(p[1][0]))
+        return out

@@ -11,15 +11,16 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from rapidbaxter.errors import ExecutionFailed, PlanningFailed, RobotFailure
+import numpy as np
+
+from rapidbaxter.errors import ExecutionFailed, PlanningError, PlanningFailed, RobotFailure
+from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger, Faces
-from rapidbaxter.manipulation.grasp import GraspChoice, GraspGenerator, TopGrasp
+from rapidbaxter.manipulation.grasp import TABLE, GraspChoice, GraspGenerator, TopGrasp
 from rapidbaxter.motion import ExecutionReport, MotionPlan, MoveGroup
 from rapidbaxter.perception import PerceivedObject, PerceptionService
 
 log = logging.getLogger(__name__)
-
-TABLE = "table_top"
 
 
 class MissedGrasp(RobotFailure):
@@ -28,11 +29,16 @@ class MissedGrasp(RobotFailure):
 
 @dataclass(frozen=True)
 class PickResult:
-    """Attributes: the object; the grasp used; retries of stages that failed once."""
+    """Attributes: the object; the grasp used; retries of stages that failed (each
+    stage is tried, retried once, then tried once more with its pose changed slightly)."""
 
     obj: PerceivedObject
     choice: GraspChoice
     retries: int
+
+
+NUDGE = 0.01
+"""m a stage's target moves (up, away from the table) for its last try."""
 
 
 def pick(
@@ -53,22 +59,28 @@ def pick(
             f"{side} arm: no reachable, collision-free grasp of the {obj.colour} piece "
             f"{obj.marker_id} at ({', '.join(f'{v:.3f}' for v in obj.position)}) m"
         )
+    grasp = choice.grasp
     face.show(Faces.CONCENTRATING, f"Picking the {obj.colour} piece")
     face.look_at(obj.position)
     gripper = group.arm.gripper
     gripper.open().wait(timeout=3.0)
-    retries = 0
-    retries += run_stage(group, lambda: group.plan_to_joints(choice.q_pregrasp))
+    retries = run_stage(
+        group,
+        lambda: group.plan_to_joints(choice.q_pregrasp),
+        lambda: group.plan_to_pose(_raised(grasp.pregrasp, NUDGE)),
+    )
     # The last centimetres: the fingers may touch the piece and the table surface.
     with scene.allow(f"{side}_fingers", obj.name), scene.allow(f"{side}_fingers", TABLE):
-        retries += run_stage(group, lambda: group.plan_cartesian([choice.grasp.pose]))
+        retries += run_stage(
+            group,
+            lambda: group.plan_cartesian([grasp.pose]),
+            lambda: group.plan_cartesian([_raised(grasp.pose, 0.002)]),
+        )
         gripper.close().wait(timeout=3.0)  # its report may be false: check the state
         group.robot.clock.sleep(0.2)
         if not gripper.is_gripping:
             gripper.open().wait(timeout=3.0)
-            run_stage(
-                group, lambda: group.plan_cartesian([choice.grasp.pregrasp], min_fraction=0.5)
-            )
+            run_stage(group, lambda: group.plan_cartesian([grasp.pregrasp], min_fraction=0.5))
             face.failure(f"Missed the {obj.colour} piece", Faces.CONFUSED)
             raise MissedGrasp(
                 f"{side} arm: the gripper closed on nothing at the {obj.colour} piece "
@@ -78,27 +90,52 @@ def pick(
             scene.attach(obj.name, side)
         if perception is not None:
             perception.exclude(obj.marker_id)
-        with scene.allow(obj.name, TABLE):  # the held piece leaves the table
-            retries += run_stage(group, lambda: group.plan_cartesian([choice.grasp.postgrasp]))
+        try:
+            with scene.allow(obj.name, TABLE):  # the held piece leaves the table
+                retries += run_stage(
+                    group,
+                    lambda: group.plan_cartesian([grasp.postgrasp]),
+                    lambda: group.plan_cartesian([grasp.postgrasp], min_fraction=0.5),
+                )
+        except RobotFailure:
+            # No way up with it: let go, so that the scene, perception and the gripper
+            # agree again (the piece is where it was), and report the failure.
+            gripper.open().wait(timeout=3.0)
+            if obj.name in scene.attached():
+                scene.detach(obj.name, keep=False)
+            if perception is not None:
+                perception.include(obj.marker_id)
+            raise
     return PickResult(obj, choice, retries)
 
 
-def run_stage(group: MoveGroup, plan: Callable[[], MotionPlan]) -> int:
-    """Plan and execute one stage; a failure is retried once (thesis §4.4). Returns the
-    number of retries used."""
-    for attempt in range(2):
+def _raised(pose: Pose, dz: float) -> Pose:
+    return Pose(pose.position + np.array([0.0, 0.0, dz]), pose.quaternion)
+
+
+def run_stage(
+    group: MoveGroup,
+    plan: Callable[[], MotionPlan],
+    adjusted: Callable[[], MotionPlan] | None = None,
+) -> int:
+    """Plan and execute one stage, transactionally (thesis §4.4): a stage that fails is
+    retried once (planning draws new samples); if it fails again, ``adjusted`` (the
+    stage with its pose changed slightly) is tried once more. Returns the retries used;
+    raises the last failure when every try failed."""
+    tries = [plan, plan] + ([adjusted] if adjusted is not None else [])
+    error: RobotFailure | None = None
+    for attempt, make in enumerate(tries):
         try:
-            motion: MotionPlan = plan()
-            report = group.execute(motion)
+            report = group.execute(make())
             assert isinstance(report, ExecutionReport)
             if report.ok:
                 return attempt
-            # A false failure report: the arm may be where it should anyway.
-            if report.final_error <= group.options.goal_tolerance:
-                return attempt
-            log.info("%s arm: stage failed (%s), retrying", group.side, report.result.message)
-        except (PlanningFailed, ExecutionFailed) as exc:
-            if attempt == 1:
-                raise
-            log.info("%s arm: stage failed (%s), retrying", group.side, exc)
-    raise ExecutionFailed(f"{group.side} arm: a pick stage failed twice")
+            error = ExecutionFailed(
+                f"{group.side} arm: the stage ended {report.result.status.name.lower()} "
+                f"({report.result.message}), {report.final_error:.3f} rad from its goal"
+            )
+        except (PlanningError, ExecutionFailed) as exc:
+            error = exc
+        log.info("%s arm: stage try %d failed (%s)", group.side, attempt + 1, error)
+    assert error is not None
+    raise error

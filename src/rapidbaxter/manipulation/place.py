@@ -20,14 +20,19 @@ import numpy as np
 from rapidbaxter.errors import ConfigurationError, PlanningFailed, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger, Faces
-from rapidbaxter.manipulation.grasp import TopGrasp
-from rapidbaxter.manipulation.pick import TABLE, run_stage
+from rapidbaxter.manipulation.grasp import TABLE, TopGrasp
+from rapidbaxter.manipulation.pick import run_stage
 from rapidbaxter.model.reach import top_down_rotation
 from rapidbaxter.motion import MoveGroup
 from rapidbaxter.perception import PerceivedObject, PerceptionService
 from rapidbaxter.robot import FixedObject
 
 log = logging.getLogger(__name__)
+
+
+class DroppedPiece(RobotFailure):
+    """The held piece is no longer in the gripper: it lies somewhere, to be found again."""
+
 
 RELEASE_GAP = 0.01  # m between the piece's bottom and the surface when the gripper opens
 
@@ -82,6 +87,12 @@ class BoxPlace(PlaceGenerator):
     def contacts(self, obj: PerceivedObject) -> list[str]:
         return list(self.walls.get(obj.colour, []))
 
+    def arm_for(self, obj: PerceivedObject, border: float = 0.0) -> str | None:
+        """The arm on whose side the box for ``obj`` stands (None: no box for it)."""
+        if obj.colour not in self.boxes:
+            return None
+        return "left" if float(self.boxes[obj.colour][0].position[1]) > border else "right"
+
     def pose(self, obj: PerceivedObject) -> Pose:
         if obj.colour not in self.boxes:
             raise ConfigurationError(f"no box for {obj.colour} pieces; boxes: {sorted(self.boxes)}")
@@ -91,8 +102,11 @@ class BoxPlace(PlaceGenerator):
         k = self._count.get(obj.colour, 0)
         self._count[obj.colour] = k + 1
         centre = floor.position + np.array([0.0, 0.0, (k + 0.5) * obj.size[2]])
-        # The piece's long side (its y) along the box's longer side.
-        axis = floor.rotation[:, 1] if iy >= ix else floor.rotation[:, 0]
+        # The piece's long side (its y) along the box's shorter side: the fingers close
+        # across the piece's short side, so they open along the box's longer side,
+        # where there is room (measured: opened across the 10 cm side, a finger grazed
+        # the wall when the piece was held 2 mm off centre).
+        axis = floor.rotation[:, 0] if iy >= ix else floor.rotation[:, 1]
         return Pose.from_rotation(centre, _rz(float(np.arctan2(axis[1], axis[0])) - np.pi / 2))
 
 
@@ -160,10 +174,30 @@ def place(
     face.look_at(target.position)
     generator = where if isinstance(where, PlaceGenerator) else None
     touch = [TABLE, *(generator.contacts(obj) if generator is not None else [])]
+    # What it is put on or beside: pieces already in that spot (a stack in a box).
+    touch += [
+        name
+        for name, o in scene.objects().items()
+        if not o.fixed
+        and name != obj.name
+        and float(np.linalg.norm(o.pose.position[:2] - target.position[:2])) < max(obj.size[:2])
+    ]
     # The other way round holds the piece as well (a parallel gripper): if one way has
     # no plan above the spot or no straight way down, the other is tried.
     error: RobotFailure | None = None
-    for gripper_yaw in (yaw, yaw + np.pi):
+    # The way round whose arm posture above the spot is nearest the arm's first (a
+    # wrist swinging round at speed flings the piece out of the fingers).
+    q_now = group.sync()
+
+    def swing(gripper_yaw: float) -> float:
+        down = release_pose(gripper_yaw)
+        try:
+            q = group.ik.solve(Pose(down.position + [0.0, 0.0, approach], down.quaternion), q_now)
+        except RobotFailure:
+            return np.inf
+        return float(np.max(np.abs(q - q_now)))
+
+    for gripper_yaw in sorted((yaw, yaw + np.pi), key=swing):
         down = release_pose(gripper_yaw)
         above = Pose(down.position + np.array([0.0, 0.0, approach]), down.quaternion)
         with ExitStack() as stack:
@@ -177,6 +211,16 @@ def place(
                 error = exc
                 continue
         run_stage(group, partial(group.plan_to_pose, above))
+        if not group.arm.gripper.is_gripping:  # it slipped out on the way
+            if obj.name in scene.attached():
+                scene.detach(obj.name, keep=False)
+            if perception is not None:
+                perception.include(obj.marker_id)
+            face.failure(f"I dropped the {obj.colour} piece", Faces.SURPRISED)
+            raise DroppedPiece(
+                f"{side} arm: the {obj.colour} piece {obj.marker_id} slipped out of the "
+                "gripper on the way to its place: locate it again"
+            )
         with ExitStack() as stack:
             stack.enter_context(scene.allow(f"{side}_fingers", obj.name))
             for name in touch:

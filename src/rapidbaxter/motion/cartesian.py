@@ -35,7 +35,7 @@ class CartesianOptions:
 
     max_step: float = 0.005
     jump_threshold: float = 0.15
-    ik: IKOptions = field(default_factory=lambda: IKOptions(time_budget=1e-4, iterations=25))
+    ik: IKOptions = field(default_factory=lambda: IKOptions(max_attempts=2, iterations=25))
 
     def __post_init__(self) -> None:
         if not 1e-4 <= self.max_step <= 0.1 or self.jump_threshold <= 0:

@@ -36,7 +36,9 @@ class IKOptions:
         tool_axis: the turn about the gripper's z axis: ``fixed`` (as given),
             ``half_turn`` (the pose turned by π about it is as good: a parallel
             gripper on a symmetric piece) or ``free`` (any turn).
-        time_budget: s of restarts before giving up.
+        max_attempts: Newton attempts (restarts) before giving up: the limit that makes
+            a run repeatable whatever the machine's load.
+        time_budget: s of restarts before giving up regardless (a safety cap).
         iterations: Newton steps per attempt.
         damping: Levenberg–Marquardt damping of each step.
         max_step: largest joint change of one step, rad.
@@ -45,7 +47,8 @@ class IKOptions:
     position_tolerance: float = 1e-3
     orientation_tolerance: float = 0.01
     tool_axis: ToolAxis = "fixed"
-    time_budget: float = 0.05
+    max_attempts: int = 200
+    time_budget: float = 0.5
     iterations: int = 40
     damping: float = 1e-6
     max_step: float = 0.5
@@ -57,6 +60,8 @@ class IKOptions:
             )
         if min(self.position_tolerance, self.orientation_tolerance, self.time_budget) <= 0:
             raise ConfigurationError("IK tolerances and time budget must be > 0")
+        if self.max_attempts < 1:
+            raise ConfigurationError(f"IK max_attempts must be ≥ 1, got {self.max_attempts}")
 
 
 LIBRARY_SIZE = 400  # stored restart seeds per arm
@@ -131,7 +136,7 @@ class ArmIK:
             if found:
                 best = min(found, key=lambda q: float(np.sum((q - seed_q) ** 2)))
                 return np.array(best[self._iq])
-            if time.perf_counter() > deadline:
+            if self.attempts >= options.max_attempts or time.perf_counter() > deadline:
                 break
             if order is None:
                 order = self._nearest_seeds(goal, options.tool_axis)
@@ -141,9 +146,8 @@ class ArmIK:
         raise NoIKSolution(
             f"no IK solution for the {self.side} arm to position "
             f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m (quaternion "
-            f"{np.round(target.quaternion, 3).tolist()}): {self.attempts} attempts in "
-            f"{options.time_budget * 1000:.0f} ms within the joint limits; the pose may be "
-            "out of reach"
+            f"{np.round(target.quaternion, 3).tolist()}): {self.attempts} attempts within "
+            "the joint limits; the pose may be out of reach"
         )
 
     # ------------------------------------------------------------------ internals

@@ -64,13 +64,16 @@ class ExecutionReport:
         result: the controller's result.
         final_error: largest joint error at the end, rad.
         max_deviation: largest joint deviation from the plan seen while moving, rad.
-        ok: the controller succeeded and the arm ended within the goal tolerance.
+        ok: the arm ended within the goal tolerance and the motion was not stopped.
+        false_report: the controller reported a failure, but the arm is at the goal
+            (Baxter's controllers do this, thesis §4.4; the actual state decides).
     """
 
     result: ActionResult
     final_error: float
     max_deviation: float
     ok: bool
+    false_report: bool = False
 
 
 @dataclass(frozen=True)
@@ -186,7 +189,7 @@ class MoveGroup:
         error: NoIKSolution | None = None
         # After the first solve, one attempt from each random start and no restarts:
         # restarts from the IK's seed library would find the same solution every time.
-        single = replace(ik, time_budget=1e-9)
+        single = replace(ik, max_attempts=1)
         for k in range(1 + MAX_GOAL_STARTS):
             if len(free) >= wanted or (free and k > 12 * wanted):
                 break
@@ -273,23 +276,31 @@ class MoveGroup:
             deviation = max(deviation, float(np.max(np.abs(self.joint_positions - ref))))
         result = handle.result
         assert result is not None
-        if result.status is ActionStatus.SUCCEEDED and self.options.settle_time > 0:
-            # The controller reports success within its tolerance; let the arm come to
-            # rest before judging (a grasp needs the last millimetres).
+        reported = result.status in (ActionStatus.SUCCEEDED, ActionStatus.FAILED)
+        if reported and self.options.settle_time > 0:
+            # The controller reports the motion over; let the arm come to rest before
+            # judging (a grasp needs the last millimetres). A reported failure may be
+            # false: the arm's actual state decides.
             goal = pos[-1]
             clock.wait_until(
                 lambda: float(np.max(np.abs(self.joint_positions - goal))) < SETTLED,
                 self.options.settle_time,
             )
         final = float(np.max(np.abs(self.joint_positions - pos[-1])))
-        ok = result.status is ActionStatus.SUCCEEDED and final <= self.options.goal_tolerance
+        ok = reported and final <= self.options.goal_tolerance
+        false_report = ok and result.status is ActionStatus.FAILED
+        if false_report:
+            log.info(
+                "%s arm: %r, but the arm is at the goal (error %.4f rad): carrying on",
+                self.side, result.message, final,
+            )  # fmt: skip
         if not ok:
             log.warning(
                 "%s arm: execution %s (%s), final error %.3f rad, max deviation %.3f rad",
                 self.side, result.status.name, result.message, final, deviation,
             )  # fmt: skip
         self.sync()
-        return ExecutionReport(result, final, deviation, ok)
+        return ExecutionReport(result, final, deviation, ok, false_report)
 
     def move_to_joints(self, goal: FloatArray) -> ExecutionReport:
         """Plan and move to joint values; raises a :class:`PlanningError` when there is

@@ -475,7 +475,7 @@ class JointPlanner:
         return np.clip(a, self.lower, self.upper)
 
 
-_VIA_IK = IKOptions(time_budget=0.002)
+_VIA_IK = IKOptions(max_attempts=10)
 START_LIMIT_TOLERANCE = 0.05  # rad a start may lie past a joint limit (then clipped)
 LIFT_SHORTCUT_STEPS = 20  # OMPL partial-shortcut attempts on a tabletop detour
 

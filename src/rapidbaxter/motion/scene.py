@@ -74,6 +74,11 @@ class WorldObject:
     fixed: bool = False
     padding: float | None = None
 
+    @property
+    def top(self) -> float:
+        """m: the height of the object's highest point (base frame)."""
+        return float(self.pose.position[2] + _half_height(self))
+
 
 @dataclass(frozen=True)
 class AttachedObject:
@@ -274,7 +279,7 @@ class PlanningScene:
         vertical axis (None: none). It takes no lock: a planner calls it while it holds
         :meth:`reading` (a fair lock would block a nested read behind a waiting writer)."""
         tops = [
-            float(o.pose.position[2] + _half_height(o))
+            o.top
             for o in list(self._world.values())
             if np.linalg.norm(o.pose.position[:2]) < within
         ]

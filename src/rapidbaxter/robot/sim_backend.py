@@ -421,6 +421,9 @@ class SimRobot:
         }
         self._arms = {s: SimArm(self, s, self.cameras[f"{s}_hand_camera"]) for s in SIDES}
         self._head = SimHead(self, self.cameras["head_camera"])
+        self.false_reports = 0
+        """How many false failure reports the realism profile injected (for tests and
+        benchmarks: the layers above see only the reports)."""
 
     # The interface
     @property
@@ -453,7 +456,9 @@ class SimRobot:
 
     # Internals
     def _false_failure(self, probability: float) -> bool:
-        return bool(probability > 0 and self.sim.rng.random() < probability)
+        fake = bool(probability > 0 and self.sim.rng.random() < probability)
+        self.false_reports += fake
+        return fake
 
     @contextmanager
     def _locked(self) -> Iterator[None]:

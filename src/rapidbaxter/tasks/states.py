@@ -15,6 +15,7 @@ from rapidbaxter.errors import ConfigurationError, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
 from rapidbaxter.manipulation import (
+    DroppedPiece,
     GraspGenerator,
     MissedGrasp,
     PlaceGenerator,
@@ -36,6 +37,21 @@ ARM = BlackboardKey("arm", str)
 """The arm that works on ``TARGET`` (set by ``DecideArmState``; default: the only one)."""
 LAST_ARM = BlackboardKey("last_arm", str)
 """The arm that worked last (for ``LeaveSharedAreaState``)."""
+DONE = BlackboardKey("done", tuple)
+"""Marker ids of the pieces placed (a search looks past them)."""
+SKIPPED = BlackboardKey("skipped", tuple)
+"""Marker ids of the pieces given up on (``SkipTargetState``; a search looks past them)."""
+PROBLEM = BlackboardKey("problem", str)
+"""Why the last state that failed did (for the face, the log and the user)."""
+
+
+def _add_marker(ctx: TaskContext, key: BlackboardKey[tuple], marker: int) -> None:
+    ctx.blackboard.set(key, (*ctx.blackboard.get(key, ()), marker))
+
+
+def _piece(obj: PerceivedObject) -> dict[str, object]:
+    return {"marker": obj.marker_id, "colour": obj.colour}
+
 
 Predicate = Callable[[PerceivedObject], bool]
 
@@ -63,7 +79,8 @@ def _world(ctx: TaskContext) -> KnownEnvironment:
 class SearchState(TaskState):
     """Sweeps the cameras over ``area`` until the world holds an object inside the area
     matching ``predicate``; it becomes ``TARGET`` (the one nearest the table's near
-    edge). Outcomes: ``found``, ``not_found`` (the sweep ended without one)."""
+    edge). Pieces already placed (``DONE``) or given up on (``SKIPPED``) are looked
+    past. Outcomes: ``found``, ``not_found`` (the sweep ended without one)."""
 
     outcomes = ("found", "not_found")
 
@@ -80,9 +97,10 @@ class SearchState(TaskState):
     def handle(self, ctx: TaskContext) -> str:
         world = _world(ctx)
         extra = self.predicate or (lambda o: True)
+        past = {*ctx.blackboard.get(DONE, ()), *ctx.blackboard.get(SKIPPED, ())}
 
         def wanted(o: PerceivedObject) -> bool:
-            return _inside(self.area, o.position) and extra(o)
+            return o.marker_id not in past and _inside(self.area, o.position) and extra(o)
 
         found = [o for o in world.objects() if wanted(o)]
         if not found:
@@ -159,13 +177,17 @@ class FocusState(TaskState):
 class GraspState(TaskState):
     """Grasps ``TARGET`` (or the object nearest the gripper) with a ``GraspGenerator``.
     Outcomes: ``success`` (now ``HELD``), ``missed`` (closed on nothing: locate it
-    again), ``failure`` (no grasp reachable, no plan)."""
+    again), ``failure`` (no grasp reachable, no plan, or missed ``max_misses`` times in
+    a row; the reason is in ``PROBLEM``). Each attempt is logged as a ``grasp`` event."""
 
     outcomes = ("success", "missed", "failure")
 
-    def __init__(self, generator: GraspGenerator | None = None) -> None:
+    def __init__(self, generator: GraspGenerator | None = None, max_misses: int = 3) -> None:
         super().__init__()
+        if max_misses < 1:
+            raise ConfigurationError(f"GraspState max_misses must be ≥ 1, got {max_misses}")
         self.generator = generator or TopGrasp()
+        self.max_misses = max_misses
 
     def handle(self, ctx: TaskContext) -> str:
         group = _arm(ctx)
@@ -174,21 +196,58 @@ class GraspState(TaskState):
         else:
             nearest = _world(ctx).nearest(group.end_effector_pose())
             if nearest is None:
-                ctx.face.failure("Nothing to grasp")
-                return "failure"
+                return _failed(ctx, "Nothing to grasp")
             target = nearest
+        start = ctx.robot.clock.now()
         try:
-            pick(group, target, self.generator, ctx.perception, ctx.face)
+            result = pick(group, target, self.generator, ctx.perception, ctx.face)
         except MissedGrasp as exc:
             log.info("%s", exc)
+            ctx.record("grasp", **_piece(target), arm=group.side, result="missed",
+                       duration=ctx.robot.clock.now() - start, message=str(exc))  # fmt: skip
+            misses = _misses_in_a_row(ctx, target.marker_id)
+            if misses >= self.max_misses:
+                return _failed(ctx, f"Missed the {target.colour} piece {misses} times")
             return "missed"
+        except RobotFailure as exc:
+            ctx.record("grasp", **_piece(target), arm=group.side, result="failure",
+                       duration=ctx.robot.clock.now() - start, message=str(exc))  # fmt: skip
+            return _failed(ctx, f"Cannot grasp the {target.colour} piece", exc)
+        ctx.record(
+            "grasp", **_piece(target), arm=group.side, result="success",
+            duration=ctx.robot.clock.now() - start, stage_retries=result.retries,
+            grasp=result.choice.grasp.label,
+        )  # fmt: skip
         ctx.blackboard.set(HELD, target)
         ctx.blackboard.set(LAST_ARM, group.side)
         return "success"
 
 
+def _misses_in_a_row(ctx: TaskContext, marker: int) -> int:
+    n = 0
+    for e in reversed(ctx.log.events("grasp")):
+        if e.data.get("marker") != marker or e.data.get("result") != "missed":
+            break
+        n += 1
+    return n
+
+
+def _failed(ctx: TaskContext, message: str, exc: Exception | None = None) -> str:
+    """Leave through ``failure``, saying why on the face, the log and the blackboard."""
+    if exc is not None:
+        log.warning("%s: %s", message, exc)
+    ctx.blackboard.set(PROBLEM, f"{message}: {exc}" if exc is not None else message)
+    ctx.face.failure(message)
+    return "failure"
+
+
 class PlaceState(TaskState):
-    """Places ``HELD`` with a ``PlaceGenerator`` (or any callable giving a pose)."""
+    """Places ``HELD`` with a ``PlaceGenerator`` (or any callable giving a pose); the
+    piece then counts as ``DONE``. Outcomes: ``success``, ``dropped`` (it slipped out
+    on the way: locate it again), ``failure`` (no way to put it down; the reason is in
+    ``PROBLEM``). Logged as a ``place`` event."""
+
+    outcomes = ("success", "dropped", "failure")
 
     def __init__(self, where: PlaceGenerator | Callable[[PerceivedObject], Pose]) -> None:
         super().__init__()
@@ -197,21 +256,53 @@ class PlaceState(TaskState):
     def handle(self, ctx: TaskContext) -> str:
         group = _arm(ctx)
         held = ctx.blackboard.get(HELD)
-        place(group, held, self.where, ctx.perception, ctx.face)
+        try:
+            pose = place(group, held, self.where, ctx.perception, ctx.face)
+        except DroppedPiece as exc:
+            ctx.record("place", **_piece(held), arm=group.side, result="dropped", message=str(exc))
+            ctx.blackboard.pop(HELD)
+            return "dropped"
+        except RobotFailure as exc:
+            ctx.record("place", **_piece(held), arm=group.side, result="failure", message=str(exc))
+            return _failed(ctx, f"Cannot put the {held.colour} piece down", exc)
+        ctx.record("place", **_piece(held), arm=group.side, result="success",
+                   at=[round(float(v), 4) for v in pose.position])  # fmt: skip
         ctx.blackboard.pop(HELD)
+        _add_marker(ctx, DONE, held.marker_id)
         if TARGET in ctx.blackboard:
             ctx.blackboard.pop(TARGET)
+        ctx.blackboard.set(LAST_ARM, group.side)
+        return "success"
+
+
+class SkipTargetState(TaskState):
+    """Gives up on ``TARGET`` (after a grasp ``failure``: out of reach, no plan): it is
+    added to ``SKIPPED``, so the next search looks past it, and the face says why."""
+
+    def handle(self, ctx: TaskContext) -> str:
+        target = ctx.blackboard.pop(TARGET)
+        reason = ctx.blackboard.pop(PROBLEM, "")
+        _add_marker(ctx, SKIPPED, target.marker_id)
+        ctx.record("skip", **_piece(target), reason=reason)
+        ctx.face.show(Faces.SAD, f"Leaving the {target.colour} piece: I cannot take it")
         return "success"
 
 
 class DecideArmState(TaskState):
     """Chooses the arm for ``TARGET`` (thesis §4.4): each arm owns its side of the
     table (``y`` > ``border`` is the left arm's); a target within ``threshold`` of the
-    border goes to the arm whose gripper is nearer. Sets ``ARM``."""
+    border goes to the arm whose gripper is nearer, or, given ``owner`` (the arm that
+    can put the piece where it belongs, e.g. ``BoxPlace.arm_for``), to that arm: both
+    reach the shared area. Sets ``ARM``."""
 
-    def __init__(self, border: float = 0.0, threshold: float = 0.08) -> None:
+    def __init__(
+        self,
+        border: float = 0.0,
+        threshold: float = 0.08,
+        owner: Callable[[PerceivedObject], str | None] | None = None,
+    ) -> None:
         super().__init__()
-        self.border, self.threshold = border, threshold
+        self.border, self.threshold, self.owner = border, threshold, owner
 
     def handle(self, ctx: TaskContext) -> str:
         target = ctx.blackboard.get(TARGET)
@@ -224,6 +315,9 @@ class DecideArmState(TaskState):
         y = float(target.position[1])
         if abs(y - self.border) > self.threshold or not moves:
             return "left" if y > self.border else "right"
+        owner = self.owner(target) if self.owner is not None else None
+        if owner in moves:
+            return str(owner)
         dist = {
             s: float(np.linalg.norm(g.end_effector_pose().position - target.position))
             for s, g in moves.items()
