@@ -54,7 +54,8 @@ def _sorting(area, sides, where, dual=False):
     b.add("search", SearchState(area, sides=sides), found="decide" if dual else "focus",
           not_found="success")  # fmt: skip
     if dual:
-        b.add("decide", DecideArmState(owner=where.arm_for), success="focus", failure="failure")
+        b.add("decide", DecideArmState(owner=where.arm_for), left="focus", right="focus",
+              failure="failure")  # fmt: skip
     b.add("focus", FocusState(), success="grasp", failure="skip")
     b.add("grasp", GraspState(), success="place", missed="search", failure="skip")
     b.add("place", PlaceState(where), success="leave" if dual else "search", dropped="search",

@@ -51,6 +51,70 @@ def scene(
     console.print_json(json.dumps(info))
 
 
+@app.command()
+def demo(
+    name: Annotated[str, typer.Argument(help="rainbow, boxes or dual")],
+    scenario: Annotated[
+        str | None, typer.Option(help="scenario YAML file or shipped name (default: the demo's)")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="seed of the random pieces and realism draws")] = 0,
+    pieces: Annotated[int | None, typer.Option(help="number of random pieces")] = None,
+    arm: Annotated[str | None, typer.Option(help="left or right (single-arm demos)")] = None,
+    realism: Annotated[str | None, typer.Option(help="ideal, realistic or harsh")] = None,
+    realtime: Annotated[bool, typer.Option(help="pace the simulation to the wall clock")] = False,
+    video: Annotated[Path | None, typer.Option(help="MP4 to write (default: OUT/demo.mp4)")] = None,
+    no_video: Annotated[bool, typer.Option("--no-video", help="write no video")] = False,
+    out: Annotated[
+        Path | None, typer.Option(help="folder for the run's files (default: a new one in runs/)")
+    ] = None,
+) -> None:
+    """Run a demo on the simulated Baxter: progress while it runs, a summary at the end,
+    and summary.json, events.jsonl, snapshot.png and a video in the output folder."""
+    import time as _time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from rapidbaxter.demos import DemoOptions, run_demo
+
+    out = out or Path("runs") / f"{name}-{_time.strftime('%Y%m%d-%H%M%S')}"
+    options = DemoOptions(
+        name, scenario, seed, pieces, arm, realism, realtime,
+        None if no_video else (video or out / "demo.mp4"), out,
+    )  # fmt: skip
+    from rapidbaxter.sim.scenario import load_scenario
+
+    total = len(load_scenario(scenario or name, seed=seed, pieces=pieces).pieces)
+    counts = {"grasps": 0, "missed": 0, "placed": 0}
+    with Progress(
+        TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+        TextColumn("grasps {task.fields[grasps]} · missed {task.fields[missed]} · {task.fields[state]}"),
+        console=console,
+    ) as progress:  # fmt: skip
+        task = progress.add_task(f"{name}: pieces", total=total, grasps=0, missed=0, state="")
+
+        def on_event(e: Any) -> None:
+            if e.kind == "grasp":
+                counts["grasps"] += 1
+                counts["missed"] += e.data.get("result") == "missed"
+            elif e.kind == "place" and e.data.get("result") == "success":
+                counts["placed"] += 1
+            elif e.kind == "transition":
+                progress.update(task, state=f"{e.data['machine']}: {e.data['target']}")
+            progress.update(
+                task, completed=counts["placed"], grasps=counts["grasps"], missed=counts["missed"]
+            )
+
+        result = run_demo(options, on_event=on_event)
+    from dataclasses import asdict
+
+    summary = asdict(result)
+    files = summary.pop("files")
+    _table(f"demo {name}", [("run", summary)], [k for k in summary if k not in ("demo",)])
+    for k, v in files.items():
+        console.print(f"{k}: {v}")
+    console.print(f"summary: {out / 'summary.json'}")
+
+
 @bench_app.command("sim")
 def bench_sim(
     json_file: Annotated[

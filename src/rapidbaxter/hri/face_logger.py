@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,6 +90,7 @@ class FaceLogger:
         self._current = Shown(Faces.NEUTRAL.name, "", None)
         self._last: Face | np.ndarray = Faces.NEUTRAL
         self.history: deque[Shown] = deque(maxlen=200)
+        self._listeners: list[Callable[[Shown], None]] = []
         """The most recent faces shown, oldest first."""
 
     @classmethod
@@ -149,7 +151,22 @@ class FaceLogger:
             self._current = shown
             self._last = face
             self.history.append(shown)
+            listeners = list(self._listeners)
+        for cb in listeners:
+            cb(shown)
         log.info("[%s] %s", name, text)
+
+    def subscribe(self, callback: Callable[[Shown], None]) -> Callable[[], None]:
+        """Call ``callback`` with every face shown; returns the unsubscribe function."""
+        with self._lock:
+            self._listeners.append(callback)
+
+        def unsubscribe() -> None:
+            with self._lock:
+                if callback in self._listeners:
+                    self._listeners.remove(callback)
+
+        return unsubscribe
 
     def failure(self, what: str | BaseException, face: Face = Faces.CONFUSED) -> None:
         """The hook for exceptional states (thesis §2.5): a missed grasp, no plan.

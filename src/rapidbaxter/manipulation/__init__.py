@@ -5,6 +5,7 @@ from rapidbaxter.manipulation.pick import MissedGrasp, PickResult, pick
 from rapidbaxter.manipulation.place import (
     BoxPlace,
     DroppedPiece,
+    HandOver,
     PlaceGenerator,
     SpectrumPlace,
     place,
@@ -16,6 +17,7 @@ __all__ = [
     "Grasp",
     "GraspChoice",
     "GraspGenerator",
+    "HandOver",
     "MissedGrasp",
     "PickResult",
     "PlaceGenerator",

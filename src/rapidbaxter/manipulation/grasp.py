@@ -191,7 +191,7 @@ class TopGrasp(GraspGenerator):
         # to hold the brick, high enough that the fingers clear the table (measured in
         # the simulation: at the centre they graze it by 0.2 mm; 3 mm above cleared it
         # with an ideal arm; with the realistic encoder bias 5 mm still let a right-arm
-        # finger graze the table by up to 0.4 mm).
+        # finger graze the table by up to 0.4 mm; 9 mm held too little: pieces slipped).
         self.height = height
 
     def poses(self, obj: PerceivedObject) -> list[tuple[Pose, FloatArray, str]]:

@@ -48,6 +48,10 @@ class PlaceGenerator:
         """Scene objects the piece may touch in the last centimetres (a box's walls)."""
         return []
 
+    def final(self, obj: PerceivedObject) -> bool:
+        """Whether ``obj`` is done once put there (False: put down for another arm)."""
+        return True
+
     def __call__(self, obj: PerceivedObject) -> Pose:
         return self.pose(obj)
 
@@ -108,6 +112,29 @@ class BoxPlace(PlaceGenerator):
         # the wall when the piece was held 2 mm off centre).
         axis = floor.rotation[:, 0] if iy >= ix else floor.rotation[:, 1]
         return Pose.from_rotation(centre, _rz(float(np.arctan2(axis[1], axis[0])) - np.pi / 2))
+
+
+class HandOver(PlaceGenerator):
+    """Dual-arm sorting (thesis §2.4.2): into the box when it is on ``side``'s side of
+    the table, else down on the border for the other arm to take on (not final)."""
+
+    def __init__(self, boxes: BoxPlace, side: str, border: float = 0.0, x: float = 0.53) -> None:
+        self.boxes, self.side, self.border, self.x = boxes, side, border, x
+
+    def final(self, obj: PerceivedObject) -> bool:
+        return self.boxes.arm_for(obj, self.border) in (self.side, None)
+
+    def contacts(self, obj: PerceivedObject) -> list[str]:
+        return self.boxes.contacts(obj) if self.final(obj) else []
+
+    def pose(self, obj: PerceivedObject) -> Pose:
+        if self.final(obj):
+            return self.boxes.pose(obj)
+        # On the border, at the piece's own distance from the robot (where it was found
+        # clear of other pieces), its long side across the border.
+        x = float(np.clip(obj.position[0], self.x - 0.15, self.x + 0.15))
+        centre = np.array([x, self.border, float(obj.position[2])])
+        return Pose.from_rotation(centre, np.eye(3))
 
 
 class SpectrumPlace(PlaceGenerator):

@@ -426,8 +426,11 @@ def _build(cls: type, data: Any, where: str) -> Any:
         raise ScenarioError(where, f"missing field ({exc})") from None
 
 
-def scenario_from_dict(data: Mapping[str, Any], *, seed: int | None = None) -> Scenario:
-    """Build and validate a scenario from parsed YAML. ``seed`` overrides the random seed."""
+def scenario_from_dict(
+    data: Mapping[str, Any], *, seed: int | None = None, count: int | None = None
+) -> Scenario:
+    """Build and validate a scenario from parsed YAML. ``seed`` overrides the random
+    seed, ``count`` the number of random pieces."""
     d = _take(
         data,
         "",
@@ -452,6 +455,12 @@ def scenario_from_dict(data: Mapping[str, Any], *, seed: int | None = None) -> S
             )
     if random is not None and seed is not None:
         random = dataclasses.replace(random, seed=seed)
+    if count is not None:
+        if random is None:
+            raise ScenarioError(
+                "pieces", "this scenario places its pieces by hand: there is no count to change"
+            )
+        random = dataclasses.replace(random, count=count)
     obstacles = tuple(
         _build(ObstacleSpec, o, f"obstacles[{i}]") for i, o in enumerate(d.get("obstacles") or [])
     )
@@ -501,7 +510,9 @@ def builtin_scenarios() -> tuple[str, ...]:
     return tuple(sorted(p.stem for p in builtin_scenario_dir().glob("*.yaml")))
 
 
-def load_scenario(path_or_name: str | Path, *, seed: int | None = None) -> Scenario:
+def load_scenario(
+    path_or_name: str | Path, *, seed: int | None = None, pieces: int | None = None
+) -> Scenario:
     """Load a scenario from a YAML file, or a shipped one by name (``rainbow``)."""
     path = Path(path_or_name)
     if not path.suffix and not path.exists():
@@ -520,4 +531,4 @@ def load_scenario(path_or_name: str | Path, *, seed: int | None = None) -> Scena
     if data is None:
         data = {}
     data.setdefault("name", path.stem)
-    return scenario_from_dict(data, seed=seed)
+    return scenario_from_dict(data, seed=seed, count=pieces)

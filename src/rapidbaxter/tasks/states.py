@@ -268,7 +268,8 @@ class PlaceState(TaskState):
         ctx.record("place", **_piece(held), arm=group.side, result="success",
                    at=[round(float(v), 4) for v in pose.position])  # fmt: skip
         ctx.blackboard.pop(HELD)
-        _add_marker(ctx, DONE, held.marker_id)
+        if not isinstance(self.where, PlaceGenerator) or self.where.final(held):
+            _add_marker(ctx, DONE, held.marker_id)
         if TARGET in ctx.blackboard:
             ctx.blackboard.pop(TARGET)
         ctx.blackboard.set(LAST_ARM, group.side)
@@ -293,7 +294,10 @@ class DecideArmState(TaskState):
     table (``y`` > ``border`` is the left arm's); a target within ``threshold`` of the
     border goes to the arm whose gripper is nearer, or, given ``owner`` (the arm that
     can put the piece where it belongs, e.g. ``BoxPlace.arm_for``), to that arm: both
-    reach the shared area. Sets ``ARM``."""
+    reach the shared area. Sets ``ARM``; the outcome is the arm (``left``/``right``),
+    so a machine can route to each arm's own states."""
+
+    outcomes = ("left", "right", "failure")
 
     def __init__(
         self,
@@ -306,8 +310,9 @@ class DecideArmState(TaskState):
 
     def handle(self, ctx: TaskContext) -> str:
         target = ctx.blackboard.get(TARGET)
-        ctx.blackboard.set(ARM, self.decide(target, ctx.moves))
-        return "success"
+        side = self.decide(target, ctx.moves)
+        ctx.blackboard.set(ARM, side)
+        return side
 
     def decide(self, target: PerceivedObject, moves: Mapping[str, MoveGroup] | None) -> str:
         """The arm for ``target``; ``moves`` gives the grippers' positions near the border

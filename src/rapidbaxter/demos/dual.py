@@ -1,0 +1,39 @@
+"""The dual demo: both arms in turn, each with the single-arm machine of the other
+demos. An arm takes the pieces on its side (near the border: the arm whose box it
+is); a piece whose box is on the other side is put down on the border for the other
+arm, and the arm that worked leaves the shared area before the next search."""
+
+from __future__ import annotations
+
+from rapidbaxter.demos.common import Cell, Done, pick_and_place, table_area
+from rapidbaxter.errors import ConfigurationError
+from rapidbaxter.manipulation import BoxPlace, HandOver
+from rapidbaxter.sim.scenario import Scenario
+from rapidbaxter.tasks import StateMachine, StateMachineBuilder
+from rapidbaxter.tasks.states import (
+    DecideArmState,
+    LeaveSharedAreaState,
+    SearchState,
+    SkipTargetState,
+)
+
+ARMS = ("left", "right")
+
+
+def build(cell: Cell, scenario: Scenario) -> StateMachine:
+    if not scenario.boxes:
+        raise ConfigurationError(f"the dual demo needs boxes; scenario {scenario.name!r} has none")
+    t = scenario.table
+    area = table_area((t.center_x, 0.0, t.top_z), t.work_area)
+    boxes = BoxPlace.from_workcell(cell.robot.workcell)
+    arms = {s: pick_and_place(s, HandOver(boxes, s, x=t.center_x)) for s in ARMS}
+    b = StateMachineBuilder("dual")
+    b.add("search", SearchState(area, sides=ARMS), found="decide", not_found="done")
+    b.add("done", Done(), success="success", failure="failure")
+    b.add("decide", DecideArmState(owner=boxes.arm_for), left="left_arm", right="right_arm",
+          failure="failure")  # fmt: skip
+    for machine in arms.values():
+        b.add(machine.name, machine, placed="leave", lost="search", skip="skip", failure="failure")
+    b.add("leave", LeaveSharedAreaState(), success="search", failure="failure")
+    b.add("skip", SkipTargetState(), success="search", failure="failure")
+    return b.initial("search").build()

@@ -1,0 +1,26 @@
+"""The rainbow demo (thesis ch. 7): one arm sorts randomly placed pieces along the
+colour strip by spectrum."""
+
+from __future__ import annotations
+
+from rapidbaxter.demos.common import Cell, pick_and_place, sorting, table_area
+from rapidbaxter.errors import ConfigurationError
+from rapidbaxter.manipulation import SpectrumPlace
+from rapidbaxter.sim.scenario import Scenario
+from rapidbaxter.tasks import StateMachine
+
+ARM = "left"  # the arm on the strip's side
+
+
+def build(cell: Cell, scenario: Scenario, arm: str = ARM) -> StateMachine:
+    t, s = scenario.table, scenario.strip
+    if s is None:
+        raise ConfigurationError(
+            f"the rainbow demo needs a colour strip; scenario {scenario.name!r} has none "
+            "(add a 'strip:' section, or use the boxes demo)"
+        )
+    spectrum = SpectrumPlace(
+        s.y, t.center_x + s.x_from, t.center_x + s.x_to, s.colors, t.top_z, s.width
+    )
+    area = table_area((t.center_x, 0.0, t.top_z), t.work_area)
+    return sorting("rainbow", area, arm, pick_and_place(arm, spectrum))

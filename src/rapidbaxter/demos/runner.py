@@ -1,0 +1,239 @@
+"""Running a demo: the robot, the cell, the machine, and what a run leaves behind —
+``summary.json``, ``events.jsonl`` (every transition, grasp attempt and face with
+robot time), a final snapshot PNG and an MP4 video."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rapidbaxter.demos import boxes, dual, rainbow
+from rapidbaxter.demos.common import Cell, open_cell
+from rapidbaxter.demos.video import Recorder, snapshot
+from rapidbaxter.errors import ActionTimeout, ConfigurationError, UnknownName
+from rapidbaxter.hri import FaceLogger
+from rapidbaxter.hri.face_logger import Shown
+from rapidbaxter.robot import SimRobot
+from rapidbaxter.sim.scenario import Scenario, load_scenario
+from rapidbaxter.tasks import Event, StateMachine, TransitionRecord
+
+DEMOS: dict[str, Any] = {"rainbow": rainbow, "boxes": boxes, "dual": dual}
+"""Demo name → its module (``build(cell, scenario[, arm])``)."""
+
+
+@dataclass(frozen=True)
+class DemoOptions:
+    """How to run a demo (the ``rapidbaxter demo`` options).
+
+    Attributes:
+        demo: ``rainbow``, ``boxes`` or ``dual``.
+        scenario: a YAML file or shipped scenario name (None: the demo's own).
+        seed: seeds the random pieces and the realism draws.
+        pieces: number of random pieces (None: the scenario's).
+        arm: the arm of a single-arm demo (None: the demo's).
+        realism: ``ideal``, ``realistic`` or ``harsh`` (None: the scenario's).
+        realtime: pace the simulation to the wall clock.
+        video: MP4 to write (None: no video).
+        out: folder for the summary, events and snapshot.
+        time_limit: robot seconds after which the run is cancelled.
+    """
+
+    demo: str = "rainbow"
+    scenario: str | Path | None = None
+    seed: int = 0
+    pieces: int | None = None
+    arm: str | None = None
+    realism: str | None = None
+    realtime: bool = False
+    video: Path | None = None
+    out: Path = Path("runs/demo")
+    time_limit: float = 900.0
+
+    def __post_init__(self) -> None:
+        if self.demo not in DEMOS:
+            raise UnknownName("demo", self.demo, list(DEMOS))
+        if self.arm is not None:
+            if self.demo == "dual":
+                raise ConfigurationError("--arm is for the single-arm demos: dual uses both arms")
+            if self.arm not in ("left", "right"):
+                raise UnknownName("arm", self.arm, ["left", "right"])
+        if self.pieces is not None and self.pieces < 1:
+            raise ConfigurationError(f"--pieces must be at least 1, got {self.pieces}")
+
+
+@dataclass
+class DemoResult:
+    """What a run did (``summary.json``)."""
+
+    demo: str
+    scenario: str
+    outcome: str
+    pieces_total: int
+    pieces_sorted: int
+    grasps: int
+    missed: int
+    failed: int
+    max_retries: int
+    stage_retries: int
+    skipped: int
+    reliability: float
+    sim_seconds: float
+    wall_seconds: float
+    disallowed_contacts: int
+    false_reports: int
+    files: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def sim_s_per_grasp(self) -> float:
+        return self.sim_seconds / self.grasps if self.grasps else 0.0
+
+
+def run_demo(
+    options: DemoOptions,
+    on_event: Callable[[Event], None] | None = None,
+    sorted_pieces: Callable[[SimRobot, Scenario], int] | None = None,
+) -> DemoResult:
+    """Run a demo to the end and write its files into ``options.out``."""
+    module = DEMOS[options.demo]
+    scenario = load_scenario(
+        options.scenario or options.demo, seed=options.seed, pieces=options.pieces
+    )
+    arms = list(dual.ARMS) if options.demo == "dual" else [options.arm or module.ARM]
+    robot = SimRobot(
+        scenario, seed=options.seed, realism=options.realism, realtime=options.realtime
+    )
+    out = options.out
+    out.mkdir(parents=True, exist_ok=True)
+    face = FaceLogger.get()
+    recorder: Recorder | None = None
+    unsubscribe: list[Callable[[], None]] = []
+    cell: Cell | None = None
+    try:
+        cell = open_cell(robot, seed=options.seed)
+        ctx = cell.ctx
+        machine: StateMachine = (
+            module.build(cell, scenario) if options.demo == "dual"
+            else module.build(cell, scenario, arms[0])
+        )  # fmt: skip
+        events = (out / "events.jsonl").open("w")
+
+        def write(event: Event) -> None:
+            events.write(
+                json.dumps({"t": round(event.time, 3), "kind": event.kind, **event.data}) + "\n"
+            )
+            if on_event is not None:
+                on_event(event)
+
+        unsubscribe.append(ctx.log.subscribe(write))
+
+        def on_face(shown: Shown) -> None:
+            ctx.record("face", face=shown.face, text=shown.text)
+
+        unsubscribe.append(face.subscribe(on_face))
+        for m in _machines(machine):
+            unsubscribe.append(m.on_transition(_transition_logger(ctx, m.name)))
+        if options.video is not None:
+            recorder = Recorder(robot, options.video, ctx, arms)
+        wall0 = time.perf_counter()
+        machine.start(ctx)
+        outcome = _join(machine, robot, robot.clock.now() + options.time_limit)
+        wall = time.perf_counter() - wall0
+        sim_seconds = robot.clock.now()
+        if recorder is not None:
+            recorder.close()
+        snapshot(robot, out / "snapshot.png", ctx, arms)
+        events.close()
+        tally = ctx.log.tally()
+        placed = (sorted_pieces or _pieces_sorted)(robot, scenario)
+        result = DemoResult(
+            demo=options.demo,
+            scenario=scenario.name,
+            outcome=outcome,
+            pieces_total=len(scenario.pieces),
+            pieces_sorted=placed,
+            grasps=tally.grasps,
+            missed=tally.missed,
+            failed=tally.failed,
+            max_retries=tally.max_retries,
+            stage_retries=tally.stage_retries,
+            skipped=tally.skipped,
+            reliability=round(tally.reliability, 4),
+            sim_seconds=round(sim_seconds, 2),
+            wall_seconds=round(wall, 2),
+            disallowed_contacts=sum(1 for r in robot.sim.audit.records if not r.allowed),
+            false_reports=robot.false_reports,
+            files={
+                "events": str(out / "events.jsonl"),
+                "snapshot": str(out / "snapshot.png"),
+                **({"video": str(options.video)} if options.video is not None else {}),
+            },
+        )
+        (out / "summary.json").write_text(json.dumps(asdict(result), indent=2) + "\n")
+        return result
+    finally:
+        for u in unsubscribe:
+            u()
+        if recorder is not None:
+            recorder.close()
+        if cell is not None:
+            cell.close()
+        face.detach()
+        robot.close()
+
+
+def _machines(machine: StateMachine) -> list[StateMachine]:
+    """The machine and the machines nested in it."""
+    out = [machine]
+    for state in machine.states.values():
+        if isinstance(state, StateMachine):
+            out += _machines(state)
+    return out
+
+
+def _transition_logger(ctx: Any, name: str) -> Callable[[TransitionRecord], None]:
+    def log(r: TransitionRecord) -> None:
+        ctx.record("transition", machine=name, source=r.source, outcome=r.outcome, target=r.target)
+
+    return log
+
+
+def _join(machine: StateMachine, robot: SimRobot, deadline: float) -> str:
+    """Wait for the machine; cancel it at the time limit."""
+    while True:
+        try:
+            return machine.join(timeout=0.5)
+        except ActionTimeout:
+            if robot.clock.now() > deadline:
+                machine.cancel()
+                return machine.join()
+
+
+def _pieces_sorted(robot: SimRobot, scenario: Scenario) -> int:
+    """Ground truth (scoring only): pieces lying where their colour belongs."""
+    return len(pieces_in_place(robot, scenario))
+
+
+def pieces_in_place(robot: SimRobot, scenario: Scenario) -> list[str]:
+    """Ground truth, for scoring: the pieces lying in the box of their colour, or on
+    the colour strip in their colour's slot."""
+    out = []
+    boxes = {b.color: b for b in scenario.boxes}
+    strip, t = scenario.strip, scenario.table
+    for name, pose in robot.sim.piece_poses().items():
+        colour = robot.sim.layout.piece_colors[name]
+        x, y = float(pose.position[0]) - t.center_x, float(pose.position[1])
+        if colour in boxes:
+            b = boxes[colour]
+            if abs(x - b.x) < b.size[0] / 2 + 0.01 and abs(y - b.y) < b.size[1] / 2 + 0.01:
+                out.append(name)
+                continue
+        if strip is not None and colour in strip.colors:
+            slot = (strip.x_to - strip.x_from) / len(strip.colors)
+            lo = strip.x_from + strip.colors.index(colour) * slot
+            if lo - 0.01 <= x <= lo + slot + 0.01 and abs(y - strip.y) < strip.width / 2 + 0.02:
+                out.append(name)
+    return out

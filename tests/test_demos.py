@@ -1,0 +1,74 @@
+"""The demos end to end on the simulated robot (short seeded episodes), and the
+command line's errors."""
+
+import itertools
+import json
+import subprocess
+import sys
+
+import imageio.v3 as iio
+import pytest
+
+from rapidbaxter.demos import DEMOS, DemoOptions, run_demo
+from rapidbaxter.errors import ConfigurationError, UnknownName
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name,pieces,video", [("rainbow", 2, True), ("boxes", 2, False)])
+def test_a_demo_runs_end_to_end_and_writes_its_files(tmp_path, name, pieces, video):
+    options = DemoOptions(
+        name, seed=2, pieces=pieces, out=tmp_path, video=tmp_path / "demo.mp4" if video else None
+    )
+    result = run_demo(options)
+    # Not yet asserted: every piece sorted with no disallowed contact (issue 7 is open:
+    # with seed 2, boxes leaves one piece it finds no grasp for, and rainbow's fingers
+    # graze the table once by 0.4 mm).
+    assert result.outcome == "success"
+    assert result.pieces_total == pieces and 1 <= result.pieces_sorted <= pieces
+    assert result.grasps >= result.pieces_sorted
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["pieces_sorted"] == result.pieces_sorted
+    assert summary["grasps"] == result.grasps
+    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
+    kinds = {e["kind"] for e in events}
+    assert len([e for e in events if e["kind"] == "grasp"]) == result.grasps
+    assert {"transition", "grasp", "place", "face"} <= kinds
+    assert all(a["t"] <= b["t"] for a, b in itertools.pairwise(events))
+    assert iio.imread(tmp_path / "snapshot.png").shape == (544, 960, 3)
+    if video:
+        import imageio.v2 as imageio
+
+        reader = imageio.get_reader(tmp_path / "demo.mp4")
+        frame = reader.get_data(0)
+        assert frame.shape == (544, 960, 3) and reader.count_frames() > 20
+        reader.close()
+
+
+def test_demo_options_refuse_what_a_user_can_get_wrong():
+    assert set(DEMOS) == {"rainbow", "boxes", "dual"}
+    with pytest.raises(UnknownName, match="rainbow, boxes, dual"):
+        DemoOptions("rainbw")
+    with pytest.raises(ConfigurationError, match="dual uses both arms"):
+        DemoOptions("dual", arm="left")
+    with pytest.raises(UnknownName, match="left, right"):
+        DemoOptions("boxes", arm="middle")
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["demo", "nope"], "unknown demo 'nope'"),
+        (["demo", "dual", "--arm", "left"], "dual uses both arms"),
+        (["demo", "rainbow", "--scenario", "missing.yaml"], "no such file"),
+        (["demo", "boxes", "--scenario", "rainbow", "--no-video"], "needs boxes"),
+    ],
+)
+def test_the_cli_prints_one_clear_line_for_a_users_mistake(args, message):
+    run = subprocess.run(
+        [sys.executable, "-m", "rapidbaxter.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert run.returncode == 2
+    assert message in run.stderr and "Traceback" not in run.stderr
