@@ -11,7 +11,7 @@ pieces:
     seed: 1
 strip:
   y: 0.36
-  x_from: -0.20
-  x_to: 0.22
+  x_from: -0.21
+  x_to: 0.32
   width: 0.07
   colors: [red, orange, yellow, green, blue, purple]

@@ -72,6 +72,13 @@ def test_the_untucked_robot_is_free_and_the_table_is_checked(scene, ik):
     assert any("table_top" in p for p in pairs)
 
 
+def test_the_torso_is_checked_as_the_hull_the_simulator_collides(scene):
+    # Measured in the rainbow demo: the left gripper touched the torso's convex hull
+    # (what MuJoCo collides) here, 17 cm from the nearest point of its mesh.
+    q = np.array([-0.4407, -0.4126, -0.4808, 2.5512, -1.764, -0.5415, 1.8379])
+    assert ("torso", "left_gripper_base_link") in scene.collisions("left", q)
+
+
 def test_planned_path_avoids_an_obstacle_across_the_straight_line(scene, ik):
     start, goal = UNTUCKED["left"], _top_down(ik, 0.50, 0.42, -0.10)
     planner = JointPlanner(scene, "left")

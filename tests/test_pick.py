@@ -92,6 +92,28 @@ def test_pick_and_place_into_the_box_of_the_colour():
         robot.close()
 
 
+def test_spectrum_place_lays_pieces_along_the_strip_and_stacks_a_colour():
+    from rapidbaxter.errors import ConfigurationError
+    from rapidbaxter.manipulation import SpectrumPlace
+    from rapidbaxter.perception import PerceivedObject
+    from rapidbaxter.workpieces import DUPLO_SIZE
+
+    def piece(mid, colour):
+        return PerceivedObject(mid, f"piece_{mid}", colour, DUPLO_SIZE, Pose(), 0.0, "truth")
+
+    strip = SpectrumPlace(0.36, 0.32, 0.83, ["red", "green", "blue"], table_z=-0.19)
+    first, second = strip(piece(0, "green")), strip(piece(1, "green"))
+    assert first.position[:2] == pytest.approx([0.575, 0.36])  # the middle slot
+    # The piece's long side (its y) along the strip (base x): fingers close across it.
+    assert abs(first.rotation[:, 1] @ [1.0, 0.0, 0.0]) == pytest.approx(1.0)
+    assert second.position[:2] == pytest.approx(first.position[:2])  # stacked on it
+    assert second.position[2] - first.position[2] == pytest.approx(DUPLO_SIZE[2])
+    with pytest.raises(ConfigurationError, match="no slot for purple"):
+        strip(piece(50, "purple"))
+    with pytest.raises(ConfigurationError, match="too short"):
+        SpectrumPlace(0.36, 0.3, 0.4, ["red", "green"])(piece(0, "red"))
+
+
 @pytest.mark.slow
 def test_spectrum_place_lines_pieces_up_by_colour_along_the_strip():
     from rapidbaxter.manipulation import SpectrumPlace, place

@@ -82,6 +82,11 @@ def _bad(**kw):
         (_bad(boxes=[{"color": "red", "x": 0.0, "y": 0.9}]), r"boxes\[0\].*off the table"),
         ({"pieces": {"random": {"count": 80}}}, r"pieces.random.count"),
         ({"tabel": {}}, r"'tabel'.*unknown field"),
+        (_bad(strip={"x_from": -0.2, "x_to": 0.2}), r"strip.*too short.*8.5 cm"),
+        (
+            _bad(arms=["left"], strip={"x_from": -0.30, "x_to": 0.30}),
+            r"strip.*no arm of \['left'\] reaches the red slot at x=-0.250",
+        ),
     ],
 )
 def test_malformed_scenarios_name_the_field(data, match):

@@ -86,6 +86,10 @@ class DemoResult:
     disallowed_contacts: int
     false_reports: int
     files: dict[str, str] = field(default_factory=dict)
+    contacts: list[dict[str, Any]] = field(default_factory=list)
+    """The disallowed contacts: robot time, the two bodies, deepest penetration (mm)."""
+    unsorted: list[dict[str, Any]] = field(default_factory=list)
+    """The pieces not where their colour belongs: name, colour, where they lie (m)."""
 
     @property
     def sim_s_per_grasp(self) -> float:
@@ -149,6 +153,8 @@ def run_demo(
         events.close()
         tally = ctx.log.tally()
         placed = (sorted_pieces or _pieces_sorted)(robot, scenario)
+        bad = [r for r in robot.sim.audit.records if not r.allowed]
+        in_place = set(pieces_in_place(robot, scenario))
         result = DemoResult(
             demo=options.demo,
             scenario=scenario.name,
@@ -164,13 +170,31 @@ def run_demo(
             reliability=round(tally.reliability, 4),
             sim_seconds=round(sim_seconds, 2),
             wall_seconds=round(wall, 2),
-            disallowed_contacts=sum(1 for r in robot.sim.audit.records if not r.allowed),
+            disallowed_contacts=len(bad),
             false_reports=robot.false_reports,
             files={
                 "events": str(out / "events.jsonl"),
                 "snapshot": str(out / "snapshot.png"),
                 **({"video": str(options.video)} if options.video is not None else {}),
             },
+            contacts=[
+                {
+                    "t": round(r.start, 3),
+                    "bodies": [r.body1, r.body2],
+                    "kind": r.kind,
+                    "depth_mm": round(r.max_depth * 1000, 2),
+                }
+                for r in bad
+            ],
+            unsorted=[
+                {
+                    "piece": n,
+                    "colour": robot.sim.layout.piece_colors[n],
+                    "at": [round(float(v), 3) for v in p.position],
+                }
+                for n, p in robot.sim.piece_poses().items()
+                if n not in in_place
+            ],
         )
         (out / "summary.json").write_text(json.dumps(asdict(result), indent=2) + "\n")
         return result

@@ -138,8 +138,9 @@ class HandOver(PlaceGenerator):
 
 
 class SpectrumPlace(PlaceGenerator):
-    """Along the colour strip: each colour has a slot, pieces of a colour line up in
-    it (next free position along the strip's width)."""
+    """Along the colour strip: each colour has a slot, the piece lies in it with its
+    long side along the strip, and further pieces of a colour stack on the first
+    (Duplo studs hold them)."""
 
     def __init__(
         self,
@@ -163,12 +164,19 @@ class SpectrumPlace(PlaceGenerator):
                 f"the strip has no slot for {obj.colour}; it has {self.colours}"
             )
         slot = (self.x_to - self.x_from) / len(self.colours)
+        if slot < obj.size[1] + 0.005:
+            raise ConfigurationError(
+                f"the strip's slots are {slot * 100:.1f} cm long, too short for a "
+                f"{obj.size[1] * 100:.1f} cm piece: lengthen the strip"
+            )
         x = self.x_from + (self.colours.index(obj.colour) + 0.5) * slot
         k = self._count.get(obj.colour, 0)
         self._count[obj.colour] = k + 1
-        y = self.y + (k % 2 - 0.5) * self.width / 2
-        centre = np.array([x, y, self.table_z + obj.size[2] / 2])
-        return Pose.from_rotation(centre, np.eye(3))
+        centre = np.array([x, self.y, self.table_z + (k + 0.5) * obj.size[2]])
+        # The long side (the piece's y) along the strip: the fingers close across the
+        # strip, away from the neighbouring slots (opened along the strip, a finger
+        # hit the piece in the next slot).
+        return Pose.from_rotation(centre, _rz(-np.pi / 2))
 
 
 def place(

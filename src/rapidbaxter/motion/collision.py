@@ -103,6 +103,13 @@ def robot_geometry(desc: BaxterDescription) -> RobotGeometry:
         pin.GeometryType.COLLISION,
         package_dirs=[str(_package_root(desc))],
     )
+    # The simulator collides a mesh as its convex hull (MuJoCo does), so the planner
+    # does too: the torso's hull bulges past its mesh, and a plan that kept 1 cm from
+    # the mesh touched the hull (measured in the rainbow demo). Hulls are also quicker.
+    for g in geom.geometryObjects:
+        if isinstance(g.geometry, coal.BVHModelBase):
+            g.geometry.buildConvexHull(False, "Qt")
+            g.geometry = g.geometry.convex
     geom.addAllCollisionPairs()
     pin.removeCollisionPairs(model, geom, str(desc.srdf_path))
     objects = tuple(geom.geometryObjects)

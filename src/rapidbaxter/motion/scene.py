@@ -47,6 +47,12 @@ DEFAULT_PADDING = 0.01
 """m added around world objects. The planner checks joint paths every 0.01 rad (≈ 1 cm
 at the gripper at full reach), so a 1 cm margin keeps points between checks clear."""
 
+HELD_PADDING = 0.005
+"""m around a held piece (at most): a piece goes down between its neighbours (2 cm
+apart in a colour strip) along a straight, finely checked line, where the path
+resolution that :data:`DEFAULT_PADDING` covers does not matter; what is left is the
+few millimetres by which the piece's pose in the hand is uncertain."""
+
 GROUPS = (*SIDES, "both")
 
 # The URDF's head and sonar shapes are already generous spheres around them: padding
@@ -303,7 +309,7 @@ class PlanningScene:
                 obj.shape,
                 side,
                 ee.inverse() @ obj.pose,
-                self.padding if obj.padding is None else obj.padding,
+                min(HELD_PADDING, self.padding if obj.padding is None else obj.padding),
             )
             del self._world[name]
             self._attached[name] = att

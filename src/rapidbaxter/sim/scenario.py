@@ -118,6 +118,11 @@ class DecoySpec:
     yaw: float = 0.0
 
 
+# m per colour: a 2×4 piece (6.4 cm) and more than the planning padding of it and of its
+# neighbour (2 × 1 cm) between them.
+STRIP_SLOT = 0.085
+
+
 @dataclass(frozen=True)
 class StripSpec:
     """The colour-spectrum strip: a row of coloured slots along one side of the table.
@@ -127,8 +132,8 @@ class StripSpec:
     """
 
     y: float = 0.36
-    x_from: float = -0.20
-    x_to: float = 0.22
+    x_from: float = -0.21
+    x_to: float = 0.32
     width: float = 0.07
     colors: tuple[str, ...] = COLOUR_NAMES
 
@@ -275,8 +280,12 @@ def validate(s: Scenario) -> None:
         _place_on_table(where, "obstacle", _obstacle_rect(o), (tx0, tx1, ty), rects)
     if s.strip is not None:
         st = s.strip
-        if st.x_to - st.x_from < 0.05 * len(st.colors):
-            raise ScenarioError("strip", "too short: give every colour at least 5 cm")
+        if st.x_to - st.x_from < STRIP_SLOT * len(st.colors):
+            raise ScenarioError(
+                "strip",
+                f"too short: give every colour at least {STRIP_SLOT * 100:.1f} cm "
+                "(a piece lies along it, with room beside it)",
+            )
         for i, c in enumerate(st.colors):
             if c not in COLOUR_NAMES:
                 raise ScenarioError(
@@ -288,6 +297,16 @@ def validate(s: Scenario) -> None:
         for other, orect in rects:
             if _rects_overlap(strip_rect, orect, 0.0):
                 raise ScenarioError("strip", f"overlaps {other}; move one of them")
+        slot = (st.x_to - st.x_from) / len(st.colors)
+        for i, c in enumerate(st.colors):
+            x = st.x_from + (i + 0.5) * slot
+            # A piece lies in its slot along the strip (yaw -π/2, as SpectrumPlace puts it).
+            if not reachable_by(t, x, st.y, -math.pi / 2, s.arms):
+                raise ScenarioError(
+                    "strip",
+                    f"no arm of {list(s.arms)} reaches the {c} slot at x={x:.3f}, "
+                    f"y={st.y:.3f} m from above; shorten the strip or move it nearer",
+                )
     for i, p in enumerate(s.pieces):
         if not reachable_by(t, p.x, p.y, p.yaw, s.arms):
             raise ScenarioError(
