@@ -58,3 +58,36 @@ def test_bench_perception_filters_out_the_decoys():
         "orientation_error_deg",
     ):
         assert key in robot_free
+
+
+@pytest.mark.slow
+def test_bench_table3_measures_both_columns_on_the_same_episodes(tmp_path):
+    from rapidbaxter.bench import table3
+
+    result = table3.run(grasps=2, seed=0, out=tmp_path)
+    keys = {"grasps", "missed", "max_retries", "reliability", "sim_s_per_grasp",
+            "wall_s_per_grasp", "pieces_sorted", "pieces_total", "disallowed_contacts"}  # fmt: skip
+    for column in ("framework", "naive"):
+        assert keys <= set(result[column])
+        assert result[column]["pieces_total"] == 2 and result[column]["episodes"] == 1
+        assert result[column]["grasps"] >= 1 and result[column]["sim_s_per_grasp"] > 0
+    framework = result["framework"]
+    assert framework["pieces_sorted"] == 2 and framework["disallowed_contacts"] == 0
+    assert framework["reliability"] == 1.0 - framework["missed"] / framework["grasps"]
+    png = table3.chart(result, tmp_path / "table3.png")
+    assert png.stat().st_size > 10_000
+
+
+def test_table3_splits_the_grasps_into_episodes():
+    from rapidbaxter.bench import table3
+
+    assert table3.episodes(40, 6) == [6, 6, 6, 6, 6, 6, 4]
+    assert table3.episodes(6, 6) == [6]
+    assert table3.episodes(2, 6) == [2]
+
+
+def test_the_report_flattens_a_benchmark_into_rows():
+    from rapidbaxter.bench.report import _flat, machine
+
+    assert _flat({"a": 1, "b": {"c": 2, "d": [3]}}) == [("a", 1), ("b.c", 2)]
+    assert "cores" in machine()

@@ -12,20 +12,25 @@ import pytest
 from rapidbaxter.demos import DEMOS, DemoOptions, run_demo
 from rapidbaxter.errors import ConfigurationError, UnknownName
 
+# A short dual episode in which a piece lies on the wrong arm's side (handed over).
+DUAL_SEED, DUAL_PIECES = 0, 3
+
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name,pieces,video", [("rainbow", 2, True), ("boxes", 2, False)])
-def test_a_demo_runs_end_to_end_and_writes_its_files(tmp_path, name, pieces, video):
+@pytest.mark.parametrize(
+    "name,pieces,seed,video",
+    [("rainbow", 2, 2, True), ("boxes", 2, 2, False), ("dual", DUAL_PIECES, DUAL_SEED, False)],
+)
+def test_a_demo_sorts_every_piece_and_writes_its_files(tmp_path, name, pieces, seed, video):
     options = DemoOptions(
-        name, seed=2, pieces=pieces, out=tmp_path, video=tmp_path / "demo.mp4" if video else None
-    )
+        name, seed=seed, pieces=pieces, out=tmp_path,
+        video=tmp_path / "demo.mp4" if video else None,
+    )  # fmt: skip
     result = run_demo(options)
-    # Not yet asserted: every piece sorted with no disallowed contact (issue 7 is open:
-    # with seed 2, boxes leaves one piece it finds no grasp for, and rainbow's fingers
-    # graze the table once by 0.4 mm).
     assert result.outcome == "success"
-    assert result.pieces_total == pieces and 1 <= result.pieces_sorted <= pieces
-    assert result.grasps >= result.pieces_sorted
+    assert result.pieces_total == pieces and result.pieces_sorted == pieces, result.unsorted
+    assert result.disallowed_contacts == 0 and result.contacts == []
+    assert result.grasps >= pieces
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["pieces_sorted"] == result.pieces_sorted
     assert summary["grasps"] == result.grasps

@@ -79,6 +79,15 @@ def test_the_torso_is_checked_as_the_hull_the_simulator_collides(scene):
     assert ("torso", "left_gripper_base_link") in scene.collisions("left", q)
 
 
+def test_the_torso_hull_is_padded_like_the_world(scene):
+    gm = scene.checker("left").geom_model
+    torso = gm.geometryObjects[gm.getGeometryId("torso_0")].geometry
+    raw = next(o for o in scene.robot.objects if o.name == "torso_0").geometry
+    grown, hull = np.array(torso.points()), np.array(raw.points())
+    assert grown.max(axis=0) - hull.max(axis=0) == pytest.approx([scene.padding] * 3, abs=1e-4)
+    assert hull.min(axis=0) - grown.min(axis=0) == pytest.approx([scene.padding] * 3, abs=1e-4)
+
+
 def test_planned_path_avoids_an_obstacle_across_the_straight_line(scene, ik):
     start, goal = UNTUCKED["left"], _top_down(ik, 0.50, 0.42, -0.10)
     planner = JointPlanner(scene, "left")

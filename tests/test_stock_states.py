@@ -1,5 +1,7 @@
 """The stock states in machines on the simulated robot (realistic profile)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -99,6 +101,33 @@ def test_decide_arm_by_side_and_near_the_border_by_distance():
     assert owned.decide(obj(0.03), {"left": Arm(0.5), "right": Arm(0.0)}) == "left"
     assert owned.decide(obj(-0.20), {"left": Arm(0.5), "right": Arm(0.0)}) == "right"
     assert TARGET.name == "target"
+
+
+def test_other_arm_takes_over_once_per_arm_then_skips():
+    from rapidbaxter.tasks import ARM, PROBLEM, TaskContext
+    from rapidbaxter.tasks.states import OtherArmState
+
+    class Clock:
+        def now(self):
+            return 0.0
+
+    class Robot:
+        clock = Clock()
+
+    ctx = TaskContext(Robot(), moves={"left": None, "right": None}, attach_face=False)
+    state = OtherArmState()
+    piece = PerceivedObject(
+        1, "p", "red", (0.03, 0.06, 0.02), Pose(np.array([0.3, 0.2, -0.18])), 0.0, "c"
+    )
+    ctx.blackboard.set(TARGET, piece)
+    ctx.blackboard.set(ARM, "left")
+    assert state.handle(ctx) == "right"  # the left gave up: the right tries
+    assert ctx.blackboard.get(ARM) == "right"
+    assert state.handle(ctx) == "skip"  # the right gave up too
+    assert "no arm can take the red piece" in ctx.blackboard.get(PROBLEM)
+    ctx.blackboard.set(TARGET, dataclasses.replace(piece, marker_id=2))  # another piece
+    ctx.blackboard.set(ARM, "right")
+    assert state.handle(ctx) == "left"
 
 
 class MovePieceOnce(TaskState):

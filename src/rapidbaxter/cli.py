@@ -23,9 +23,31 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 bench_app = typer.Typer(
-    help="Benchmarks: each prints JSON with a baseline measured in the same run."
+    help="Benchmarks: each prints JSON with a baseline measured in the same run. "
+    "With no name: all of them, into one markdown report."
 )
 app.add_typer(bench_app, name="bench")
+
+
+@bench_app.callback(invoke_without_command=True)
+def bench_all(
+    ctx: typer.Context,
+    out: Annotated[Path, typer.Option(help="markdown report to write")] = Path(
+        "runs/bench/report.md"
+    ),
+    grasps: Annotated[int, typer.Option(min=1, help="grasps for table3")] = 40,
+) -> None:
+    """Every benchmark with its defaults, one markdown report (and its JSON)."""
+    if ctx.invoked_subcommand is not None:
+        return
+    from rapidbaxter.bench import report
+
+    with console.status("benchmarks…") as status:
+        path = report.run_all(out, grasps, lambda n: status.update(f"benchmark {n}…"))
+    console.print(f"report: {path}")
+    print(path.read_text())
+
+
 console = Console(stderr=True)
 
 
@@ -81,9 +103,7 @@ def demo(
         name, scenario, seed, pieces, arm, realism, realtime,
         None if no_video else (video or out / "demo.mp4"), out,
     )  # fmt: skip
-    from rapidbaxter.sim.scenario import load_scenario
-
-    total = len(load_scenario(scenario or name, seed=seed, pieces=pieces).pieces)
+    total = len(options.loaded.pieces)
     counts = {"grasps": 0, "missed": 0, "placed": 0}
     with Progress(
         TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
@@ -109,7 +129,12 @@ def demo(
 
     summary = asdict(result)
     files = summary.pop("files")
-    _table(f"demo {name}", [("run", summary)], [k for k in summary if k not in ("demo",)])
+    _pairs(f"demo {name}", {k: v for k, v in summary.items() if k not in ("contacts", "unsorted")})
+    for c in summary["contacts"]:
+        console.print(f"[yellow]contact[/yellow] at {c['t']} s: {' – '.join(c['bodies'])} "
+                      f"({c['depth_mm']} mm)")  # fmt: skip
+    for u in summary["unsorted"]:
+        console.print(f"[yellow]not sorted[/yellow]: {u['colour']} {u['piece']} at {u['at']} m")
     for k, v in files.items():
         console.print(f"{k}: {v}")
     console.print(f"summary: {out / 'summary.json'}")
@@ -196,6 +221,35 @@ def bench_perception(
     _emit(result, json_file)
 
 
+@bench_app.command("table3")
+def bench_table3(
+    json_file: Annotated[
+        Path | None, typer.Option("--json", help="also write the JSON here")
+    ] = None,
+    grasps: Annotated[int, typer.Option(min=1, help="grasps to make (pieces in all)")] = 40,
+    seed: Annotated[int, typer.Option(help="seed of the first episode")] = 0,
+    scenario: Annotated[
+        str, typer.Option(help="scenario YAML file, or a shipped name (with a strip)")
+    ] = "rainbow",
+    realism: Annotated[
+        str | None, typer.Option(help="ideal, realistic or harsh (default: the scenario's)")
+    ] = None,
+    chart: Annotated[Path, typer.Option(help="bar chart PNG to write")] = Path("runs/table3.png"),
+) -> None:
+    """The thesis's table 3: the rainbow demo against a naive script (IK-only moves,
+    no collision checks, no focus, no marker filtering, no retries) on the same
+    episodes."""
+    from rapidbaxter.bench import table3
+
+    with console.status(f"sorting {grasps} pieces with the framework, then naively…"):
+        result = table3.run(grasps=grasps, seed=seed, scenario=scenario, realism=realism,
+                            out=chart.parent / "table3")  # fmt: skip
+    _table("table 3 (simulated)", [(k, result[k]) for k in ("framework", "naive")],
+           list(result["framework"]))  # fmt: skip
+    console.print(f"chart: {table3.chart(result, chart)}")
+    _emit(result, json_file)
+
+
 def _table(title: str, rows: list[tuple[str, dict[str, Any]]], keys: list[str]) -> None:
     from rich.table import Table
 
@@ -205,6 +259,17 @@ def _table(title: str, rows: list[tuple[str, dict[str, Any]]], keys: list[str]) 
         table.add_column(k, justify="right")
     for name, r in rows:
         table.add_row(name, *(str(r.get(k, "")) for k in keys))
+    console.print(table)
+
+
+def _pairs(title: str, values: dict[str, Any]) -> None:
+    from rich.table import Table
+
+    table = Table(title=title, show_header=False)
+    table.add_column("", style="bold")
+    table.add_column("", justify="right")
+    for k, v in values.items():
+        table.add_row(k.replace("_", " "), str(v))
     console.print(table)
 
 

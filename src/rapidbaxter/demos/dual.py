@@ -13,6 +13,7 @@ from rapidbaxter.tasks import StateMachine, StateMachineBuilder
 from rapidbaxter.tasks.states import (
     DecideArmState,
     LeaveSharedAreaState,
+    OtherArmState,
     SearchState,
     SkipTargetState,
 )
@@ -32,8 +33,10 @@ def build(cell: Cell, scenario: Scenario) -> StateMachine:
     b.add("done", Done(), success="success", failure="failure")
     b.add("decide", DecideArmState(owner=boxes.arm_for), left="left_arm", right="right_arm",
           failure="failure")  # fmt: skip
-    for machine in arms.values():
-        b.add(machine.name, machine, placed="leave", lost="search", skip="skip", failure="failure")
+    for machine in arms.values():  # a piece one arm cannot take goes to the other
+        b.add(machine.name, machine, placed="leave", lost="search", skip="other", failure="failure")
+    b.add("other", OtherArmState(), left="left_arm", right="right_arm", skip="skip",
+          failure="failure")  # fmt: skip
     b.add("leave", LeaveSharedAreaState(), success="search", failure="failure")
     b.add("skip", SkipTargetState(), success="search", failure="failure")
     return b.initial("search").build()

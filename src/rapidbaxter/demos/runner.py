@@ -4,6 +4,7 @@ robot time), a final snapshot PNG and an MP4 video."""
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from collections.abc import Callable
@@ -64,6 +65,11 @@ class DemoOptions:
         if self.pieces is not None and self.pieces < 1:
             raise ConfigurationError(f"--pieces must be at least 1, got {self.pieces}")
 
+    @functools.cached_property
+    def loaded(self) -> Scenario:
+        """The scenario the run uses (loaded once)."""
+        return load_scenario(self.scenario or self.demo, seed=self.seed, pieces=self.pieces)
+
 
 @dataclass
 class DemoResult:
@@ -103,9 +109,7 @@ def run_demo(
 ) -> DemoResult:
     """Run a demo to the end and write its files into ``options.out``."""
     module = DEMOS[options.demo]
-    scenario = load_scenario(
-        options.scenario or options.demo, seed=options.seed, pieces=options.pieces
-    )
+    scenario = options.loaded
     arms = list(dual.ARMS) if options.demo == "dual" else [options.arm or module.ARM]
     robot = SimRobot(
         scenario, seed=options.seed, realism=options.realism, realtime=options.realtime

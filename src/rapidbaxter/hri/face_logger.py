@@ -24,6 +24,7 @@ import numpy as np
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.hri.faces import Face, Faces, render_face, with_status
 from rapidbaxter.hri.gestures import HeadGeometry, ShakeOptions
+from rapidbaxter.listeners import Listeners
 from rapidbaxter.robot import ActionHandle, ActionResult, ActionStatus, Robot
 
 log = logging.getLogger(__name__)
@@ -90,7 +91,7 @@ class FaceLogger:
         self._current = Shown(Faces.NEUTRAL.name, "", None)
         self._last: Face | np.ndarray = Faces.NEUTRAL
         self.history: deque[Shown] = deque(maxlen=200)
-        self._listeners: list[Callable[[Shown], None]] = []
+        self._listeners: Listeners[Shown] = Listeners()
         """The most recent faces shown, oldest first."""
 
     @classmethod
@@ -151,22 +152,12 @@ class FaceLogger:
             self._current = shown
             self._last = face
             self.history.append(shown)
-            listeners = list(self._listeners)
-        for cb in listeners:
-            cb(shown)
+        self._listeners.notify(shown)
         log.info("[%s] %s", name, text)
 
     def subscribe(self, callback: Callable[[Shown], None]) -> Callable[[], None]:
         """Call ``callback`` with every face shown; returns the unsubscribe function."""
-        with self._lock:
-            self._listeners.append(callback)
-
-        def unsubscribe() -> None:
-            with self._lock:
-                if callback in self._listeners:
-                    self._listeners.remove(callback)
-
-        return unsubscribe
+        return self._listeners.subscribe(callback)
 
     def failure(self, what: str | BaseException, face: Face = Faces.CONFUSED) -> None:
         """The hook for exceptional states (thesis §2.5): a missed grasp, no plan.

@@ -92,10 +92,13 @@ def pick(
             perception.exclude(obj.marker_id)
         try:
             with scene.allow(obj.name, TABLE):  # the held piece leaves the table
+                # Straight up; failing that, a planned move back to the checked
+                # pre-grasp posture (measured: from where the arm stopped, the straight
+                # line up crossed a wrist flip at 20 %).
                 retries += run_stage(
                     group,
                     lambda: group.plan_cartesian([grasp.postgrasp]),
-                    lambda: group.plan_cartesian([grasp.postgrasp], min_fraction=0.5),
+                    lambda: group.plan_to_joints(choice.q_pregrasp),
                 )
         except RobotFailure:
             # No way up with it: let go, so that the scene, perception and the gripper

@@ -20,10 +20,10 @@ import numpy as np
 from rapidbaxter.errors import ConfigurationError, PlanningFailed, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger, Faces
-from rapidbaxter.manipulation.grasp import TABLE, TopGrasp
+from rapidbaxter.manipulation.grasp import PRE_POSTURES, TABLE, TopGrasp
 from rapidbaxter.manipulation.pick import run_stage
 from rapidbaxter.model.reach import top_down_rotation
-from rapidbaxter.motion import MoveGroup
+from rapidbaxter.motion import MoveGroup, PlanningScene
 from rapidbaxter.perception import PerceivedObject, PerceptionService
 from rapidbaxter.robot import FixedObject
 
@@ -51,6 +51,10 @@ class PlaceGenerator:
     def final(self, obj: PerceivedObject) -> bool:
         """Whether ``obj`` is done once put there (False: put down for another arm)."""
         return True
+
+    def pose_in(self, obj: PerceivedObject, scene: PlanningScene) -> Pose:
+        """Where ``obj`` goes, knowing what lies in ``scene`` (default: :meth:`pose`)."""
+        return self.pose(obj)
 
     def __call__(self, obj: PerceivedObject) -> Pose:
         return self.pose(obj)
@@ -114,6 +118,11 @@ class BoxPlace(PlaceGenerator):
         return Pose.from_rotation(centre, _rz(float(np.arctan2(axis[1], axis[0])) - np.pi / 2))
 
 
+HANDOVER_CLEARANCE = 0.10
+"""m between a piece put down on the border and any other piece (centres): two
+half-diagonals of a 2×4 piece (7.2 cm) and room for the open fingers."""
+
+
 class HandOver(PlaceGenerator):
     """Dual-arm sorting (thesis §2.4.2): into the box when it is on ``side``'s side of
     the table, else down on the border for the other arm to take on (not final)."""
@@ -128,12 +137,33 @@ class HandOver(PlaceGenerator):
         return self.boxes.contacts(obj) if self.final(obj) else []
 
     def pose(self, obj: PerceivedObject) -> Pose:
+        return self.pose_in(obj, None)
+
+    def pose_in(self, obj: PerceivedObject, scene: PlanningScene | None) -> Pose:
+        """As :meth:`pose`, and on the border at the nearest spot clear of the pieces
+        lying in ``scene`` (the one found on the border, say)."""
         if self.final(obj):
             return self.boxes.pose(obj)
         # On the border, at the piece's own distance from the robot (where it was found
-        # clear of other pieces), its long side across the border.
-        x = float(np.clip(obj.position[0], self.x - 0.15, self.x + 0.15))
-        centre = np.array([x, self.border, float(obj.position[2])])
+        # clear of other pieces), its long side across the border; but not nearer the
+        # robot than 5 cm before the middle: an arm reaching the border there passes its
+        # elbow by the head (measured: 14 cm nearer, no way down).
+        lo, hi = self.x - 0.05, self.x + 0.15
+        x0 = float(np.clip(obj.position[0], lo, hi))
+        others = [
+            o.pose.position[:2]
+            for o in (scene.objects().values() if scene is not None else ())
+            if not o.fixed and o.name != obj.name
+        ]
+        for x in sorted(np.arange(lo, hi + 1e-9, 0.01), key=lambda v: abs(v - x0)):
+            if all(np.linalg.norm(p - (x, self.border)) >= HANDOVER_CLEARANCE for p in others):
+                break
+        else:
+            raise PlanningFailed(
+                f"no room on the border (y={self.border:.2f} m, x {lo:.2f}–{hi:.2f} m) to "
+                f"put the {obj.colour} piece down for the other arm: pieces lie all along it"
+            )
+        centre = np.array([float(x), self.border, float(obj.position[2])])
         return Pose.from_rotation(centre, np.eye(3))
 
 
@@ -190,7 +220,7 @@ def place(
     """Put the held ``obj`` down where the strategy says; returns the piece's pose."""
     face = face or FaceLogger.get()
     scene, side = group.scene, group.side
-    target = where(obj)
+    target = where.pose_in(obj, scene) if isinstance(where, PlaceGenerator) else where(obj)
     yaw = float(np.arctan2(target.rotation[1, 0], target.rotation[0, 0])) + np.pi / 2
     held = scene.attached().get(obj.name)
     lift = np.array([0.0, 0.0, RELEASE_GAP])
@@ -217,64 +247,70 @@ def place(
         and name != obj.name
         and float(np.linalg.norm(o.pose.position[:2] - target.position[:2])) < max(obj.size[:2])
     ]
-    # The other way round holds the piece as well (a parallel gripper): if one way has
-    # no plan above the spot or no straight way down, the other is tried.
-    error: RobotFailure | None = None
-    # The way round whose arm posture above the spot is nearest the arm's first (a
-    # wrist swinging round at speed flings the piece out of the fingers).
+
+    def allowances() -> ExitStack:
+        """What may touch in the last centimetres: the fingers and the piece, the
+        piece and what it goes on or beside, the fingers and those."""
+        stack = ExitStack()
+        stack.enter_context(scene.allow(f"{side}_fingers", obj.name))
+        for name in touch:
+            stack.enter_context(scene.allow(obj.name, name))
+            stack.enter_context(scene.allow(f"{side}_fingers", name))
+        return stack
+
+    # Both ways round hold the piece (a parallel gripper), each from several arm
+    # postures above the spot (IK samples; near the head or the other arm few fit). A
+    # way is possible when a collision-free posture above has a straight way down.
     q_now = group.sync()
-
-    def swing(gripper_yaw: float) -> float:
-        down = release_pose(gripper_yaw)
-        try:
-            q = group.ik.solve(Pose(down.position + [0.0, 0.0, approach], down.quaternion), q_now)
-        except RobotFailure:
-            return np.inf
-        return float(np.max(np.abs(q - q_now)))
-
-    for gripper_yaw in sorted((yaw, yaw + np.pi), key=swing):
+    error: RobotFailure | None = None
+    ways: list[tuple[float, Pose, Pose, np.ndarray]] = []
+    for gripper_yaw in (yaw, yaw + np.pi):
         down = release_pose(gripper_yaw)
         above = Pose(down.position + np.array([0.0, 0.0, approach]), down.quaternion)
-        with ExitStack() as stack:
-            stack.enter_context(scene.allow(f"{side}_fingers", obj.name))
-            for name in touch:
-                stack.enter_context(scene.allow(obj.name, name))
-                stack.enter_context(scene.allow(f"{side}_fingers", name))
-            try:  # is there a straight way down from above the spot?
-                group.plan_cartesian([down], start=group.ik.solve(above, group.sync()))
-            except RobotFailure as exc:
-                error = exc
-                continue
-        run_stage(group, partial(group.plan_to_pose, above))
-        if not group.arm.gripper.is_gripping:  # it slipped out on the way
-            if obj.name in scene.attached():
-                scene.detach(obj.name, keep=False)
-            if perception is not None:
-                perception.include(obj.marker_id)
-            face.failure(f"I dropped the {obj.colour} piece", Faces.SURPRISED)
-            raise DroppedPiece(
-                f"{side} arm: the {obj.colour} piece {obj.marker_id} slipped out of the "
-                "gripper on the way to its place: locate it again"
-            )
-        with ExitStack() as stack:
-            stack.enter_context(scene.allow(f"{side}_fingers", obj.name))
-            for name in touch:
-                stack.enter_context(scene.allow(obj.name, name))
-                stack.enter_context(scene.allow(f"{side}_fingers", name))
-            run_stage(group, partial(group.plan_cartesian, [down]))
-            group.arm.gripper.open().wait(timeout=3.0)
-            group.robot.clock.sleep(0.3)
-            if obj.name in scene.attached():
-                scene.detach(obj.name, keep=False)  # perception will report where it lies
-            if perception is not None:
-                perception.include(obj.marker_id)
-            run_stage(group, partial(group.plan_cartesian, [above], min_fraction=0.5))
-        break
-    else:
+        try:
+            postures = group.ik_goals(above, q_now)[:PRE_POSTURES]
+        except RobotFailure as exc:
+            error = exc
+            continue
+        for q_above in postures:
+            if not scene.is_free(side, q_above):
+                break  # the free ones come first
+            with allowances():
+                try:
+                    group.plan_cartesian([down], start=q_above)
+                except RobotFailure as exc:
+                    error = exc
+                    continue
+            # The smallest swing of the arm first: a wrist turned round at speed
+            # flings the piece out of the fingers.
+            ways.append((float(np.max(np.abs(q_above - q_now))), down, above, q_above))
+            break
+    if not ways:
         raise PlanningFailed(
             f"{side} arm: no way to put the {obj.colour} piece down at "
             f"({', '.join(f'{v:.3f}' for v in target.position)}) m ({error})"
         )
+    _, down, above, q_above = min(ways, key=lambda w: w[0])
+    run_stage(group, partial(group.plan_to_joints, q_above))
+    if not group.arm.gripper.is_gripping:  # it slipped out on the way
+        if obj.name in scene.attached():
+            scene.detach(obj.name, keep=False)
+        if perception is not None:
+            perception.include(obj.marker_id)
+        face.failure(f"I dropped the {obj.colour} piece", Faces.SURPRISED)
+        raise DroppedPiece(
+            f"{side} arm: the {obj.colour} piece {obj.marker_id} slipped out of the "
+            "gripper on the way to its place: locate it again"
+        )
+    with allowances():
+        run_stage(group, partial(group.plan_cartesian, [down]))
+        group.arm.gripper.open().wait(timeout=3.0)
+        group.robot.clock.sleep(0.3)
+        if obj.name in scene.attached():
+            scene.detach(obj.name, keep=False)  # perception will report where it lies
+        if perception is not None:
+            perception.include(obj.marker_id)
+        run_stage(group, partial(group.plan_cartesian, [above], min_fraction=0.5))
     face.show(Faces.HAPPY, f"The {obj.colour} piece is in place")
     return target
 

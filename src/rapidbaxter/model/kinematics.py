@@ -4,13 +4,58 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping
+from pathlib import Path
 
+import coal
 import numpy as np
 import pinocchio as pin
 
 from rapidbaxter.errors import UnknownName
 from rapidbaxter.geometry import Pose
 from rapidbaxter.model.description import BaxterDescription
+
+
+def _package_root(desc: BaxterDescription) -> Path:
+    """The directory that ``package://example-robot-data/...`` mesh paths resolve in."""
+    root = desc.package_dir
+    while root.name != "robots" and root != root.parent:
+        root = root.parent
+    return root.parent.parent  # .../share, which holds example-robot-data/robots/...
+
+
+HEAD_LINKS = frozenset(
+    {"collision_head_link_1", "collision_head_link_2", "head", "screen", "sonar_ring"}
+)
+"""Links with a thinner safety margin (:data:`HEAD_PADDING`): the URDF's head and sonar
+shapes are already generous spheres around them, and a full margin would forbid
+reaching near the robot's front (the elbow passes close by)."""
+HEAD_PADDING = 0.004
+"""m around the head links: with none, a planned elbow pass 0 mm from the head sphere
+touched it by 0.1 mm in execution (tracking error of the realistic profile)."""
+
+
+@functools.cache
+def collision_model(desc: BaxterDescription) -> pin.GeometryModel:
+    """The URDF's collision geometry with every pair the SRDF does not disable (built
+    once per description; copy it before changing it). Meshes are their convex hulls:
+    the simulator collides a mesh as its hull (MuJoCo does), and the torso's hull
+    bulges past its mesh (a plan that kept 1 cm from the mesh touched the hull,
+    measured in the rainbow demo). coal's plain convex representation of the raw
+    mesh is no hull: its support search stops at a local maximum (it put the torso's
+    front 17 cm back)."""
+    geom = pin.buildGeomFromUrdf(
+        pinocchio_model(desc),
+        str(desc.urdf_path),
+        pin.GeometryType.COLLISION,
+        package_dirs=[str(_package_root(desc))],
+    )
+    for g in geom.geometryObjects:
+        if isinstance(g.geometry, coal.BVHModelBase):
+            g.geometry.buildConvexHull(False, "Qt")
+            g.geometry = g.geometry.convex
+    geom.addAllCollisionPairs()
+    pin.removeCollisionPairs(pinocchio_model(desc), geom, str(desc.srdf_path))
+    return geom
 
 
 @functools.cache

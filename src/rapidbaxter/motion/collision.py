@@ -1,8 +1,9 @@
 """Collision geometry for planning: the URDF's collision shapes through pinocchio + coal.
 
 The planner checks collisions on its own model of the robot — the URDF collision
-geometry (cylinders, boxes, spheres, and meshes for the torso and pedestal) loaded by
-pinocchio with coal, minus the SRDF's disabled pairs — so it works the same whether
+geometry (cylinders, boxes, spheres, and the convex hulls of the torso and pedestal
+meshes) loaded by pinocchio with coal, minus the SRDF's disabled pairs
+(:func:`rapidbaxter.model.kinematics.collision_model`) — so it works the same whether
 the robot is simulated or real. A broad phase (coal's simple sweep-and-prune, the fastest of its managers here) keeps a
 check at tens of microseconds although a scene has hundreds of pairs.
 """
@@ -12,14 +13,13 @@ from __future__ import annotations
 import functools
 import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import coal
 import numpy as np
 import pinocchio as pin
 
 from rapidbaxter.model import BaxterDescription
-from rapidbaxter.model.kinematics import pinocchio_model
+from rapidbaxter.model.kinematics import collision_model, pinocchio_model
 
 BATCH_THREADS = min(2, os.cpu_count() or 1)
 """Threads for checking a batch of configurations (a path segment) at once."""
@@ -85,33 +85,11 @@ class RobotGeometry:
     fingers: dict[str, frozenset[int]]
 
 
-def _package_root(desc: BaxterDescription) -> Path:
-    """The directory that ``package://example-robot-data/...`` mesh paths resolve in."""
-    root = desc.package_dir
-    while root.name != "robots" and root != root.parent:
-        root = root.parent
-    return root.parent.parent  # .../share, which holds example-robot-data/robots/...
-
-
 @functools.cache
 def robot_geometry(desc: BaxterDescription) -> RobotGeometry:
     """Load (once per description) the collision geometry of the URDF."""
     model = pinocchio_model(desc)
-    geom = pin.buildGeomFromUrdf(
-        model,
-        str(desc.urdf_path),
-        pin.GeometryType.COLLISION,
-        package_dirs=[str(_package_root(desc))],
-    )
-    # The simulator collides a mesh as its convex hull (MuJoCo does), so the planner
-    # does too: the torso's hull bulges past its mesh, and a plan that kept 1 cm from
-    # the mesh touched the hull (measured in the rainbow demo). Hulls are also quicker.
-    for g in geom.geometryObjects:
-        if isinstance(g.geometry, coal.BVHModelBase):
-            g.geometry.buildConvexHull(False, "Qt")
-            g.geometry = g.geometry.convex
-    geom.addAllCollisionPairs()
-    pin.removeCollisionPairs(model, geom, str(desc.srdf_path))
+    geom = collision_model(desc)
     objects = tuple(geom.geometryObjects)
     links = tuple(model.frames[g.parentFrame].name for g in objects)
     pairs = tuple((int(p.first), int(p.second)) for p in geom.collisionPairs)

@@ -155,7 +155,7 @@ class MoveGroup:
         """Plan to joint values (``start``: the arm's current joints)."""
         start = self.sync() if start is None else np.asarray(start, dtype=float)
         res = self.planner.plan(start, [np.asarray(goal, dtype=float)])
-        return self._timed(res.path, res.planning_time, res.stage, timing=timing)
+        return self.timed(res.path, res.planning_time, res.stage, timing=timing)
 
     def plan_to_pose(
         self,
@@ -171,7 +171,7 @@ class MoveGroup:
         goals = self.ik_goals(pose, start, ik)
         label = f"pose ({', '.join(f'{v:.3f}' for v in pose.position)}) m"
         res = self.planner.plan(start, goals, goal_label=label)
-        return self._timed(res.path, time.perf_counter() - t0, res.stage, timing=timing)
+        return self.timed(res.path, time.perf_counter() - t0, res.stage, timing=timing)
 
     def ik_goals(
         self, pose: Pose, seed: FloatArray, ik: IKOptions | None = None
@@ -228,16 +228,18 @@ class MoveGroup:
                 f"{end[2]:.3f}) m is only {cp.fraction:.0%} possible ({cp.stopped_because}); "
                 f"needed {min_fraction:.0%}"
             )
-        return self._timed(cp.path, time.perf_counter() - t0, "cartesian", cp.fraction)
+        return self.timed(cp.path, time.perf_counter() - t0, "cartesian", cp.fraction)
 
-    def _timed(
+    def timed(
         self,
         path: FloatArray,
-        planning_time: float,
-        stage: str,
+        planning_time: float = 0.0,
+        stage: str = "given",
         fraction: float = 1.0,
         timing: TimingOptions | None = None,
     ) -> MotionPlan:
+        """A joint path (one row per waypoint) timed within this arm's limits, as it
+        is: nothing checks it for collisions."""
         traj = time_parameterize(
             self.joint_names,
             path,

@@ -33,6 +33,7 @@ from readerwriterlock import rwlock
 from rapidbaxter.errors import ConfigurationError, UnknownName
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import SIDES, BaxterDescription, load_description
+from rapidbaxter.model.kinematics import HEAD_LINKS, HEAD_PADDING
 from rapidbaxter.motion.collision import (
     Box,
     CollisionChecker,
@@ -54,12 +55,6 @@ resolution that :data:`DEFAULT_PADDING` covers does not matter; what is left is 
 few millimetres by which the piece's pose in the hand is uncertain."""
 
 GROUPS = (*SIDES, "both")
-
-# The URDF's head and sonar shapes are already generous spheres around them: padding
-# them too would forbid reaching near the robot's front (the elbow passes close by).
-UNPADDED_LINKS = frozenset(
-    {"collision_head_link_1", "collision_head_link_2", "head", "screen", "sonar_ring"}
-)
 
 
 @dataclass(frozen=True)
@@ -456,15 +451,11 @@ class PlanningScene:
                         pairs.add((min(i, j), max(i, j)))
             gm = pin.GeometryModel()
             for i, o in enumerate(objects):
-                if (
-                    group != "both"
-                    and i < len(rg.objects)
-                    and i not in moving
-                    and rg.links[i] not in UNPADDED_LINKS
-                ):
+                if group != "both" and i < len(rg.objects) and i not in moving:
                     # What the planned arm must avoid is padded, the rest of the robot
-                    # (the other arm, the head) as much as the world's objects.
-                    o = _padded(o, self.padding)
+                    # (the other arm, the torso) as much as the world's objects, the
+                    # head's generous spheres less.
+                    o = _padded(o, HEAD_PADDING if rg.links[i] in HEAD_LINKS else self.padding)
                 gm.addGeometryObject(o)
             for a, b in sorted(pairs):
                 if frozenset((a, b)) not in allowed:
@@ -563,6 +554,8 @@ def _padded(obj: pin.GeometryObject, pad: float) -> pin.GeometryObject:
         grown = coal.Box(*(2 * np.asarray(g.halfSide) + 2 * pad))
     elif isinstance(g, coal.BVHModelBase):
         grown = _grown_mesh(g, pad)
+    elif isinstance(g, coal.ConvexBase):
+        grown = _grown_convex(g, pad)
     else:
         return obj
     return pin.GeometryObject(obj.name, obj.parentJoint, obj.parentFrame, obj.placement, grown)
@@ -588,6 +581,28 @@ def _grown_mesh(mesh: coal.BVHModelBase, pad: float) -> coal.BVHModelOBBRSS:
         grown.endModel()
         _GROWN[key] = grown
     return _GROWN[key]
+
+
+_GROWN_CONVEX: dict[tuple[int, float], coal.ConvexBase] = {}
+
+
+def _grown_convex(convex: coal.ConvexBase, pad: float) -> coal.ConvexBase:
+    """A convex hull (the torso's, the pedestal's) grown by ``pad`` m: the hull of its
+    faces each moved ``pad`` out along its normal (exact on the faces, the edges
+    bevelled). Built once."""
+    key = (id(convex), round(pad, 6))
+    if key not in _GROWN_CONVEX:
+        hull = trimesh.convex.convex_hull(np.asarray(convex.points()))
+        moved = hull.triangles + pad * hull.face_normals[:, None, :]
+        grown = trimesh.convex.convex_hull(moved.reshape(-1, 3))
+        bvh = coal.BVHModelOBBRSS()
+        bvh.beginModel(len(grown.faces), len(grown.vertices))
+        bvh.addVertices(np.asarray(grown.vertices))
+        bvh.addTriangles(np.asarray(grown.faces))
+        bvh.endModel()
+        bvh.buildConvexHull(False, "Qt")
+        _GROWN_CONVEX[key] = bvh.convex
+    return _GROWN_CONVEX[key]
 
 
 def _se3(pose: Pose) -> pin.SE3:

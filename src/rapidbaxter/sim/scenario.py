@@ -395,7 +395,10 @@ def place_random(
             continue
         if any(_rects_overlap(rect, _obstacle_rect(o), RANDOM_PIECE_CLEARANCE) for o in obstacles):
             continue
-        if not reachable_by(table, cand.x, cand.y, cand.yaw, arms):
+        # Each arm works its own side in the demos: a random piece is for the arm on
+        # its side (where there is one), not for one reaching across past the body.
+        own = [a for a in arms if (a == "left") == (cand.y > 0)] or list(arms)
+        if not reachable_by(table, cand.x, cand.y, cand.yaw, own):
             continue
         placed.append(cand)
         out.append(cand)

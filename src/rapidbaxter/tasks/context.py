@@ -17,6 +17,7 @@ import numpy as np
 
 from rapidbaxter.errors import ActionCancelled, ConfigurationError, UnknownName
 from rapidbaxter.hri import FaceLogger
+from rapidbaxter.listeners import Listeners
 from rapidbaxter.robot import ActionHandle, ActionResult, Robot
 from rapidbaxter.tasks.state import State, check_name
 
@@ -135,29 +136,19 @@ class TaskLog:
 
     def __init__(self) -> None:
         self._events: list[Event] = []
-        self._listeners: list[Callable[[Event], None]] = []
+        self._listeners: Listeners[Event] = Listeners()
         self._lock = threading.Lock()
 
     def record(self, time: float, kind: str, **data: Any) -> Event:
         event = Event(time, kind, data)
         with self._lock:
             self._events.append(event)
-            listeners = list(self._listeners)
-        for cb in listeners:
-            cb(event)
+        self._listeners.notify(event)
         return event
 
     def subscribe(self, callback: Callable[[Event], None]) -> Callable[[], None]:
         """Call ``callback`` with every new event; returns the unsubscribe function."""
-        with self._lock:
-            self._listeners.append(callback)
-
-        def unsubscribe() -> None:
-            with self._lock:
-                if callback in self._listeners:
-                    self._listeners.remove(callback)
-
-        return unsubscribe
+        return self._listeners.subscribe(callback)
 
     def events(self, kind: str | None = None) -> list[Event]:
         with self._lock:

@@ -330,6 +330,33 @@ class DecideArmState(TaskState):
         return min(dist, key=dist.__getitem__)
 
 
+class OtherArmState(TaskState):
+    """After the ``ARM`` arm gave up on ``TARGET`` (no grasp it can reach, missed too
+    often), hands the piece to an arm that has not given up on it (first in
+    ``ctx.moves`` order). Outcomes: the arm (``left``/``right``; sets ``ARM``), or
+    ``skip`` when every arm has given up on it (the reason is in ``PROBLEM``)."""
+
+    outcomes = ("left", "right", "skip", "failure")
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._gave_up: dict[int, set[str]] = {}  # marker → arms that gave up on it
+
+    def handle(self, ctx: TaskContext) -> str:
+        target = ctx.blackboard.get(TARGET)
+        gave_up = self._gave_up.setdefault(target.marker_id, set())
+        gave_up.add(ctx.blackboard.get(ARM))
+        others = [s for s in ctx.moves if s not in gave_up]
+        if not others:
+            ctx.blackboard.set(PROBLEM, f"no arm can take the {target.colour} piece")
+            return "skip"
+        ctx.blackboard.set(ARM, others[0])
+        ctx.face.show(
+            Faces.CONCENTRATING, f"Trying the {others[0]} arm on the {target.colour} piece"
+        )
+        return others[0]
+
+
 class LeaveSharedAreaState(TaskState):
     """If the arm that worked last has its gripper within ``half_width`` of the border,
     it moves to the middle of its own side, so the other arm finds the shared area

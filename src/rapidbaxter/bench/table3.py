@@ -1,0 +1,292 @@
+"""``rapidbaxter bench table3``: the thesis's table 3 (ch. 7) in simulation.
+
+The framework column runs the ``rainbow`` demo (search, focus, collision-checked
+pick and place with retries) on seeded episodes of the scenario until the grasps
+asked for are made. The naive column runs the same episodes — the same scenario and
+seeds, the same simulated robot, cameras and marker detector — the way the thesis's
+first implementation worked: a script, not a state machine, that
+
+- moves by IK alone, straight through joint space, checking no collisions;
+- looks at the table once per round from the search views and grasps from what it
+  saw there (no focus state, no closer look);
+- takes each camera frame's markers as they are (no marker filtering: every
+  detection is accepted at once and forgotten at the next frame without it);
+- makes one attempt per piece per round and never retries a stage; a piece it
+  missed is tried again in a later round, at most three times in all.
+
+Pieces sorted are counted from the simulator's ground truth, contacts from its
+audit, for both columns alike.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rapidbaxter.demos.rainbow import ARM
+from rapidbaxter.demos.runner import DemoOptions, pieces_in_place, run_demo
+from rapidbaxter.errors import RobotFailure
+from rapidbaxter.geometry import Pose
+from rapidbaxter.manipulation import SpectrumPlace, TopGrasp
+from rapidbaxter.model.reach import top_down_rotation
+from rapidbaxter.motion import BlindSearch, MoveGroup, PlanningScene, SearchArea
+from rapidbaxter.perception import PerceivedObject, PerceptionService
+from rapidbaxter.perception.filters import MarkerFilterOptions
+from rapidbaxter.perception.service import PerceptionOptions
+from rapidbaxter.robot import SimRobot
+from rapidbaxter.sim.scenario import Scenario, load_scenario
+
+MAX_TRIES = 3  # the naive script's attempts on one piece (the thesis saw up to 3 retries)
+LOOK = 0.5  # s the naive script waits at each search view for frames
+
+
+@dataclass
+class Column:
+    """One column of table 3 (the JSON keys of the issue)."""
+
+    grasps: int = 0
+    missed: int = 0
+    max_retries: int = 0
+    reliability: float = 1.0
+    sim_s_per_grasp: float = 0.0
+    wall_s_per_grasp: float = 0.0
+    pieces_sorted: int = 0
+    pieces_total: int = 0
+    disallowed_contacts: int = 0
+    episodes: int = 0
+
+
+class _Sum:
+    """Adds up episodes into a :class:`Column`."""
+
+    def __init__(self) -> None:
+        self.grasps = self.missed = self.max_retries = self.sorted = self.total = 0
+        self.contacts = self.episodes = 0
+        self.sim = self.wall = 0.0
+
+    def add(self, grasps: int, missed: int, retries: int, sorted_: int, total: int,
+            contacts: int, sim: float, wall: float) -> None:  # fmt: skip
+        self.grasps += grasps
+        self.missed += missed
+        self.max_retries = max(self.max_retries, retries)
+        self.sorted += sorted_
+        self.total += total
+        self.contacts += contacts
+        self.sim += sim
+        self.wall += wall
+        self.episodes += 1
+
+    def column(self) -> Column:
+        n = max(self.grasps, 1)
+        return Column(
+            grasps=self.grasps,
+            missed=self.missed,
+            max_retries=self.max_retries,
+            reliability=round(1.0 - self.missed / n, 4) if self.grasps else 1.0,
+            sim_s_per_grasp=round(self.sim / n, 2),
+            wall_s_per_grasp=round(self.wall / n, 2),
+            pieces_sorted=self.sorted,
+            pieces_total=self.total,
+            disallowed_contacts=self.contacts,
+            episodes=self.episodes,
+        )
+
+
+def episodes(grasps: int, per_episode: int) -> list[int]:
+    """Pieces per episode: ``grasps`` in all, ``per_episode`` at most in each."""
+    full, rest = divmod(grasps, per_episode)
+    return [per_episode] * full + ([rest] if rest else [])
+
+
+def framework(scenario: str, counts: list[int], seed: int, realism: str | None,
+              out: Path) -> Column:  # fmt: skip
+    """The rainbow demo on each episode."""
+    total = _Sum()
+    for i, k in enumerate(counts):
+        r = run_demo(
+            DemoOptions(
+                demo="rainbow",
+                scenario=scenario,
+                seed=seed + i,
+                pieces=k,
+                realism=realism,
+                out=out / f"framework_{i}",
+            )
+        )
+        # Attempts that found no way to the piece are failures of the grasp too.
+        total.add(r.grasps, r.missed + r.failed, r.max_retries, r.pieces_sorted,
+                  r.pieces_total, r.disallowed_contacts, r.sim_seconds, r.wall_seconds)  # fmt: skip
+    return total.column()
+
+
+class NaivePicker:
+    """The thesis's first implementation, on the same robot interface."""
+
+    def __init__(self, robot: SimRobot, scenario: Scenario, side: str = ARM) -> None:
+        self.robot, self.side = robot, side
+        # An empty scene: the move group is used for its IK and timing only.
+        self.group = MoveGroup(robot, side, PlanningScene())
+        raw = MarkerFilterOptions(add_after=0, remove_after=1, max_height=10.0,
+                                  max_mean_jump=1e9, alpha=1.0)  # fmt: skip
+        self.perception = PerceptionService(
+            robot, options=PerceptionOptions(filters=raw), cameras=[side]
+        ).start()
+        t, s = scenario.table, scenario.strip
+        assert s is not None, "the rainbow scenario has a strip"
+        self.strip = SpectrumPlace(
+            s.y, t.center_x + s.x_from, t.center_x + s.x_to, s.colors, t.top_z, s.width
+        )
+        x, y, z = t.center_x, 0.0, t.top_z
+        w, h = t.work_area
+        area = SearchArea(Pose(np.array([x - w / 2, y - h / 2, z])), w, h)
+        search = BlindSearch([self.group])
+        self.views = [search.ee_targets(side, p, area)[0] for p in search.views(area, [side])[side]]
+        self.grasp = TopGrasp()
+        self.tries: Counter[int] = Counter()
+        self.placed: set[int] = set()
+        self.missed = 0
+        self.grasps = 0
+
+    def close(self) -> None:
+        self.perception.stop()
+
+    def move(self, pose: Pose) -> None:
+        """IK from where the arm is, then straight there in joint space."""
+        q0 = self.group.sync()
+        q = self.group.ik.solve(pose, q0)
+        self.group.execute(self.group.timed(np.array([q0, q])))
+
+    def look(self) -> list[PerceivedObject]:
+        """The pieces seen from the search views (the last frame's markers of each)."""
+        seen: dict[int, PerceivedObject] = {}
+        for view in self.views:
+            try:
+                self.move(view)
+            except RobotFailure:
+                continue
+            self.robot.clock.sleep(LOOK)
+            for o in self.perception.world.objects():
+                seen[o.marker_id] = o
+        return [
+            o for o in seen.values()
+            if o.marker_id not in self.placed and self.tries[o.marker_id] < MAX_TRIES
+        ]  # fmt: skip
+
+    def pick_and_place(self, obj: PerceivedObject) -> None:
+        self.tries[obj.marker_id] += 1
+        self.grasps += 1
+        pose, _, _ = self.grasp.poses(obj)[0]
+        up = np.array([0.0, 0.0, 0.10])
+        gripper = self.group.arm.gripper
+        try:
+            gripper.open().wait(timeout=3.0)
+            self.move(Pose(pose.position + up, pose.quaternion))
+            self.move(pose)
+            gripper.close().wait(timeout=3.0)
+            self.move(Pose(pose.position + up, pose.quaternion))
+        except RobotFailure:
+            self.missed += 1
+            return
+        if not gripper.is_gripping:
+            self.missed += 1
+            return
+        target = self.strip(obj)
+        yaw = float(np.arctan2(target.rotation[1, 0], target.rotation[0, 0])) + np.pi / 2
+        R = top_down_rotation(yaw)
+        down = target.position + np.array([0.0, 0.0, self.grasp.height + 0.01])
+        try:
+            self.move(Pose.from_rotation(down + up, R))
+            self.move(Pose.from_rotation(down, R))
+            gripper.open().wait(timeout=3.0)
+            self.move(Pose.from_rotation(down + up, R))
+        except RobotFailure:
+            gripper.open().wait(timeout=3.0)
+        self.placed.add(obj.marker_id)
+
+    def run(self, time_limit: float) -> None:
+        end = self.robot.clock.now() + time_limit
+        while self.robot.clock.now() < end:
+            todo = self.look()
+            if not todo:
+                return
+            for obj in todo:
+                self.pick_and_place(obj)
+
+
+def naive(scenario: str, counts: list[int], seed: int, realism: str | None,
+          time_limit: float = 900.0) -> Column:  # fmt: skip
+    total = _Sum()
+    for i, k in enumerate(counts):
+        sc = load_scenario(scenario, seed=seed + i, pieces=k)
+        robot = SimRobot(sc, seed=seed + i, realism=realism)
+        picker = NaivePicker(robot, sc)
+        try:
+            wall0 = time.perf_counter()
+            picker.run(time_limit)
+            wall = time.perf_counter() - wall0
+            retries = max((n - 1 for m, n in picker.tries.items() if m in picker.placed), default=0)
+            total.add(picker.grasps, picker.missed, retries,
+                      len(pieces_in_place(robot, sc)), len(sc.pieces),
+                      sum(1 for r in robot.sim.audit.records if not r.allowed),
+                      robot.clock.now(), wall)  # fmt: skip
+        finally:
+            picker.close()
+            robot.close()
+    return total.column()
+
+
+def run(
+    grasps: int = 40,
+    seed: int = 0,
+    scenario: str = "rainbow",
+    realism: str | None = None,
+    out: Path = Path("runs/table3"),
+) -> dict[str, Any]:
+    per_episode = len(load_scenario(scenario, seed=seed).pieces)
+    counts = episodes(grasps, per_episode)
+    return {
+        "scenario": scenario,
+        "seed": seed,
+        "realism": realism or load_scenario(scenario).realism,
+        "framework": asdict(framework(scenario, counts, seed, realism, out)),
+        "naive": asdict(naive(scenario, counts, seed, realism)),
+    }
+
+
+def chart(result: dict[str, Any], path: Path) -> Path:
+    """A bar chart of the two columns (reliability, s per grasp, sorted, contacts)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [
+        ("reliability", "grasp reliability", 1.0),
+        ("sim_s_per_grasp", "simulated s per grasp", None),
+        ("pieces_sorted", "pieces sorted", None),
+        ("disallowed_contacts", "disallowed contacts", None),
+    ]
+    fig, axes = plt.subplots(1, len(panels), figsize=(12, 3.2))
+    for ax, (key, title, top) in zip(axes, panels, strict=True):
+        values = [result["framework"][key], result["naive"][key]]
+        bars = ax.bar(["framework", "naive"], values, color=["#2a7ab9", "#c0504d"])
+        ax.bar_label(bars, labels=[f"{v:g}" for v in values])
+        ax.set_title(title)
+        if key == "pieces_sorted":
+            ax.axhline(result["framework"]["pieces_total"], color="grey", ls="--", lw=1)
+        if top is not None:
+            ax.set_ylim(0, top * 1.1)
+    fig.suptitle(
+        f"table 3 in simulation: {result['framework']['grasps']} framework grasps, "
+        f"{result['naive']['grasps']} naive ({result['scenario']}, {result['realism']})"
+    )
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
