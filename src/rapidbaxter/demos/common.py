@@ -42,7 +42,9 @@ class Cell:
     ctx: TaskContext
 
     def close(self) -> None:
+        """Stop perception and let the face go (close the robot after this)."""
         self.perception.stop()
+        self.ctx.face.detach()
 
 
 def open_cell(robot: Robot, sides: Sequence[str] = ("left", "right"), seed: int = 0) -> Cell:

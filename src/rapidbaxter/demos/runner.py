@@ -40,7 +40,8 @@ class DemoOptions:
         realtime: pace the simulation to the wall clock.
         video: MP4 to write (None: no video).
         out: folder for the summary, events and snapshot.
-        time_limit: robot seconds after which the run is cancelled.
+        time_limit: robot seconds after which the run is cancelled (and, whatever the
+            robot does, after four times as many wall seconds).
     """
 
     demo: str = "rainbow"
@@ -148,7 +149,9 @@ def run_demo(
             recorder = Recorder(robot, options.video, ctx, arms)
         wall0 = time.perf_counter()
         machine.start(ctx)
-        outcome = _join(machine, robot, robot.clock.now() + options.time_limit)
+        outcome = _join(
+            machine, robot, robot.clock.now() + options.time_limit, 4 * options.time_limit
+        )
         wall = time.perf_counter() - wall0
         sim_seconds = robot.clock.now()
         if recorder is not None:
@@ -229,13 +232,16 @@ def _transition_logger(ctx: Any, name: str) -> Callable[[TransitionRecord], None
     return log
 
 
-def _join(machine: StateMachine, robot: SimRobot, deadline: float) -> str:
-    """Wait for the machine; cancel it at the time limit."""
+def _join(machine: StateMachine, robot: SimRobot, deadline: float, wall_limit: float) -> str:
+    """Wait for the machine; cancel it at the robot-time deadline, or after
+    ``wall_limit`` wall seconds (a machine going round without moving the robot never
+    reaches a robot-time deadline)."""
+    wall_end = time.perf_counter() + wall_limit
     while True:
         try:
             return machine.join(timeout=0.5)
         except ActionTimeout:
-            if robot.clock.now() > deadline:
+            if robot.clock.now() > deadline or time.perf_counter() > wall_end:
                 machine.cancel()
                 return machine.join()
 

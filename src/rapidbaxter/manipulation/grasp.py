@@ -185,14 +185,14 @@ class TopGrasp(GraspGenerator):
     """From above, the fingers closing across the piece's short side (its x axis);
     the yaw turned by π is the second candidate (the same grip, the other way round)."""
 
-    def __init__(self, height: float = 0.008, **kwargs: float) -> None:
+    def __init__(self, height: float = 0.005, **kwargs: float) -> None:
         super().__init__(**kwargs)
         # m above the piece's centre for the end-effector frame: low enough for the pads
         # to hold the brick, high enough that the fingers clear the table (measured in
         # the simulation: at the centre they graze it by 0.2 mm; 3 mm above cleared it
-        # with an ideal arm; with the realistic encoder bias 5 mm and 7 mm still let a
-        # finger graze the table by up to 0.4 mm at full reach (x ≈ 0.76 m); 9 mm held
-        # too little: pieces slipped).
+        # with an ideal arm). With the approach at full speed even 8 mm grazed: the arm
+        # dipped below the pose as it stopped; the approach is slow now (pick's
+        # APPROACH_TIMING), and at 8 mm a piece slipped out on the way.
         self.height = height
 
     def poses(self, obj: PerceivedObject) -> list[tuple[Pose, FloatArray, str]]:

@@ -17,7 +17,7 @@ from rapidbaxter.errors import ExecutionFailed, PlanningError, PlanningFailed, R
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger, Faces
 from rapidbaxter.manipulation.grasp import TABLE, GraspChoice, GraspGenerator, TopGrasp
-from rapidbaxter.motion import ExecutionReport, MotionPlan, MoveGroup
+from rapidbaxter.motion import ExecutionReport, MotionPlan, MoveGroup, TimingOptions
 from rapidbaxter.perception import PerceivedObject, PerceptionService
 
 log = logging.getLogger(__name__)
@@ -73,8 +73,8 @@ def pick(
     with scene.allow(f"{side}_fingers", obj.name), scene.allow(f"{side}_fingers", TABLE):
         retries += run_stage(
             group,
-            lambda: group.plan_cartesian([grasp.pose]),
-            lambda: group.plan_cartesian([_raised(grasp.pose, 0.002)]),
+            lambda: group.plan_cartesian([grasp.pose], timing=APPROACH_TIMING),
+            lambda: group.plan_cartesian([_raised(grasp.pose, 0.002)], timing=APPROACH_TIMING),
         )
         gripper.close().wait(timeout=3.0)  # its report may be false: check the state
         group.robot.clock.sleep(0.2)
@@ -110,6 +110,11 @@ def pick(
                 perception.include(obj.marker_id)
             raise
     return PickResult(obj, choice, retries)
+
+
+APPROACH_TIMING = TimingOptions(velocity_scaling=0.3)
+"""The straight approach to the grasp at 30 % of the joint limits: at full speed the arm
+dipped below the grasp pose as it stopped and a finger touched the table."""
 
 
 def _raised(pose: Pose, dz: float) -> Pose:

@@ -213,9 +213,11 @@ class MoveGroup:
         start: FloatArray | None = None,
         options: CartesianOptions | None = None,
         min_fraction: float = 1.0,
+        timing: TimingOptions | None = None,
     ) -> MotionPlan:
         """A straight-line motion through ``waypoints``; raises :class:`PlanningFailed`
-        when less than ``min_fraction`` of it is possible."""
+        when less than ``min_fraction`` of it is possible. ``timing``: how fast (default:
+        the group's)."""
         t0 = time.perf_counter()
         start = self.sync() if start is None else np.asarray(start, dtype=float)
         cp = cartesian_path(
@@ -228,7 +230,9 @@ class MoveGroup:
                 f"{end[2]:.3f}) m is only {cp.fraction:.0%} possible ({cp.stopped_because}); "
                 f"needed {min_fraction:.0%}"
             )
-        return self.timed(cp.path, time.perf_counter() - t0, "cartesian", cp.fraction)
+        return self.timed(
+            cp.path, time.perf_counter() - t0, "cartesian", cp.fraction, timing=timing
+        )
 
     def timed(
         self,
