@@ -244,8 +244,14 @@ def bench_table3(
     with console.status(f"sorting {grasps} pieces with the framework, then naively…"):
         result = table3.run(grasps=grasps, seed=seed, scenario=scenario, realism=realism,
                             out=chart.parent / "table3")  # fmt: skip
-    _table("table 3 (simulated)", [(k, result[k]) for k in ("framework", "naive")],
-           list(result["framework"]))  # fmt: skip
+    from rich.table import Table
+
+    table = Table(title=f"table 3 in simulation ({result['scenario']}, {result['realism']})")
+    for col in ("", "framework", "naive"):
+        table.add_column(col, justify="right" if col else "left")
+    for k in result["framework"]:
+        table.add_row(k.replace("_", " "), str(result["framework"][k]), str(result["naive"][k]))
+    console.print(table)
     console.print(f"chart: {table3.chart(result, chart)}")
     _emit(result, json_file)
 
