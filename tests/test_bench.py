@@ -91,3 +91,32 @@ def test_the_report_flattens_a_benchmark_into_rows():
 
     assert _flat({"a": 1, "b": {"c": 2, "d": [3]}}) == [("a", 1), ("b.c", 2)]
     assert "cores" in machine()
+
+
+def test_bench_with_no_name_writes_one_report_of_every_benchmark(tmp_path, monkeypatch):
+    import json as _json
+
+    from rapidbaxter.bench import perception, report, sim_rtf, table3
+
+    # The benchmarks themselves are tested above; here each returns a figure at once.
+    column = {"grasps": 1, "reliability": 1.0, "sim_s_per_grasp": 9.0}
+    column |= {"pieces_sorted": 1, "pieces_total": 1, "disallowed_contacts": 0}
+    for module, result in (
+        (sim_rtf, {"physics_rtf": 2.5}),
+        (ik, {"arms": {"left": {"success_rate": 1.0}}}),
+        (planning, {"ours": {"success_rate": 1.0}}),
+        (perception, {"raw": {"false_positives": 3}}),
+    ):
+        monkeypatch.setattr(module, "run", lambda result=result, **_: result)
+    columns = {"scenario": "rainbow", "realism": "realistic", "framework": column}
+    monkeypatch.setattr(table3, "run", lambda **_: {**columns, "naive": column})
+    path = report.run_all(tmp_path / "report.md", grasps=1)
+    text = path.read_text()
+    expected = ["## sim", "| physics_rtf | 2.5 |", "| arms.left.success_rate | 1.0 |"]
+    expected += ["| raw.false_positives | 3 |", "| framework.grasps | 1 |", "![table 3]"]
+    for line in expected:
+        assert line in text
+    assert "cores" in text.splitlines()[2]
+    names = {"sim", "ik", "planning", "perception", "table3"}
+    assert set(_json.loads(path.with_suffix(".json").read_text())) == names
+    assert (tmp_path / "table3.png").exists()

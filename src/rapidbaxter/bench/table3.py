@@ -30,7 +30,7 @@ import numpy as np
 
 from rapidbaxter.demos.rainbow import ARM
 from rapidbaxter.demos.runner import DemoOptions, pieces_in_place, run_demo
-from rapidbaxter.errors import RobotFailure
+from rapidbaxter.errors import ConfigurationError, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.manipulation import SpectrumPlace, TopGrasp
 from rapidbaxter.model.reach import top_down_rotation
@@ -137,7 +137,10 @@ class NaivePicker:
             robot, options=PerceptionOptions(filters=raw), cameras=[side]
         ).start()
         t, s = scenario.table, scenario.strip
-        assert s is not None, "the rainbow scenario has a strip"
+        if s is None:
+            raise ConfigurationError(
+                f"table3 sorts along a colour strip; scenario {scenario.name!r} has none"
+            )
         self.strip = SpectrumPlace(
             s.y, t.center_x + s.x_from, t.center_x + s.x_to, s.colors, t.top_z, s.width
         )
