@@ -114,7 +114,15 @@ def test_other_arm_takes_over_once_per_arm_then_skips():
     class Robot:
         clock = Clock()
 
-    ctx = TaskContext(Robot(), moves={"left": None, "right": None}, attach_face=False)
+    class Arm:
+        def __init__(self):
+            self.moved_to = []
+
+        def move_to_named(self, name):
+            self.moved_to.append(name)
+
+    arms = {"left": Arm(), "right": Arm()}
+    ctx = TaskContext(Robot(), moves=arms, attach_face=False)
     state = OtherArmState()
     piece = PerceivedObject(
         1, "p", "red", (0.03, 0.06, 0.02), Pose(np.array([0.3, 0.2, -0.18])), 0.0, "c"
@@ -123,6 +131,7 @@ def test_other_arm_takes_over_once_per_arm_then_skips():
     ctx.blackboard.set(ARM, "left")
     assert state.handle(ctx) == "right"  # the left gave up: the right tries
     assert ctx.blackboard.get(ARM) == "right"
+    assert arms["left"].moved_to == ["ready"]  # out of the right arm's way
     assert state.handle(ctx) == "skip"  # the right gave up too
     assert "no arm can take the red piece" in ctx.blackboard.get(PROBLEM)
     ctx.blackboard.set(TARGET, dataclasses.replace(piece, marker_id=2))  # another piece

@@ -333,23 +333,28 @@ class DecideArmState(TaskState):
 class OtherArmState(TaskState):
     """After the ``ARM`` arm gave up on ``TARGET`` (no grasp it can reach, missed too
     often), hands the piece to an arm that has not given up on it (first in
-    ``ctx.moves`` order). Outcomes: the arm (``left``/``right``; sets ``ARM``), or
+    ``ctx.moves`` order); the arm that gave up first moves to ``home``, out of the
+    other's way (measured: the arm left hovering over the piece was what blocked every
+    grasp of the other). Outcomes: the arm (``left``/``right``; sets ``ARM``), or
     ``skip`` when every arm has given up on it (the reason is in ``PROBLEM``)."""
 
     outcomes = ("left", "right", "skip", "failure")
 
-    def __init__(self) -> None:
+    def __init__(self, home: str = "ready") -> None:
         super().__init__()
+        self.home = home
         self._gave_up: dict[int, set[str]] = {}  # marker → arms that gave up on it
 
     def handle(self, ctx: TaskContext) -> str:
         target = ctx.blackboard.get(TARGET)
         gave_up = self._gave_up.setdefault(target.marker_id, set())
-        gave_up.add(ctx.blackboard.get(ARM))
+        last = ctx.blackboard.get(ARM)
+        gave_up.add(last)
         others = [s for s in ctx.moves if s not in gave_up]
         if not others:
             ctx.blackboard.set(PROBLEM, f"no arm can take the {target.colour} piece")
             return "skip"
+        ctx.moves[last].move_to_named(self.home)
         ctx.blackboard.set(ARM, others[0])
         ctx.face.show(
             Faces.CONCENTRATING, f"Trying the {others[0]} arm on the {target.colour} piece"
