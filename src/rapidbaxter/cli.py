@@ -29,6 +29,9 @@ bench_app = typer.Typer(
 app.add_typer(bench_app, name="bench")
 
 
+console = Console(stderr=True)
+
+
 @bench_app.callback(invoke_without_command=True)
 def bench_all(
     ctx: typer.Context,
@@ -46,9 +49,6 @@ def bench_all(
         path = report.run_all(out, grasps, lambda n: status.update(f"benchmark {n}…"))
     console.print(f"report: {path}")
     print(path.read_text())
-
-
-console = Console(stderr=True)
 
 
 @app.command()
@@ -244,14 +244,9 @@ def bench_table3(
     with console.status(f"sorting {grasps} pieces with the framework, then naively…"):
         result = table3.run(grasps=grasps, seed=seed, scenario=scenario, realism=realism,
                             out=chart.parent / "table3")  # fmt: skip
-    from rich.table import Table
-
-    table = Table(title=f"table 3 in simulation ({result['scenario']}, {result['realism']})")
-    for col in ("", "framework", "naive"):
-        table.add_column(col, justify="right" if col else "left")
-    for k in result["framework"]:
-        table.add_row(k.replace("_", " "), str(result["framework"][k]), str(result["naive"][k]))
-    console.print(table)
+    columns = ("framework", "naive")
+    _pairs(f"table 3 in simulation ({result['scenario']}, {result['realism']})",
+           {k: [result[c][k] for c in columns] for k in result["framework"]}, columns)  # fmt: skip
     console.print(f"chart: {table3.chart(result, chart)}")
     _emit(result, json_file)
 
@@ -268,14 +263,16 @@ def _table(title: str, rows: list[tuple[str, dict[str, Any]]], keys: list[str]) 
     console.print(table)
 
 
-def _pairs(title: str, values: dict[str, Any]) -> None:
+def _pairs(title: str, values: dict[str, Any], columns: tuple[str, ...] = ()) -> None:
+    """A table of one figure per row: its value, or with ``columns`` one value each."""
     from rich.table import Table
 
-    table = Table(title=title, show_header=False)
+    table = Table(title=title, show_header=bool(columns))
     table.add_column("", style="bold")
-    table.add_column("", justify="right")
+    for c in columns or ("",):
+        table.add_column(c, justify="right")
     for k, v in values.items():
-        table.add_row(k.replace("_", " "), str(v))
+        table.add_row(k.replace("_", " "), *(str(x) for x in (v if columns else [v])))
     console.print(table)
 
 

@@ -106,7 +106,6 @@ class DemoResult:
 def run_demo(
     options: DemoOptions,
     on_event: Callable[[Event], None] | None = None,
-    sorted_pieces: Callable[[SimRobot, Scenario], int] | None = None,
 ) -> DemoResult:
     """Run a demo to the end and write its files into ``options.out``."""
     module = DEMOS[options.demo]
@@ -159,7 +158,6 @@ def run_demo(
         snapshot(robot, out / "snapshot.png", ctx, arms)
         events.close()
         tally = ctx.log.tally()
-        placed = (sorted_pieces or _pieces_sorted)(robot, scenario)
         bad = [r for r in robot.sim.audit.records if not r.allowed]
         in_place = set(pieces_in_place(robot, scenario))
         result = DemoResult(
@@ -167,7 +165,7 @@ def run_demo(
             scenario=scenario.name,
             outcome=outcome,
             pieces_total=len(scenario.pieces),
-            pieces_sorted=placed,
+            pieces_sorted=len(in_place),
             grasps=tally.grasps,
             missed=tally.missed,
             failed=tally.failed,
@@ -244,11 +242,6 @@ def _join(machine: StateMachine, robot: SimRobot, deadline: float, wall_limit: f
             if robot.clock.now() > deadline or time.perf_counter() > wall_end:
                 machine.cancel()
                 return machine.join()
-
-
-def _pieces_sorted(robot: SimRobot, scenario: Scenario) -> int:
-    """Ground truth (scoring only): pieces lying where their colour belongs."""
-    return len(pieces_in_place(robot, scenario))
 
 
 def pieces_in_place(robot: SimRobot, scenario: Scenario) -> list[str]:

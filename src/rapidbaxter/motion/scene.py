@@ -552,35 +552,11 @@ def _padded(obj: pin.GeometryObject, pad: float) -> pin.GeometryObject:
         grown = coal.Sphere(g.radius + pad)
     elif isinstance(g, coal.Box):
         grown = coal.Box(*(2 * np.asarray(g.halfSide) + 2 * pad))
-    elif isinstance(g, coal.BVHModelBase):
-        grown = _grown_mesh(g, pad)
     elif isinstance(g, coal.ConvexBase):
         grown = _grown_convex(g, pad)
     else:
         return obj
     return pin.GeometryObject(obj.name, obj.parentJoint, obj.parentFrame, obj.placement, grown)
-
-
-_GROWN: dict[tuple[int, float], coal.BVHModelOBBRSS] = {}
-
-
-def _grown_mesh(mesh: coal.BVHModelBase, pad: float) -> coal.BVHModelOBBRSS:
-    """A mesh (the torso's, the pedestal's) with every vertex moved ``pad`` m out along
-    its normal: close to the mesh grown by ``pad`` for these smooth hulls. Built once."""
-    key = (id(mesh), round(pad, 6))
-    if key not in _GROWN:
-        V = np.array([np.array(mesh.vertex(i)) for i in range(mesh.num_vertices)])
-        F = np.array([[mesh.tri_indices(i)[k] for k in range(3)] for i in range(mesh.num_tris)])
-        tm = trimesh.Trimesh(V, F, process=False)
-        tm.fix_normals()  # outward, consistently wound
-        moved = V + pad * np.asarray(tm.vertex_normals)
-        grown = coal.BVHModelOBBRSS()
-        grown.beginModel(len(F), len(moved))
-        grown.addVertices(moved)
-        grown.addTriangles(F)
-        grown.endModel()
-        _GROWN[key] = grown
-    return _GROWN[key]
 
 
 _GROWN_CONVEX: dict[tuple[int, float], coal.ConvexBase] = {}
