@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
@@ -89,8 +90,14 @@ def demo(
     out: Annotated[
         Path | None, typer.Option(help="folder for the run's files (default: a new one in runs/)")
     ] = None,
+    backend: Annotated[
+        str,
+        typer.Option(
+            help="sim (in this process) or ros (a Baxter or sim-server on ROS_MASTER_URI)"
+        ),
+    ] = "sim",
 ) -> None:
-    """Run a demo on the simulated Baxter: progress while it runs, a summary at the end,
+    """Run a demo on the simulated Baxter (or through ROS): progress while it runs, a summary at the end,
     and summary.json, events.jsonl, snapshot.png and a video in the output folder."""
     import time as _time
 
@@ -101,7 +108,8 @@ def demo(
     out = out or Path("runs") / f"{name}-{_time.strftime('%Y%m%d-%H%M%S')}"
     options = DemoOptions(
         name, scenario, seed, pieces, arm, realism, realtime,
-        None if no_video else (video or out / "demo.mp4"), out,
+        None if no_video or (backend == "ros" and video is None) else (video or out / "demo.mp4"),
+        out, backend=backend,
     )  # fmt: skip
     total = len(options.loaded.pieces)
     counts = {"grasps": 0, "missed": 0, "placed": 0}
@@ -138,6 +146,41 @@ def demo(
     for k, v in files.items():
         console.print(f"{k}: {v}")
     console.print(f"summary: {out / 'summary.json'}")
+
+
+@app.command("sim-server")
+def sim_server(
+    scenario: Annotated[
+        str, typer.Option(help="scenario YAML file, or a shipped name")
+    ] = "rainbow",
+    seed: Annotated[int, typer.Option(help="seed of the random pieces and realism draws")] = 0,
+    pieces: Annotated[int | None, typer.Option(help="number of random pieces")] = None,
+    realism: Annotated[str | None, typer.Option(help="ideal, realistic or harsh")] = None,
+    host: Annotated[
+        str, typer.Option(help="address to bind and advertise (ROS_IP); loopback by default")
+    ] = "127.0.0.1",
+    stamp_offset: Annotated[
+        float, typer.Option(help="seconds added to every stamp (an unsynchronised robot clock)")
+    ] = 0.0,
+    duration: Annotated[
+        float | None, typer.Option(help="stop after this many seconds (default: until Ctrl-C)")
+    ] = None,
+) -> None:
+    """Serve the simulated workcell as a ROS Baxter (Rethink's SDK topics and actions) on
+    ROS_MASTER_URI, in real time, for `demo --backend ros`."""
+    from rapidbaxter.robot.ros import launch, server
+    from rapidbaxter.sim.scenario import load_scenario
+
+    loaded = load_scenario(scenario, seed=seed, pieces=pieces)
+
+    def ready(s: Any) -> None:
+        uri = os.environ.get("ROS_MASTER_URI", "http://localhost:11311")
+        print(f"{launch.READY}: {loaded.name} on ROS_MASTER_URI={uri}", file=sys.stderr,
+              flush=True)  # fmt: skip
+
+    with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C: a clean stop
+        server.serve(loaded, seed=seed, realism=realism, host=host,
+                     stamp_offset=stamp_offset, duration=duration, ready=ready)  # fmt: skip
 
 
 @bench_app.command("sim")

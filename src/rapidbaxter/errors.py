@@ -60,6 +60,27 @@ class UnknownName(ConfigurationError, KeyError):
 class RobotFailure(RapidBaxterError):
     """An expected failure of acting in the world; recoverable by the caller."""
 
+    fatal = False
+    """A failure no retry can mend (the robot is gone): a state machine leaves through
+    ``failure`` at once instead of trying again."""
+
+
+class RobotConnectionLost(RobotFailure):
+    """The robot stopped answering (no joint states within the liveness timeout)."""
+
+    fatal = True
+
+
+class ClockUntrusted(RobotFailure):
+    """The robot's time stamps disagree with this computer's clock beyond the
+    tolerance: the robot refuses to move until the clocks are synchronised."""
+
+    fatal = True
+
+
+class RobotUnreachable(ConfigurationError):
+    """No robot to connect to (no ROS master, or nothing publishing its state)."""
+
 
 class ActionCancelled(RobotFailure):
     """A long action was cancelled before it finished."""

@@ -10,20 +10,73 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from rapidbaxter.demos import boxes, dual, rainbow
 from rapidbaxter.demos.common import Cell, open_cell
 from rapidbaxter.demos.video import Recorder, snapshot
 from rapidbaxter.errors import ActionTimeout, ConfigurationError, UnknownName
+from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger
 from rapidbaxter.hri.face_logger import Shown
-from rapidbaxter.robot import SimRobot
+from rapidbaxter.robot import Robot, SimRobot
 from rapidbaxter.sim.scenario import Scenario, load_scenario
 from rapidbaxter.tasks import Event, StateMachine, TransitionRecord
 
 DEMOS: dict[str, Any] = {"rainbow": rainbow, "boxes": boxes, "dual": dual}
 """Demo name → its module (``build(cell, scenario[, arm])``)."""
+BACKENDS = ("sim", "ros")
+
+
+class Referee(Protocol):
+    """Ground truth for scoring a run: where the pieces truly are, what touched what."""
+
+    def piece_poses(self) -> dict[str, Pose]: ...
+
+    def piece_colours(self) -> dict[str, str]: ...
+
+    @property
+    def disallowed_contacts(self) -> list[dict[str, Any]]: ...
+
+    @property
+    def false_reports(self) -> int: ...
+
+
+class _SimReferee:
+    def __init__(self, robot: SimRobot) -> None:
+        self._robot = robot
+
+    def piece_poses(self) -> dict[str, Pose]:
+        return self._robot.sim.piece_poses()
+
+    def piece_colours(self) -> dict[str, str]:
+        return dict(self._robot.sim.layout.piece_colors)
+
+    @property
+    def disallowed_contacts(self) -> list[dict[str, Any]]:
+        return [
+            {"t": round(r.start, 3), "bodies": [r.body1, r.body2], "kind": r.kind,
+             "depth_mm": round(r.max_depth * 1000, 2)}
+            for r in self._robot.sim.audit.records
+            if not r.allowed
+        ]  # fmt: skip
+
+    @property
+    def false_reports(self) -> int:
+        return self._robot.false_reports
+
+
+def open_robot(options: DemoOptions) -> tuple[Robot, Callable[[], Referee | None]]:
+    """The run's robot, and how to read its ground truth (None on a real robot)."""
+    if options.backend == "ros":
+        from rapidbaxter.robot.ros.backend import RosRobot
+
+        ros = RosRobot(options.loaded, seed=options.seed)
+        return ros, lambda: ros.fresh_ground_truth()
+    sim = SimRobot(
+        options.loaded, seed=options.seed, realism=options.realism, realtime=options.realtime
+    )
+    return sim, lambda: _SimReferee(sim)
 
 
 @dataclass(frozen=True)
@@ -42,6 +95,8 @@ class DemoOptions:
         out: folder for the summary, events and snapshot.
         time_limit: robot seconds after which the run is cancelled (and, whatever the
             robot does, after four times as many wall seconds).
+        backend: ``sim`` (the simulated Baxter in this process) or ``ros`` (a Baxter on
+            ``ROS_MASTER_URI``: a real one, or ``rapidbaxter sim-server``).
     """
 
     demo: str = "rainbow"
@@ -54,10 +109,18 @@ class DemoOptions:
     video: Path | None = None
     out: Path = Path("runs/demo")
     time_limit: float = 900.0
+    backend: str = "sim"
 
     def __post_init__(self) -> None:
         if self.demo not in DEMOS:
             raise UnknownName("demo", self.demo, list(DEMOS))
+        if self.backend not in BACKENDS:
+            raise UnknownName("backend", self.backend, BACKENDS)
+        if self.backend == "ros" and self.video is not None:
+            raise ConfigurationError(
+                "--video renders the simulator, which the ros backend does not have: give "
+                "--no-video (record the camera topics with rosbag instead)"
+            )
         if self.arm is not None:
             if self.demo == "dual":
                 raise ConfigurationError("--arm is for the single-arm demos: dual uses both arms")
@@ -74,7 +137,8 @@ class DemoOptions:
 
 @dataclass
 class DemoResult:
-    """What a run did (``summary.json``)."""
+    """What a run did (``summary.json``). Without ground truth (a real robot), the
+    figures only a simulator knows — pieces sorted, contacts, false reports — are -1."""
 
     demo: str
     scenario: str
@@ -92,6 +156,9 @@ class DemoResult:
     wall_seconds: float
     disallowed_contacts: int
     false_reports: int
+    backend: str = "sim"
+    error: str = ""
+    """Why the run left through ``failure`` at once (the robot was lost), if it did."""
     files: dict[str, str] = field(default_factory=dict)
     contacts: list[dict[str, Any]] = field(default_factory=list)
     """The disallowed contacts: robot time, the two bodies, deepest penetration (mm)."""
@@ -111,9 +178,7 @@ def run_demo(
     module = DEMOS[options.demo]
     scenario = options.loaded
     arms = list(dual.ARMS) if options.demo == "dual" else [options.arm or module.ARM]
-    robot = SimRobot(
-        scenario, seed=options.seed, realism=options.realism, realtime=options.realtime
-    )
+    robot, referee_of = open_robot(options)
     out = options.out
     out.mkdir(parents=True, exist_ok=True)
     face = FaceLogger.get()
@@ -145,27 +210,34 @@ def run_demo(
         for m in _machines(machine):
             unsubscribe.append(m.on_transition(_transition_logger(ctx, m.name)))
         if options.video is not None:
+            assert isinstance(robot, SimRobot)  # DemoOptions refuses a video on ros
             recorder = Recorder(robot, options.video, ctx, arms)
         wall0 = time.perf_counter()
+        t0 = robot.clock.now()
         machine.start(ctx)
         outcome = _join(
             machine, robot, robot.clock.now() + options.time_limit, 4 * options.time_limit
         )
         wall = time.perf_counter() - wall0
-        sim_seconds = robot.clock.now()
+        sim_seconds = robot.clock.now() - t0
         if recorder is not None:
             recorder.close()
-        snapshot(robot, out / "snapshot.png", ctx, arms)
+        if isinstance(robot, SimRobot):
+            snapshot(robot, out / "snapshot.png", ctx, arms)
         events.close()
         tally = ctx.log.tally()
-        bad = [r for r in robot.sim.audit.records if not r.allowed]
-        in_place = set(pieces_in_place(robot, scenario))
+        referee = referee_of()
+        bad = referee.disallowed_contacts if referee is not None else []
+        in_place = set(pieces_in_place(referee, scenario)) if referee is not None else set()
+        poses = referee.piece_poses() if referee is not None else {}
+        colours = referee.piece_colours() if referee is not None else {}
+        lost = getattr(machine, "fatal_error", None)
         result = DemoResult(
             demo=options.demo,
             scenario=scenario.name,
             outcome=outcome,
             pieces_total=len(scenario.pieces),
-            pieces_sorted=len(in_place),
+            pieces_sorted=len(in_place) if referee is not None else -1,
             grasps=tally.grasps,
             missed=tally.missed,
             failed=tally.failed,
@@ -175,29 +247,19 @@ def run_demo(
             reliability=round(tally.reliability, 4),
             sim_seconds=round(sim_seconds, 2),
             wall_seconds=round(wall, 2),
-            disallowed_contacts=len(bad),
-            false_reports=robot.false_reports,
+            disallowed_contacts=len(bad) if referee is not None else -1,
+            false_reports=referee.false_reports if referee is not None else -1,
+            backend=options.backend,
+            error=str(lost) if lost is not None else "",
             files={
                 "events": str(out / "events.jsonl"),
-                "snapshot": str(out / "snapshot.png"),
+                **({"snapshot": str(out / "snapshot.png")} if isinstance(robot, SimRobot) else {}),
                 **({"video": str(options.video)} if options.video is not None else {}),
             },
-            contacts=[
-                {
-                    "t": round(r.start, 3),
-                    "bodies": [r.body1, r.body2],
-                    "kind": r.kind,
-                    "depth_mm": round(r.max_depth * 1000, 2),
-                }
-                for r in bad
-            ],
+            contacts=bad,
             unsorted=[
-                {
-                    "piece": n,
-                    "colour": robot.sim.layout.piece_colors[n],
-                    "at": [round(float(v), 3) for v in p.position],
-                }
-                for n, p in robot.sim.piece_poses().items()
+                {"piece": n, "colour": colours[n], "at": [round(float(v), 3) for v in p.position]}
+                for n, p in poses.items()
                 if n not in in_place
             ],
         )
@@ -230,7 +292,7 @@ def _transition_logger(ctx: Any, name: str) -> Callable[[TransitionRecord], None
     return log
 
 
-def _join(machine: StateMachine, robot: SimRobot, deadline: float, wall_limit: float) -> str:
+def _join(machine: StateMachine, robot: Robot, deadline: float, wall_limit: float) -> str:
     """Wait for the machine; cancel it at the robot-time deadline, or after
     ``wall_limit`` wall seconds (a machine going round without moving the robot never
     reaches a robot-time deadline)."""
@@ -244,14 +306,17 @@ def _join(machine: StateMachine, robot: SimRobot, deadline: float, wall_limit: f
                 return machine.join()
 
 
-def pieces_in_place(robot: SimRobot, scenario: Scenario) -> list[str]:
+def pieces_in_place(referee: Referee | SimRobot, scenario: Scenario) -> list[str]:
     """Ground truth, for scoring: the pieces lying in the box of their colour, or on
     the colour strip in their colour's slot."""
+    if isinstance(referee, SimRobot):
+        referee = _SimReferee(referee)
     out = []
     boxes = {b.color: b for b in scenario.boxes}
     strip, t = scenario.strip, scenario.table
-    for name, pose in robot.sim.piece_poses().items():
-        colour = robot.sim.layout.piece_colors[name]
+    colours = referee.piece_colours()
+    for name, pose in referee.piece_poses().items():
+        colour = colours[name]
         x, y = float(pose.position[0]) - t.center_x, float(pose.position[1])
         if colour in boxes:
             b = boxes[colour]

@@ -100,7 +100,9 @@ def pick(
                     lambda: group.plan_cartesian([grasp.postgrasp]),
                     lambda: group.plan_to_joints(choice.q_pregrasp),
                 )
-        except RobotFailure:
+        except RobotFailure as exc:
+            if exc.fatal:
+                raise
             # No way up with it: let go, so that the scene, perception and the gripper
             # agree again (the piece is where it was), and report the failure.
             gripper.open().wait(timeout=3.0)

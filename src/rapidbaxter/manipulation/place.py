@@ -270,6 +270,8 @@ def place(
         try:
             postures = group.ik_goals(above, q_now)[:PRE_POSTURES]
         except RobotFailure as exc:
+            if exc.fatal:
+                raise
             error = exc
             continue
         for q_above in postures:
@@ -279,6 +281,8 @@ def place(
                 try:
                     group.plan_cartesian([down], start=q_above)
                 except RobotFailure as exc:
+                    if exc.fatal:
+                        raise
                     error = exc
                     continue
             # The smallest swing of the arm first: a wrist turned round at speed

@@ -9,6 +9,7 @@ joint positions during a run: the robot moves through its actuators alone.
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -375,26 +376,46 @@ class Simulation:
     def fixed_boxes(self) -> list[tuple[str, tuple[float, float, float], Pose]]:
         """The colliding box geoms of the static workcell (table, legs, box walls):
         (name, full size in m, world pose)."""
-        m, d = self.model, self.data
-        out = []
-        for body in self.layout.static_env_bodies:
-            bid = m.body(body).id
-            for g in range(m.ngeom):
-                if (
-                    m.geom_bodyid[g] != bid
-                    or m.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX
-                    or not (m.geom_contype[g] or m.geom_conaffinity[g])
-                ):
-                    continue
-                size = tuple(float(2 * v) for v in m.geom_size[g])
-                pose = Pose.from_rotation(
-                    np.array(d.geom_xpos[g]), np.array(d.geom_xmat[g]).reshape(3, 3)
-                )
-                out.append((m.geom(g).name, (size[0], size[1], size[2]), pose))
-        return out
+        return _fixed_boxes(self.model, self.data, self.layout.static_env_bodies)
 
     def robot_qpos(self) -> FloatArray:
         return np.array(self.data.qpos)
 
     def close(self) -> None:
         self.cameras.close()
+
+
+def _fixed_boxes(
+    m: mujoco.MjModel, d: mujoco.MjData, bodies: Sequence[str]
+) -> list[tuple[str, tuple[float, float, float], Pose]]:
+    out = []
+    for body in bodies:
+        bid = m.body(body).id
+        for g in range(m.ngeom):
+            if (
+                m.geom_bodyid[g] != bid
+                or m.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX
+                or not (m.geom_contype[g] or m.geom_conaffinity[g])
+            ):
+                continue
+            size = tuple(float(2 * v) for v in m.geom_size[g])
+            pose = Pose.from_rotation(
+                np.array(d.geom_xpos[g]), np.array(d.geom_xmat[g]).reshape(3, 3)
+            )
+            out.append((m.geom(g).name, (size[0], size[1], size[2]), pose))
+    return out
+
+
+def workcell_boxes(
+    scenario: Scenario, desc: BaxterDescription | None = None
+) -> list[tuple[str, tuple[float, float, float], Pose]]:
+    """The fixed boxes of ``scenario``'s workcell, as :meth:`Simulation.fixed_boxes`
+    gives them, without a simulation (a real robot's backend reads its cell this way)."""
+    desc = desc or load_description()
+    spec, layout = build_workcell(
+        desc, scenario, realism_profile(scenario.realism), np.random.default_rng(0)
+    )
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return _fixed_boxes(model, data, layout.static_env_bodies)

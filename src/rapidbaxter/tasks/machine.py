@@ -75,6 +75,8 @@ class StateMachine(State):
         self._transition_listeners: list[Callable[[TransitionRecord], None]] = []
         self._thread: threading.Thread | None = None
         self._thread_result: tuple[str | None, BaseException | None] = (None, None)
+        self.fatal_error: RobotFailure | None = None
+        """Why a started machine left through ``failure`` at once (the robot was lost)."""
 
     # ------------------------------------------------------------------ running
 
@@ -135,6 +137,8 @@ class StateMachine(State):
                 log.warning("%s: state %r failed: %s", self.name, name, exc)
                 if isinstance(ctx, TaskContext):
                     ctx.face.failure(exc)
+                if exc.fatal:
+                    raise  # no state can mend it: every machine up to start() leaves
                 return FAILURE
         finally:
             state.exit(ctx)
@@ -162,10 +166,18 @@ class StateMachine(State):
             raise RapidBaxterError(f"machine {self.name!r} is already running")
         self.reset_cancel()
         self._thread_result = (None, None)
+        self.fatal_error = None
 
         def body() -> None:
             try:
                 self._thread_result = (self.handle(ctx), None)
+            except RobotFailure as exc:
+                if not (exc.fatal and FAILURE in self.outcomes):
+                    self._thread_result = (None, exc)
+                    return
+                log.error("%s: leaving through failure: %s", self.name, exc)
+                self.fatal_error = exc
+                self._thread_result = (FAILURE, None)
             except BaseException as exc:  # handed to join()
                 self._thread_result = (None, exc)
 

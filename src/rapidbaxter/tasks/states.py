@@ -159,6 +159,8 @@ class FocusState(TaskState):
                     moved = True
                     break
                 except RobotFailure as exc:
+                    if exc.fatal:
+                        raise
                     log.info("focus: %s", exc)
             if not moved:
                 return "failure"
@@ -210,6 +212,8 @@ class GraspState(TaskState):
                 return _failed(ctx, f"Missed the {target.colour} piece {misses} times")
             return "missed"
         except RobotFailure as exc:
+            if exc.fatal:
+                raise
             ctx.record("grasp", **_piece(target), arm=group.side, result="failure",
                        duration=ctx.robot.clock.now() - start, message=str(exc))  # fmt: skip
             return _failed(ctx, f"Cannot grasp the {target.colour} piece", exc)
@@ -263,6 +267,8 @@ class PlaceState(TaskState):
             ctx.blackboard.pop(HELD)
             return "dropped"
         except RobotFailure as exc:
+            if exc.fatal:
+                raise
             ctx.record("place", **_piece(held), arm=group.side, result="failure", message=str(exc))
             return _failed(ctx, f"Cannot put the {held.colour} piece down", exc)
         ctx.record("place", **_piece(held), arm=group.side, result="success",

@@ -1,0 +1,127 @@
+"""The message and action types Debian does not ship, generated with ``genpy``.
+
+``baxter_core_msgs`` (the gripper, head and robot state of Rethink's SDK) and
+``control_msgs``' FollowJointTrajectory action are defined in ``definitions/`` from
+their published definitions. The first use generates their Python modules into the
+user cache (nothing is downloaded); later uses import them from there. The MD5 sums
+match the real robot's, so the same modules talk to a real Baxter.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import os
+import sys
+import tempfile
+from pathlib import Path
+from types import ModuleType
+
+from rapidbaxter.model.meshes import cache_dir
+from rapidbaxter.robot.ros.env import import_ros
+
+DEFINITIONS = Path(__file__).parent / "definitions"
+PACKAGES = ("baxter_core_msgs", "control_msgs")
+# Installed message packages whose definitions ours refer to.
+_DEPENDENCIES = ("trajectory_msgs.msg.JointTrajectory", "actionlib_msgs.msg.GoalStatus")
+_SEPARATOR = "=" * 80 + "\nMSG: "
+
+
+def load() -> tuple[ModuleType, ModuleType]:
+    """Import (generating first if needed) and return ``baxter_core_msgs.msg`` and
+    ``control_msgs.msg``."""
+    import_ros()
+    root = _generated_root()
+    if not (root / "complete").is_file():
+        _generate(root)
+    if str(root) not in sys.path:
+        sys.path.insert(0, str(root))
+    return (
+        importlib.import_module("baxter_core_msgs.msg"),
+        importlib.import_module("control_msgs.msg"),
+    )
+
+
+def _generated_root() -> Path:
+    key = hashlib.sha256()
+    for f in sorted(DEFINITIONS.rglob("*.*")):
+        key.update(f.relative_to(DEFINITIONS).as_posix().encode())
+        key.update(f.read_bytes())
+    return cache_dir().parent / "ros_msgs" / key.hexdigest()[:16]
+
+
+def expand_action(name: str, text: str) -> dict[str, str]:
+    """The seven messages of action ``name`` (as actionlib's genaction makes them)."""
+    parts = text.split("\n---")
+    if len(parts) != 3:
+        raise ValueError(f"{name}.action must have goal, result and feedback parts")
+    goal, result, feedback = (p.lstrip("-").lstrip("\n") for p in parts)
+    return {
+        f"{name}Goal": goal,
+        f"{name}Result": result,
+        f"{name}Feedback": feedback,
+        f"{name}ActionGoal": f"Header header\nactionlib_msgs/GoalID goal_id\n{name}Goal goal\n",
+        f"{name}ActionResult": (
+            f"Header header\nactionlib_msgs/GoalStatus status\n{name}Result result\n"
+        ),
+        f"{name}ActionFeedback": (
+            f"Header header\nactionlib_msgs/GoalStatus status\n{name}Feedback feedback\n"
+        ),
+        f"{name}Action": (
+            f"{name}ActionGoal action_goal\n{name}ActionResult action_result\n"
+            f"{name}ActionFeedback action_feedback\n"
+        ),
+    }
+
+
+def _dependency_texts() -> dict[str, str]:
+    """``pkg/Type`` → definition text, read from the installed message classes."""
+    out: dict[str, str] = {}
+    for dotted in _DEPENDENCIES:
+        module, cls = dotted.rsplit(".", 1)
+        msg = getattr(importlib.import_module(module), cls)
+        sections = msg._full_text.split(_SEPARATOR)
+        out[msg._type] = sections[0]
+        for s in sections[1:]:
+            head, _, body = s.partition("\n")
+            out[head.strip()] = body
+    return out
+
+
+def _generate(root: Path) -> None:
+    import genpy.generate_initpy
+    import genpy.generator
+
+    root.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=root.parent) as tmp:
+        work = Path(tmp)
+        src = work / "src"
+        for full, text in _dependency_texts().items():
+            pkg, name = full.split("/")
+            (src / pkg / "msg").mkdir(parents=True, exist_ok=True)
+            (src / pkg / "msg" / f"{name}.msg").write_text(text)
+        for pkg in PACKAGES:
+            (src / pkg / "msg").mkdir(parents=True, exist_ok=True)
+            for f in (DEFINITIONS / pkg / "msg").glob("*.msg"):
+                (src / pkg / "msg" / f.name).write_text(f.read_text())
+            for f in (DEFINITIONS / pkg / "action").glob("*.action"):
+                for name, text in expand_action(f.stem, f.read_text()).items():
+                    (src / pkg / "msg" / f"{name}.msg").write_text(text)
+        search = {p.name: [str(p / "msg")] for p in src.iterdir()}
+        out = work / "out"
+        for pkg in PACKAGES:
+            files = sorted(str(f) for f in (src / pkg / "msg").glob("*.msg"))
+            pkg_out = out / pkg / "msg"
+            code = genpy.generator.MsgGenerator().generate_messages(
+                pkg, files, str(pkg_out), search
+            )
+            if code:
+                raise RuntimeError(f"genpy could not generate {pkg} (see the messages above)")
+            genpy.generate_initpy.write_modules(str(pkg_out))
+            (out / pkg / "__init__.py").write_text("")
+        (out / "complete").write_text("generated by rapidbaxter from definitions/\n")
+        try:
+            os.rename(out, root)
+        except OSError:
+            if not (root / "complete").is_file():  # not another process's finished copy
+                raise
