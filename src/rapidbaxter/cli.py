@@ -111,6 +111,10 @@ def demo(
         None if no_video or (backend == "ros" and video is None) else (video or out / "demo.mp4"),
         out, backend=backend,
     )  # fmt: skip
+    if backend == "ros":  # before the progress bar: no master is one line
+        from rapidbaxter.robot.ros.backend import check_master
+
+        check_master()
     total = len(options.loaded.pieces)
     counts = {"grasps": 0, "missed": 0, "placed": 0}
     with Progress(
@@ -278,18 +282,25 @@ def bench_table3(
         str | None, typer.Option(help="ideal, realistic or harsh (default: the scenario's)")
     ] = None,
     chart: Annotated[Path, typer.Option(help="bar chart PNG to write")] = Path("runs/table3.png"),
+    backend: Annotated[
+        str, typer.Option(help="sim, or ros: also the framework through ROS (sim-servers)")
+    ] = "sim",
 ) -> None:
     """The thesis's table 3: the rainbow demo against a naive script (IK-only moves,
     no collision checks, no focus, no marker filtering, no retries) on the same
     episodes."""
     from rapidbaxter.bench import table3
 
+    if backend not in ("sim", "ros"):
+        raise typer.BadParameter(f"--backend must be sim or ros, not {backend!r}")
     with console.status(f"sorting {grasps} pieces with the framework, then naively…"):
         result = table3.run(grasps=grasps, seed=seed, scenario=scenario, realism=realism,
-                            out=chart.parent / "table3")  # fmt: skip
-    columns = ("framework", "naive")
+                            out=chart.parent / "table3", backend=backend)  # fmt: skip
+    columns = tuple(table3.columns(result))
     _pairs(f"table 3 in simulation ({result['scenario']}, {result['realism']})",
            {k: [result[c][k] for c in columns] for k in result["framework"]}, columns)  # fmt: skip
+    if "start_latency" in result:
+        console.print_json(json.dumps({"trajectory start latency": result["start_latency"]}))
     console.print(f"chart: {table3.chart(result, chart)}")
     _emit(result, json_file)
 
@@ -333,7 +344,7 @@ def main() -> None:
     try:
         app()
     except RapidBaxterError as exc:
-        console.print(f"[bold red]error:[/bold red] {exc}")
+        console.print(f"[bold red]error:[/bold red] {exc}", soft_wrap=True)
         sys.exit(2)
 
 

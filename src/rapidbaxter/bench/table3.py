@@ -104,20 +104,27 @@ def episodes(grasps: int, per_episode: int) -> list[int]:
 
 
 def framework(scenario: str, counts: list[int], seed: int, realism: str | None,
-              out: Path) -> Column:  # fmt: skip
-    """The rainbow demo on each episode."""
+              out: Path, backend: str = "sim") -> Column:  # fmt: skip
+    """The rainbow demo on each episode (through ROS: each against a sim-server of
+    its own, started for it)."""
     total = _Sum()
     for i, k in enumerate(counts):
-        r = run_demo(
-            DemoOptions(
-                demo="rainbow",
-                scenario=scenario,
-                seed=seed + i,
-                pieces=k,
-                realism=realism,
-                out=out / f"framework_{i}",
-            )
+        options = DemoOptions(
+            demo="rainbow",
+            scenario=scenario,
+            seed=seed + i,
+            pieces=k,
+            realism=realism,
+            out=out / f"framework_{backend}_{i}",
+            backend=backend,
         )
+        if backend == "ros":
+            from rapidbaxter.robot.ros.launch import SimServerProcess
+
+            with SimServerProcess(scenario, seed=seed + i, pieces=k, realism=realism):
+                r = run_demo(options)
+        else:
+            r = run_demo(options)
         # Attempts that found no way to the piece are failures of the grasp too.
         total.add(r.grasps, r.missed + r.failed, r.max_retries, r.pieces_sorted,
                   r.pieces_total, r.disallowed_contacts, r.sim_seconds, r.wall_seconds)  # fmt: skip
@@ -249,16 +256,34 @@ def run(
     scenario: str = "rainbow",
     realism: str | None = None,
     out: Path = Path("runs/table3"),
+    backend: str = "sim",
 ) -> dict[str, Any]:
+    """Table 3. With ``backend="ros"`` the framework column is also measured through
+    ROS (``framework_ros``: demo → ROS backend → roscore → sim-server), beside the
+    direct one, with the trajectory start latency through ROS."""
     per_episode = len(load_scenario(scenario, seed=seed).pieces)
     counts = episodes(grasps, per_episode)
-    return {
+    result: dict[str, Any] = {
         "scenario": scenario,
         "seed": seed,
         "realism": realism or load_scenario(scenario).realism,
         "framework": asdict(framework(scenario, counts, seed, realism, out)),
-        "naive": asdict(naive(scenario, counts, seed, realism)),
     }
+    if backend == "ros":
+        from rapidbaxter.bench import ros_latency
+
+        with ros_latency.master():
+            result["framework_ros"] = asdict(
+                framework(scenario, counts, seed, realism, out, backend="ros")
+            )
+            result["start_latency"] = ros_latency.run()
+    result["naive"] = asdict(naive(scenario, counts, seed, realism))
+    return result
+
+
+def columns(result: dict[str, Any]) -> list[str]:
+    """The columns a result holds, in table order."""
+    return [c for c in ("framework", "framework_ros", "naive") if c in result]
 
 
 def chart(result: dict[str, Any], path: Path) -> Path:
@@ -275,9 +300,12 @@ def chart(result: dict[str, Any], path: Path) -> Path:
         ("disallowed_contacts", "disallowed contacts", None),
     ]
     fig, axes = plt.subplots(1, len(panels), figsize=(12, 3.2))
+    names = columns(result)
+    colours = {"framework": "#2a7ab9", "framework_ros": "#5fa35f", "naive": "#c0504d"}
     for ax, (key, title, top) in zip(axes, panels, strict=True):
-        values = [result["framework"][key], result["naive"][key]]
-        bars = ax.bar(["framework", "naive"], values, color=["#2a7ab9", "#c0504d"])
+        values = [result[c][key] for c in names]
+        labels = [c.replace("framework_ros", "via ROS") for c in names]
+        bars = ax.bar(labels, values, color=[colours[c] for c in names])
         ax.bar_label(bars, labels=[f"{v:g}" for v in values])
         ax.set_title(title)
         if key == "pieces_sorted":

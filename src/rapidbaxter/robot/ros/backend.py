@@ -94,11 +94,10 @@ def check_master(timeout: float = 3.0) -> str:
     socket.setdefaulttimeout(timeout)
     try:
         rosgraph.Master("/rapidbaxter_probe").getPid()
-    except (OSError, rosgraph.MasterException) as exc:
+    except (OSError, rosgraph.MasterException):
         raise RobotUnreachable(
-            f"no ROS master answers at ROS_MASTER_URI={uri} ({exc}): start roscore (or the "
-            "robot), or set ROS_MASTER_URI to the robot's master, e.g. "
-            "http://<robot-hostname>.local:11311"
+            f"no ROS master answers at ROS_MASTER_URI={uri}: start roscore (or the robot), "
+            "or set ROS_MASTER_URI to the robot's master (http://<robot>.local:11311)"
         ) from None
     finally:
         socket.setdefaulttimeout(old)

@@ -1,0 +1,148 @@
+"""The ROS backend end to end (demo → ROS backend → roscore → sim-server → MuJoCo),
+and how it fails: no master, no ROS, a robot that vanishes mid-trajectory, a
+trajectory the robot rejects, a robot clock that disagrees with ours."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rapidbaxter.errors import (
+    ClockUntrusted,
+    RobotConnectionLost,
+    RobotUnreachable,
+    TrajectoryError,
+)
+from rapidbaxter.robot import JointTrajectory
+from rapidbaxter.tasks import State, StateMachineBuilder
+
+pytestmark = [pytest.mark.xdist_group("ros"), pytest.mark.slow]
+
+
+def _connect(**server):
+    from rapidbaxter.robot.ros.backend import RosRobot
+    from rapidbaxter.robot.ros.launch import SimServerProcess
+
+    srv = SimServerProcess("rainbow", **server)
+    try:
+        return srv, RosRobot("rainbow")
+    except BaseException:
+        srv.stop()
+        raise
+
+
+def _long_move(arm, seconds=6.0):
+    q = arm.joint_positions + np.array([0.6, 0, 0, 0, 0, 0, 0])
+    return JointTrajectory.from_arrays(arm.joint_names, q[None], np.array([seconds]))
+
+
+def test_no_master_is_one_clear_line(tmp_path):
+    from rapidbaxter.robot.ros.launch import free_port
+
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{free_port()}")
+    p = subprocess.run(
+        [sys.executable, "-m", "rapidbaxter.cli", "demo", "rainbow", "--backend", "ros",
+         "--out", str(tmp_path)],
+        env=env, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert p.returncode == 2
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "error" in lines[0] and "ROS_MASTER_URI" in lines[0], p.stderr
+
+
+def test_without_ros_one_line_names_the_packages(monkeypatch):
+    from rapidbaxter.robot.ros import env
+
+    def missing():
+        raise ModuleNotFoundError("No module named 'rospy'", name="rospy")
+
+    monkeypatch.setattr(env, "_import", missing)
+    with pytest.raises(env.RosUnavailable) as err:
+        env.import_ros()
+    message = str(err.value)
+    assert "\n" not in message and "apt-get install" in message
+    assert "python3-rospy" in message and "ros-core" in message
+
+
+def test_rainbow_demo_sorts_both_pieces_through_ros(ros_master, tmp_path):
+    from rapidbaxter.demos import DemoOptions, run_demo
+    from rapidbaxter.robot.ros.launch import SimServerProcess
+
+    with SimServerProcess("rainbow", seed=2, pieces=2):
+        r = run_demo(DemoOptions("rainbow", seed=2, pieces=2, backend="ros", out=tmp_path))
+    assert r.outcome == "success" and r.backend == "ros"
+    assert r.pieces_sorted == r.pieces_total == 2, r.unsorted
+    assert r.disallowed_contacts == 0, r.contacts
+    assert r.grasps >= 2 and r.error == ""
+
+
+def test_server_killed_mid_trajectory_is_a_clear_error(ros_master):
+    srv, robot = _connect()
+    try:
+        handle = robot.left.follow(_long_move(robot.left))
+        robot.clock.sleep(0.5)
+        srv.kill()
+        with pytest.raises(RobotConnectionLost, match="no joint states"):
+            handle.wait(timeout=30.0)  # raised long before this timeout
+        with pytest.raises(RobotConnectionLost):
+            robot.right.gripper.close()
+    finally:
+        robot.close()
+        srv.stop()
+
+
+class _Reach(State):
+    def handle(self, ctx):
+        arm = ctx.left
+        arm.follow(_long_move(arm)).wait(timeout=30.0)
+        return "success"
+
+
+def test_a_machine_leaves_through_failure_when_the_robot_vanishes(ros_master):
+    srv, robot = _connect()
+    machine = (
+        StateMachineBuilder("reach")
+        .add("reach", _Reach(), success="success", failure="reach")  # a retry loop
+        .initial("reach")
+        .build()
+    )
+    try:
+        machine.start(robot)
+        robot.clock.sleep(0.5)
+        srv.kill()
+        assert machine.join(timeout=30.0) == "failure"
+        assert isinstance(machine.fatal_error, RobotConnectionLost)
+    finally:
+        robot.close()
+        srv.stop()
+
+
+def test_a_trajectory_the_robot_rejects_is_a_trajectory_error(ros_master):
+    srv, robot = _connect()
+    try:
+        robot._enable.publish(robot._std.Bool(False))  # disabled: the server rejects goals
+        robot.clock.wait_until(lambda: not robot._assembly.enabled, 5.0)
+        with pytest.raises(TrajectoryError, match=r"rejected.*disabled"):
+            robot.left.follow(_long_move(robot.left, 2.0))
+    finally:
+        robot.close()
+        srv.stop()
+
+
+def test_an_unsynchronised_robot_clock_refuses_to_move(ros_master):
+    srv, robot = _connect(stamp_offset=-3.0)  # the robot's stamps are 3 s behind ours
+    try:
+        with pytest.raises(ClockUntrusted, match=r"\+3\.\d+ s old.*Synchronise"):
+            robot.left.follow(_long_move(robot.left, 2.0))
+    finally:
+        robot.close()
+        srv.stop()
+
+
+def test_unreachable_robot_topics_name_the_server(ros_master):
+    from rapidbaxter.robot.ros.backend import RosRobot
+
+    with pytest.raises(RobotUnreachable, match="sim-server"):
+        RosRobot("rainbow", connect_timeout=1.0)
