@@ -18,7 +18,11 @@ from rapidbaxter.errors import (
 from rapidbaxter.robot import JointTrajectory
 from rapidbaxter.tasks import State, StateMachineBuilder
 
-pytestmark = [pytest.mark.xdist_group("ros"), pytest.mark.slow]
+pytestmark = [
+    pytest.mark.xdist_group("ros"),
+    pytest.mark.slow,
+    pytest.mark.usefixtures("ros_installed"),
+]
 
 
 def _connect(**server):
@@ -122,6 +126,12 @@ def test_a_machine_leaves_through_failure_when_the_robot_vanishes(ros_master):
 def test_a_trajectory_the_robot_rejects_is_a_trajectory_error(ros_master):
     srv, robot = _connect()
     try:
+        # Past the backend's own checks (a robot whose joints differ from our model):
+        # the server's INVALID_JOINTS comes back as the same typed error.
+        goal = robot.control.FollowJointTrajectoryGoal()
+        goal.trajectory.joint_names = ["left_s0", "left_s1"]
+        with pytest.raises(TrajectoryError, match=r"rejected.*joints are"):
+            robot.left._send(goal)
         robot._enable.publish(robot._std.Bool(False))  # disabled: the server rejects goals
         robot.clock.wait_until(lambda: not robot._assembly.enabled, 5.0)
         with pytest.raises(TrajectoryError, match=r"rejected.*disabled"):
@@ -146,3 +156,36 @@ def test_unreachable_robot_topics_name_the_server(ros_master):
 
     with pytest.raises(RobotUnreachable, match="sim-server"):
         RosRobot("rainbow", connect_timeout=1.0)
+
+
+def test_generated_messages_have_the_real_robots_md5_sums():
+    """The types are generated from our definitions; a real Baxter accepts them only
+    if their MD5 sums match Rethink's (read off published rosserial headers)."""
+    from rapidbaxter.robot.ros import messages
+
+    baxter, control = messages.load()
+    assert baxter.EndEffectorCommand._md5sum == "c003234e90416f2ca02ac7837c42cbb7"
+    assert baxter.EndEffectorState._md5sum == "ade777f069d738595bc19e246b8ec7a0"
+    assert baxter.HeadPanCommand._md5sum == "23b8a3f4b7ee9de7099d029e57660a8c"
+    assert baxter.HeadState._md5sum == "71c43b264307205358e7e49be5601348"
+    assert baxter.AssemblyState._md5sum == "356d9dd237ce73b2667da9235f541933"
+    assert control.FollowJointTrajectoryAction._type == "control_msgs/FollowJointTrajectoryAction"
+    goal = control.FollowJointTrajectoryActionGoal()
+    assert hasattr(goal, "goal_id") and hasattr(goal.goal, "trajectory")
+    assert control.FollowJointTrajectoryResult.PATH_TOLERANCE_VIOLATED == -4
+
+
+def test_bench_table3_through_ros_measures_beside_the_direct_column(ros_master, tmp_path):
+    from rapidbaxter.bench import table3
+
+    result = table3.run(grasps=1, seed=2, out=tmp_path, backend="ros")
+    assert table3.columns(result) == ["framework", "framework_ros", "naive"]
+    direct, ros = result["framework"], result["framework_ros"]
+    assert ros["pieces_total"] == direct["pieces_total"] == 1
+    assert ros["pieces_sorted"] == 1 and ros["disallowed_contacts"] == 0
+    latency = result["start_latency"]
+    assert latency["moves"] > 0
+    for figures in (latency["ros"]["accepted"], latency["ros"]["moving"],
+                    latency["direct"]["moving"]):  # fmt: skip
+        assert 0 <= figures["median_ms"] <= figures["max_ms"]
+    assert table3.chart(result, tmp_path / "t3.png").stat().st_size > 10_000

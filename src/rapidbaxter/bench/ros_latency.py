@@ -1,59 +1,45 @@
 """Trajectory start latency through ROS, against the direct (in-process) backend.
 
-For each of ``n`` short moves: the wall time from ``follow()`` to the robot accepting
-the goal, and to the first joint state that shows the arm moving. The baseline is the
-same moves on the simulated backend in this process, where ``follow()`` returns with
-the motion already under way (its robot time to motion is the control tick).
+For each of ``n`` short moves (0.08 rad of the shoulder in 0.6 s): the wall time from
+``follow()`` to the robot accepting the goal, and the robot time from ``follow()`` to
+the first joint state with the joint 0.5 mrad on its way. The baseline is the same
+moves on the simulated backend in this process: its time to motion is the
+controller's own (the interpolation's first steps), with no transport.
 """
 
 from __future__ import annotations
 
-import contextlib
-import os
+import functools
 import statistics
 import time
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 
-from rapidbaxter.robot import JointTrajectory, Robot, SimRobot
+from rapidbaxter.robot import Arm, JointTrajectory, Robot, SimRobot
 
-MOVING = 0.01  # rad/s: a joint velocity that shows the arm has started
-
-
-@contextlib.contextmanager
-def master() -> Iterator[str]:
-    """The ROS master of ``ROS_MASTER_URI`` if one answers, else a roscore of our own."""
-    from rapidbaxter.robot.ros.launch import Roscore, master_up
-
-    uri = os.environ.get("ROS_MASTER_URI")
-    if uri and master_up(uri):
-        os.environ.setdefault("ROS_IP", "127.0.0.1")
-        yield uri
-        return
-    core = Roscore()
-    try:
-        yield core.uri
-    finally:
-        core.stop()
+MOVED = 0.0005  # rad: how far the moving joint goes before the arm counts as started
 
 
 def _moves(robot: Robot, n: int) -> dict[str, list[float]]:
     arm = robot.left
     accept, motion = [], []
     for i in range(n):
-        q = arm.joint_positions + np.array([0.08 if i % 2 == 0 else -0.08, 0, 0, 0, 0, 0, 0])
+        q0 = arm.joint_positions
+        q = q0 + np.array([0.08 if i % 2 == 0 else -0.08, 0, 0, 0, 0, 0, 0])
         traj = JointTrajectory.from_arrays(arm.joint_names, q[None], np.array([0.6]))
         t0, c0 = time.perf_counter(), robot.clock.now()
         handle = arm.follow(traj)
         accept.append(time.perf_counter() - t0)
-        robot.clock.wait_until(lambda: np.abs(arm.joint_velocities).max() > MOVING, 2.0)
-        motion.append(robot.clock.now() - c0 if isinstance(robot, SimRobot)
-                      else time.perf_counter() - t0)  # fmt: skip
+        robot.clock.wait_until(functools.partial(_moved, arm, float(q0[0])), 2.0)
+        motion.append(robot.clock.now() - c0)
         handle.wait(timeout=5.0)
-        robot.clock.sleep(0.2)
+        robot.clock.sleep(0.3)
     return {"accepted": accept, "moving": motion}
+
+
+def _moved(arm: Arm, start: float) -> bool:
+    return abs(float(arm.joint_positions[0]) - start) > MOVED
 
 
 def _summary(values: list[float]) -> dict[str, float]:
@@ -81,6 +67,6 @@ def run(n: int = 20) -> dict[str, Any]:
         "ros": {k: _summary(v) for k, v in through.items()},
         "direct": {
             "follow_call": _summary(direct["accepted"]),
-            "moving_robot_time": _summary(direct["moving"]),
+            "moving": _summary(direct["moving"]),
         },
     }

@@ -16,6 +16,11 @@ first implementation worked: a script, not a state machine, that
 
 Pieces sorted are counted from the simulator's ground truth, contacts from its
 audit, for both columns alike.
+
+With ``--backend ros`` the framework column is measured a second time through ROS
+(``framework_ros``): each episode against a ``sim-server`` of its own, in real time.
+Its ``sim_s_per_grasp`` is then ROS time, which, unlike simulated time, goes on while
+the workstation plans — as on a real robot.
 """
 
 from __future__ import annotations
@@ -271,8 +276,9 @@ def run(
     }
     if backend == "ros":
         from rapidbaxter.bench import ros_latency
+        from rapidbaxter.robot.ros.launch import ensure_master
 
-        with ros_latency.master():
+        with ensure_master():
             result["framework_ros"] = asdict(
                 framework(scenario, counts, seed, realism, out, backend="ros")
             )
@@ -295,7 +301,7 @@ def chart(result: dict[str, Any], path: Path) -> Path:
 
     panels = [
         ("reliability", "grasp reliability", 1.0),
-        ("sim_s_per_grasp", "simulated s per grasp", None),
+        ("sim_s_per_grasp", "robot-time s per grasp", None),
         ("pieces_sorted", "pieces sorted", None),
         ("disallowed_contacts", "disallowed contacts", None),
     ]

@@ -193,11 +193,12 @@ def run_demo(
             else module.build(cell, scenario, arms[0])
         )  # fmt: skip
         events = (out / "events.jsonl").open("w")
+        # Robot time: simulated seconds from 0, or ROS time counted from here.
+        origin = 0.0 if isinstance(robot, SimRobot) else robot.clock.now()
 
         def write(event: Event) -> None:
-            events.write(
-                json.dumps({"t": round(event.time, 3), "kind": event.kind, **event.data}) + "\n"
-            )
+            t = round(event.time - origin, 3)
+            events.write(json.dumps({"t": t, "kind": event.kind, **event.data}) + "\n")
             if on_event is not None:
                 on_event(event)
 

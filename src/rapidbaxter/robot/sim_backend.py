@@ -20,9 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from rapidbaxter.camera_model import CameraIntrinsics
-from rapidbaxter.errors import ActionTimeout, ConfigurationError, UnknownName
+from rapidbaxter.errors import ConfigurationError, UnknownName
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import SIDES, Kinematics
+from rapidbaxter.robot.handles import PolledActionHandle
 from rapidbaxter.robot.trajectory import check_trajectory
 from rapidbaxter.robot.types import (
     ActionResult,
@@ -50,46 +51,6 @@ _MOTION_STATUS = {
     MotionStatus.PREEMPTED: (ActionStatus.CANCELLED, "cancelled"),
 }
 FALSE_FAILURE_MESSAGE = "the controller reported a failure (check the robot's actual state)"
-
-
-class SimActionHandle:
-    """Handle on a simulated long action."""
-
-    def __init__(
-        self,
-        robot: SimRobot,
-        poll: Callable[[], ActionResult | None],
-        on_cancel: Callable[[], None],
-    ) -> None:
-        self._robot = robot
-        self._poll = poll
-        self._on_cancel = on_cancel
-        self._result: ActionResult | None = None
-
-    @property
-    def done(self) -> bool:
-        return self.result is not None
-
-    @property
-    def result(self) -> ActionResult | None:
-        if self._result is None:
-            self._result = self._poll()
-        return self._result
-
-    def wait(self, timeout: float | None = None) -> ActionResult:
-        self._robot._advance_until(lambda: self.done, timeout)
-        result = self.result
-        if result is None:
-            raise ActionTimeout(f"the action did not finish within {timeout} s of robot time")
-        return result
-
-    def cancel(self) -> None:
-        if self.result is None:
-            with self._robot._locked():
-                self._on_cancel()
-                self._result = ActionResult(
-                    ActionStatus.CANCELLED, "cancelled", self._robot.clock.now()
-                )
 
 
 class _Subscription:
@@ -166,7 +127,7 @@ class SimGripper:
         self._side = side
         self._upper = robot.sim.desc.arms[side].gripper.opening_range[1]
 
-    def _command(self, closed: bool) -> SimActionHandle:
+    def _command(self, closed: bool) -> PolledActionHandle:
         r = self._robot
         with r._locked():
             r.sim.command_gripper(self._side, closed)
@@ -189,12 +150,12 @@ class SimGripper:
             g = r.sim.grippers[self._side]
             g.goal = g.value
 
-        return SimActionHandle(r, poll, cancel)
+        return PolledActionHandle(r.clock, poll, cancel, r._locked)
 
-    def open(self) -> SimActionHandle:
+    def open(self) -> PolledActionHandle:
         return self._command(False)
 
-    def close(self) -> SimActionHandle:
+    def close(self) -> PolledActionHandle:
         return self._command(True)
 
     @property
@@ -244,7 +205,7 @@ class SimArm:
             q = dict(zip(self._group.joints, self.joint_positions, strict=True))
             return self._robot._kinematics.frame_pose(self._group.ee_link, q)
 
-    def follow(self, trajectory: JointTrajectory) -> SimActionHandle:
+    def follow(self, trajectory: JointTrajectory) -> PolledActionHandle:
         r = self._robot
         with r._locked():
             checked = check_trajectory(
@@ -274,7 +235,7 @@ class SimArm:
                 status, message = ActionStatus.FAILED, FALSE_FAILURE_MESSAGE
             return ActionResult(status, message, float(ctrl.ended_at or 0.0), ctrl.max_error)
 
-        return SimActionHandle(r, poll, lambda: r.sim.stop_arm(self._side))
+        return PolledActionHandle(r.clock, poll, lambda: r.sim.stop_arm(self._side), r._locked)
 
     def stop(self) -> None:
         with self._robot._locked():
@@ -299,10 +260,10 @@ class SimHead:
     def pan(self) -> float:
         return self._robot.sim.head_pan()
 
-    def set_pan(self, angle: float, speed: float = 1.0) -> SimActionHandle:
+    def set_pan(self, angle: float, speed: float = 1.0) -> PolledActionHandle:
         return self.pan_through([angle], speed)
 
-    def pan_through(self, angles: Sequence[float], speed: float = 1.0) -> SimActionHandle:
+    def pan_through(self, angles: Sequence[float], speed: float = 1.0) -> PolledActionHandle:
         goals = [float(a) for a in angles]
         if not goals or not all(np.isfinite(goals)) or not (np.isfinite(speed) and speed > 0):
             raise ConfigurationError(
@@ -330,7 +291,7 @@ class SimHead:
                 self._queue = (None, [])
                 r.sim.head.goal = r.sim.head.value
 
-        return SimActionHandle(r, poll, cancel)
+        return PolledActionHandle(r.clock, poll, cancel, r._locked)
 
     def _tick(self) -> None:
         """Start the next pan of a sequence once the head has reached the last one."""
@@ -340,7 +301,7 @@ class SimHead:
             sim.set_head_pan(rest[0], sim.head.speed)
             self._queue = (owner, rest[1:])
 
-    def nod(self) -> SimActionHandle:
+    def nod(self) -> PolledActionHandle:
         r = self._robot
         with r._locked():
             r.sim.nod()
@@ -350,7 +311,7 @@ class SimHead:
                 return None
             return ActionResult(ActionStatus.SUCCEEDED, "nodded", r.clock.now())
 
-        return SimActionHandle(r, poll, lambda: None)
+        return PolledActionHandle(r.clock, poll, lambda: None, r._locked)
 
     def display(self, image: np.ndarray) -> None:
         with self._robot._locked():

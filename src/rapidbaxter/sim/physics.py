@@ -12,7 +12,6 @@ import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import cv2
 import mujoco
 import numpy as np
 
@@ -20,6 +19,7 @@ from rapidbaxter.camera_model import CameraIntrinsics
 from rapidbaxter.errors import UnknownName
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import SIDES, BaxterDescription, load_description, named_pose
+from rapidbaxter.screen import fit_to_screen
 from rapidbaxter.sim.cameras import CameraRenderer, intrinsics
 from rapidbaxter.sim.contacts import ContactAudit
 from rapidbaxter.sim.controllers import (
@@ -299,14 +299,7 @@ class Simulation:
 
     def set_screen(self, image: np.ndarray) -> None:
         """Show an RGB image (any size; resized to 1024 × 600) on the head screen."""
-        img = np.asarray(image)
-        if img.ndim == 2:
-            img = np.repeat(img[:, :, None], 3, axis=2)
-        if img.ndim != 3 or img.shape[2] not in (3, 4):
-            raise ValueError(f"screen image must be H×W×3 RGB, got shape {img.shape}")
-        img = img[:, :, :3].astype(np.uint8)
-        if img.shape[:2] != (SCREEN_SIZE[1], SCREEN_SIZE[0]):
-            img = cv2.resize(img, SCREEN_SIZE, interpolation=cv2.INTER_AREA)
+        img = fit_to_screen(image)
         m = self.model
         adr = int(m.tex_adr[self._screen_tex])
         size = SCREEN_SIZE[0] * SCREEN_SIZE[1] * 3

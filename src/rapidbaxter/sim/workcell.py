@@ -16,6 +16,7 @@ import numpy as np
 
 from rapidbaxter.model import CAMERA_NAMES, BaxterDescription
 from rapidbaxter.model.mujoco_robot import robot_spec
+from rapidbaxter.screen import SCREEN_SIZE  # Baxter's head display
 from rapidbaxter.sim.realism import RealismProfile
 from rapidbaxter.sim.scenario import BOX_WALL, Scenario
 from rapidbaxter.workpieces import (
@@ -27,7 +28,6 @@ from rapidbaxter.workpieces import (
 )
 
 TIMESTEP = 0.002  # s; stiff enough for the finger pads, 2 × real time on this machine
-SCREEN_SIZE = (1024, 600)  # Baxter's head display, pixels (width, height)
 # Physical screen inside the URDF's 0.218 × 0.16 m display box: a 10.1" 16:9.4 panel.
 SCREEN_METRES = (0.218, 0.218 * SCREEN_SIZE[1] / SCREEN_SIZE[0])
 # Baxter hand cameras stream 640 × 400 with fx ≈ fy ≈ 405 px (camera_info of a

@@ -28,12 +28,10 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-import cv2
 import numpy as np
 
 from rapidbaxter.camera_model import CameraIntrinsics
 from rapidbaxter.errors import (
-    ActionTimeout,
     ClockUntrusted,
     ConfigurationError,
     RobotConnectionLost,
@@ -43,6 +41,7 @@ from rapidbaxter.errors import (
 )
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import SIDES, Kinematics, load_description
+from rapidbaxter.robot.handles import PolledActionHandle
 from rapidbaxter.robot.ros import messages
 from rapidbaxter.robot.ros.env import import_ros
 from rapidbaxter.robot.ros.topics import (
@@ -53,7 +52,6 @@ from rapidbaxter.robot.ros.topics import (
     HEAD_PAN,
     HEAD_STATE,
     JOINT_STATES,
-    SCREEN_SIZE,
     XDISPLAY,
     camera_topics,
     gripper_topics,
@@ -70,6 +68,7 @@ from rapidbaxter.robot.types import (
     FixedObject,
     JointTrajectory,
 )
+from rapidbaxter.screen import fit_to_screen
 
 STAMP_TOLERANCE = 0.5
 """Largest age (either sign) of a robot time stamp by this computer's clock, s."""
@@ -112,45 +111,6 @@ def _init_node() -> None:
         if not _node_started:
             rospy.init_node("rapidbaxter", anonymous=True, disable_signals=True)
             _node_started = True
-
-
-class RosActionHandle:
-    """Handle on an action carried out by the robot (or a local check of its state)."""
-
-    def __init__(
-        self,
-        robot: RosRobot,
-        poll: Callable[[], ActionResult | None],
-        on_cancel: Callable[[], None],
-    ) -> None:
-        self._robot = robot
-        self._poll = poll
-        self._on_cancel = on_cancel
-        self._result: ActionResult | None = None
-
-    @property
-    def done(self) -> bool:
-        return self.result is not None
-
-    @property
-    def result(self) -> ActionResult | None:
-        if self._result is None:
-            self._result = self._poll()
-        return self._result
-
-    def wait(self, timeout: float | None = None) -> ActionResult:
-        if not self._robot.clock.wait_until(lambda: self.done, timeout):
-            raise ActionTimeout(f"the action did not finish within {timeout} s of robot time")
-        result = self.result
-        assert result is not None
-        return result
-
-    def cancel(self) -> None:
-        if self.result is None:
-            self._on_cancel()
-            self._result = ActionResult(
-                ActionStatus.CANCELLED, "cancelled", self._robot.clock.now()
-            )
 
 
 class RosClock:
@@ -314,7 +274,7 @@ class RosGripper:
         if not self._state.calibrated:
             self._command("calibrate").wait(timeout=10.0)
 
-    def _command(self, command: str) -> RosActionHandle:
+    def _command(self, command: str) -> PolledActionHandle:
         r = self._robot
         r.check_alive()
         state = self._state
@@ -349,12 +309,12 @@ class RosGripper:
             stop.id, stop.command, stop.sequence = msg.id, "stop", self._current
             self._pub.publish(stop)
 
-        return RosActionHandle(r, poll, cancel)
+        return PolledActionHandle(r.clock, poll, cancel)
 
-    def open(self) -> RosActionHandle:
+    def open(self) -> PolledActionHandle:
         return self._command("release")
 
-    def close(self) -> RosActionHandle:
+    def close(self) -> PolledActionHandle:
         return self._command("grip")
 
     @property
@@ -425,7 +385,7 @@ class RosArm:
         q = dict(zip(self._group.joints, self.joint_positions, strict=True))
         return self._robot._frame_pose(self._group.ee_link, q)
 
-    def follow(self, trajectory: JointTrajectory) -> RosActionHandle:
+    def follow(self, trajectory: JointTrajectory) -> PolledActionHandle:
         r = self._robot
         r.check_alive()
         r.check_clock()
@@ -449,7 +409,7 @@ class RosArm:
             traj.points.append(p)
         return self._send(goal)
 
-    def _send(self, goal: Any) -> RosActionHandle:
+    def _send(self, goal: Any) -> PolledActionHandle:
         """Send a goal and wait until the robot accepts it (or raise what it rejects)."""
         import actionlib
 
@@ -492,7 +452,7 @@ class RosArm:
                 return ActionResult(ActionStatus.FAILED, text, now)
             return ActionResult(ActionStatus.ABORTED, text or "aborted by the robot", now)
 
-        return RosActionHandle(r, poll, gh.cancel)
+        return PolledActionHandle(r.clock, poll, gh.cancel)
 
     def stop(self) -> None:
         self._client.cancel_all_goals()
@@ -551,10 +511,10 @@ class RosHead:
         msg.enable_pan_request = msg.REQUEST_PAN_ENABLE
         self._pan_pub.publish(msg)
 
-    def set_pan(self, angle: float, speed: float = 1.0) -> RosActionHandle:
+    def set_pan(self, angle: float, speed: float = 1.0) -> PolledActionHandle:
         return self.pan_through([angle], speed)
 
-    def pan_through(self, angles: Sequence[float], speed: float = 1.0) -> RosActionHandle:
+    def pan_through(self, angles: Sequence[float], speed: float = 1.0) -> PolledActionHandle:
         goals = [float(a) for a in angles]
         if not goals or not all(np.isfinite(goals)) or not (np.isfinite(speed) and speed > 0):
             raise ConfigurationError(
@@ -581,9 +541,9 @@ class RosHead:
                 self._queue = (None, [], speed)
                 self._command(self.pan, speed)
 
-        return RosActionHandle(r, poll, cancel)
+        return PolledActionHandle(r.clock, poll, cancel)
 
-    def nod(self) -> RosActionHandle:
+    def nod(self) -> PolledActionHandle:
         r = self._robot
         r.check_alive()
         self._nodding_seen = False
@@ -598,17 +558,13 @@ class RosHead:
                 return ActionResult(ActionStatus.FAILED, "the head did not nod", r.clock.now())
             return None
 
-        return RosActionHandle(r, poll, lambda: None)
+        return PolledActionHandle(r.clock, poll, lambda: None)
 
     def display(self, image: np.ndarray) -> None:
-        img = np.asarray(image)
-        if img.ndim == 2:
-            img = np.repeat(img[:, :, None], 3, axis=2)
-        if img.ndim != 3 or img.shape[2] not in (3, 4):
-            raise ConfigurationError(f"screen image must be H×W×3 RGB, got shape {img.shape}")
-        img = img[:, :, :3].astype(np.uint8)
-        if img.shape[:2] != (SCREEN_SIZE[1], SCREEN_SIZE[0]):
-            img = cv2.resize(img, SCREEN_SIZE, interpolation=cv2.INTER_AREA)
+        try:
+            img = fit_to_screen(image)
+        except ValueError as exc:
+            raise ConfigurationError(str(exc)) from None
         self._screen.publish(image_message(img, "bgr8"))
 
     @property
@@ -703,6 +659,15 @@ class RosRobot:
         ]
         self._enable = rospy.Publisher(ENABLE, self._std.Bool, queue_size=1, latch=True)
         self._clock = RosClock(self)
+        self._arms: dict[str, RosArm] = {}
+        self._head: RosHead | None = None
+        try:
+            self._connect(enable)
+        except BaseException:
+            self.close()  # nothing left subscribed by a robot that never came up
+            raise
+
+    def _connect(self, enable: bool) -> None:
         self._wait_for(lambda: self._last_state_wall is not None, f"joint states on {JOINT_STATES}")
         self._arms = {s: RosArm(self, s) for s in SIDES}
         self._head = RosHead(self)
@@ -713,8 +678,8 @@ class RosRobot:
                 f"the robot to enable ({ASSEMBLY_STATE}); is the e-stop released?",
             )
         for arm in self._arms.values():
-            arm.wait_for_server(connect_timeout)
-            arm.gripper.wait_ready(connect_timeout)
+            arm.wait_for_server(self.connect_timeout)
+            arm.gripper.wait_ready(self.connect_timeout)
 
     # The interface
     @property
@@ -732,6 +697,7 @@ class RosRobot:
 
     @property
     def head(self) -> RosHead:
+        assert self._head is not None  # set once connected
         return self._head
 
     @property
@@ -749,7 +715,8 @@ class RosRobot:
         for arm in self._arms.values():
             arm.gripper.unregister()
             arm.camera.close()
-        self._head.unregister()
+        if self._head is not None:
+            self._head.unregister()
         for s in self._subs:
             s.unregister()
         self._enable.unregister()

@@ -3,6 +3,7 @@ benchmarks and a one-command try-out)."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import socket
@@ -10,11 +11,27 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from rapidbaxter.errors import RobotUnreachable
 
 READY = "sim-server: ready"
+
+
+def _end(proc: subprocess.Popen[bytes], grace: float = 10.0) -> None:
+    """End ``proc``'s process group: SIGINT, then SIGKILL after ``grace`` seconds."""
+    if proc.poll() is not None:
+        return
+    if grace > 0:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(grace)
+            return
+        except subprocess.TimeoutExpired:
+            pass
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
 
 
 def free_port() -> int:
@@ -58,21 +75,38 @@ class Roscore:
         deadline = time.monotonic() + timeout
         while not master_up(self.uri):
             if self._proc.poll() is not None or time.monotonic() > deadline:
-                self.stop()
+                _end(self._proc)
+                self._home.cleanup()
                 raise RobotUnreachable(f"roscore did not start: {self.log.read_text()[-500:]}")
             time.sleep(0.1)
+        self._saved = {k: os.environ.get(k) for k in ("ROS_MASTER_URI", "ROS_IP")}
         os.environ["ROS_MASTER_URI"] = self.uri
         os.environ["ROS_IP"] = "127.0.0.1"
 
     def stop(self) -> None:
-        if self._proc.poll() is None:
-            os.killpg(self._proc.pid, signal.SIGINT)
-            try:
-                self._proc.wait(10)
-            except subprocess.TimeoutExpired:
-                os.killpg(self._proc.pid, signal.SIGKILL)
-                self._proc.wait()
+        _end(self._proc)
+        for k, v in self._saved.items():  # the environment as it was
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
         self._home.cleanup()
+
+
+@contextlib.contextmanager
+def ensure_master() -> Iterator[str]:
+    """The ROS master of ``ROS_MASTER_URI`` if one answers, else a :class:`Roscore`
+    of our own for the duration."""
+    uri = os.environ.get("ROS_MASTER_URI")
+    if uri and master_up(uri):
+        os.environ.setdefault("ROS_IP", "127.0.0.1")
+        yield uri
+        return
+    core = Roscore()
+    try:
+        yield core.uri
+    finally:
+        core.stop()
 
 
 class SimServerProcess:
@@ -116,18 +150,11 @@ class SimServerProcess:
         return self._proc.poll() is None
 
     def kill(self) -> None:
-        if self._proc.poll() is None:
-            os.killpg(self._proc.pid, signal.SIGKILL)
-            self._proc.wait()
+        _end(self._proc, grace=0.0)
 
     def stop(self) -> None:
         """End it cleanly (SIGINT), or kill it after 10 s."""
-        if self._proc.poll() is None:
-            os.killpg(self._proc.pid, signal.SIGINT)
-            try:
-                self._proc.wait(10)
-            except subprocess.TimeoutExpired:
-                self.kill()
+        _end(self._proc)
         self._log.close()
 
     def __enter__(self) -> SimServerProcess:

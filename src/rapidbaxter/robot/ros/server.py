@@ -278,6 +278,15 @@ class SimServer:
             result.error_string = f"the trajectory's start stamp {stamp:.3f} s is in the past"
             gh.set_rejected(result, result.error_string)
             return
+        joints = self.robot.arm(side).joint_names
+        if sorted(traj.joint_names) != sorted(joints):
+            result.error_code = result.INVALID_JOINTS
+            result.error_string = (
+                f"the {side} arm's joints are {list(joints)}, the goal names "
+                f"{list(traj.joint_names)}"
+            )
+            gh.set_rejected(result, result.error_string)
+            return
         try:
             trajectory = _from_ros(traj)
             with self._lock:
@@ -285,8 +294,7 @@ class SimServer:
                 previous = self._goals[side]
                 self._goals[side] = _Goal(gh, action)
         except (TrajectoryError, ValueError) as exc:
-            unknown = "joint" in str(exc) and "name" in str(exc)
-            result.error_code = result.INVALID_JOINTS if unknown else result.INVALID_GOAL
+            result.error_code = result.INVALID_GOAL
             result.error_string = str(exc)
             gh.set_rejected(result, result.error_string)
             return
@@ -330,6 +338,9 @@ class SimServer:
 
     def _on_enable(self, msg: Any) -> None:
         self.enabled = bool(msg.data)
+        if not self.enabled:  # disabled motors hold nothing: stop what moves
+            for side in SIDES:
+                self.robot.arm(side).stop()
         self._publish_state()
 
     def _on_gripper(self, side: str, msg: Any) -> None:

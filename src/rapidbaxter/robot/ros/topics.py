@@ -19,7 +19,6 @@ HEAD_NOD = "/robot/head/command_head_nod"
 HEAD_STATE = "/robot/head/head_state"
 XDISPLAY = "/robot/xdisplay"
 GROUND_TRUTH = "/rapidbaxter/sim/ground_truth"
-SCREEN_SIZE = (1024, 600)  # the head screen, pixels (width, height)
 
 
 def trajectory_action(side: str) -> str:
