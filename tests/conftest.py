@@ -20,10 +20,16 @@ def ros_installed() -> None:
 
 @pytest.fixture(scope="session")
 def ros_master(ros_installed):
-    """A ROS master: CI's (``ROS_MASTER_URI``) when it answers, else a roscore of our
-    own on a free loopback port. The ROS tests share one xdist group, so only one
-    sim-server is on a master at a time."""
-    from rapidbaxter.robot.ros.launch import ensure_master
+    """A ROS master for this test process: CI's (``ROS_MASTER_URI``) for the first
+    xdist worker, a roscore of its own on a free loopback port for any other (two
+    sim-servers on one master would serve the same topics)."""
+    from rapidbaxter.robot.ros.launch import Roscore, master_up
 
-    with ensure_master() as uri:
+    uri = os.environ.get("ROS_MASTER_URI")
+    if os.environ.get("PYTEST_XDIST_WORKER", "gw0") == "gw0" and uri and master_up(uri):
+        os.environ.setdefault("ROS_IP", "127.0.0.1")
         yield uri
+        return
+    core = Roscore()
+    yield core.uri
+    core.stop()

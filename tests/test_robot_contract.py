@@ -7,7 +7,7 @@ import pytest
 from rapidbaxter.errors import ConfigurationError, TrajectoryError, UnknownName
 from rapidbaxter.robot import ActionStatus, JointTrajectory, Robot, SimRobot
 
-BACKENDS = ["sim", pytest.param("ros", marks=[pytest.mark.xdist_group("ros"), pytest.mark.slow])]
+BACKENDS = ["sim", pytest.param("ros", marks=pytest.mark.slow)]
 
 
 @pytest.fixture(scope="module", params=BACKENDS)

@@ -18,11 +18,7 @@ from rapidbaxter.errors import (
 from rapidbaxter.robot import JointTrajectory
 from rapidbaxter.tasks import State, StateMachineBuilder
 
-pytestmark = [
-    pytest.mark.xdist_group("ros"),
-    pytest.mark.slow,
-    pytest.mark.usefixtures("ros_installed"),
-]
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("ros_installed")]
 
 
 def _connect(**server):
