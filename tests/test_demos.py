@@ -38,6 +38,9 @@ def test_a_demo_sorts_every_piece_and_writes_its_files(tmp_path, name, pieces, s
     kinds = {e["kind"] for e in events}
     assert len([e for e in events if e["kind"] == "grasp"]) == result.grasps
     assert {"transition", "grasp", "place", "face"} <= kinds
+    # Each piece is put down where it belongs once; a hand-over is a place, not final.
+    places = [e for e in events if e["kind"] == "place" and e["result"] == "success"]
+    assert len([e for e in places if e["final"]]) == pieces
     assert all(a["t"] <= b["t"] for a, b in itertools.pairwise(events))
     assert iio.imread(tmp_path / "snapshot.png").shape == (544, 960, 3)
     if video:

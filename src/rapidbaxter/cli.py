@@ -129,7 +129,7 @@ def demo(
                 counts["grasps"] += 1
                 counts["missed"] += e.data.get("result") == "missed"
             elif e.kind == "place" and e.data.get("result") == "success":
-                counts["placed"] += 1
+                counts["placed"] += bool(e.data.get("final", True))  # not a hand-over
             elif e.kind == "transition":
                 progress.update(task, state=f"{e.data['machine']}: {e.data['target']}")
             progress.update(

@@ -271,10 +271,11 @@ class PlaceState(TaskState):
                 raise
             ctx.record("place", **_piece(held), arm=group.side, result="failure", message=str(exc))
             return _failed(ctx, f"Cannot put the {held.colour} piece down", exc)
-        ctx.record("place", **_piece(held), arm=group.side, result="success",
+        final = not isinstance(self.where, PlaceGenerator) or self.where.final(held)
+        ctx.record("place", **_piece(held), arm=group.side, result="success", final=final,
                    at=[round(float(v), 4) for v in pose.position])  # fmt: skip
         ctx.blackboard.pop(HELD)
-        if not isinstance(self.where, PlaceGenerator) or self.where.final(held):
+        if final:
             _add_marker(ctx, DONE, held.marker_id)
         if TARGET in ctx.blackboard:
             ctx.blackboard.pop(TARGET)
