@@ -84,6 +84,17 @@ def test_a_newer_trajectory_preempts_and_cancel_stops(robot):
     assert np.abs(arm.joint_velocities).max() < 0.05  # it holds still
 
 
+def test_stop_ends_a_motion_and_holds(robot):
+    arm = robot.left
+    handle = arm.follow(_move(robot, "left", -0.3, 4.0))
+    robot.clock.sleep(0.4)
+    arm.stop()
+    assert handle.wait(timeout=5.0).status is ActionStatus.CANCELLED
+    held = arm.joint_positions
+    robot.clock.sleep(0.5)
+    assert np.abs(arm.joint_positions - held).max() < 0.02
+
+
 def test_gripper_closes_and_opens(robot):
     g = robot.left.gripper
     assert g.close().wait(timeout=5.0).ok
@@ -125,6 +136,15 @@ def test_camera_streams_stamped_frames_to_subscribers(robot):
     ee = robot.left.endpoint_pose.position
     assert np.linalg.norm(f.camera_pose.position - ee) < 0.15
     assert cam.latest() is not None
+
+
+def test_head_camera_looks_from_the_head(robot):
+    frames = []
+    sub = robot.head.camera.subscribe(frames.append)
+    robot.clock.sleep(1.0)
+    sub.cancel()
+    assert frames and frames[-1].camera == "head_camera"
+    assert frames[-1].camera_pose.position[2] > robot.left.endpoint_pose.position[2]
 
 
 def test_clock_sleeps_and_waits(robot):

@@ -446,7 +446,7 @@ class RosArm:
                 return ActionResult(ActionStatus.SUCCEEDED, text or "reached the goal", now)
             if code in (status.PREEMPTED, status.RECALLED):
                 name = "PREEMPTED" if code == status.PREEMPTED else "RECALLED"
-                return ActionResult(ActionStatus.CANCELLED, _STATUS_TEXT[name], now)
+                return ActionResult(ActionStatus.CANCELLED, text or _STATUS_TEXT[name], now)
             error = res.error_code if res is not None else None
             if error == r.control.FollowJointTrajectoryResult.GOAL_TOLERANCE_VIOLATED:
                 return ActionResult(ActionStatus.FAILED, text, now)
