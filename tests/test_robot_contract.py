@@ -55,6 +55,7 @@ def test_follows_a_timed_trajectory_to_its_goal(robot):
     assert not handle.done  # a timed motion is under way, not over at once
     result = handle.wait(timeout=10.0)
     assert result.ok, result.message
+    assert 0.0 < result.max_tracking_error < 0.1  # the arm lags its reference a little
     assert np.abs(robot.left.joint_positions - goal).max() < 0.02
     # The endpoint follows from the joints.
     assert np.isfinite(robot.left.endpoint_pose.position).all()

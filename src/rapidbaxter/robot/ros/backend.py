@@ -415,7 +415,13 @@ class RosArm:
 
         r = self._robot
         t0 = time.perf_counter()
-        gh = self._client.send_goal(goal)
+        worst = [0.0]  # largest joint error the robot's feedback reported
+
+        def on_feedback(_: Any, fb: Any) -> None:
+            if len(fb.error.positions):
+                worst[0] = max(worst[0], float(np.max(np.abs(fb.error.positions))))
+
+        gh = self._client.send_goal(goal, feedback_cb=on_feedback)
         waiting = (actionlib.CommState.WAITING_FOR_GOAL_ACK, actionlib.CommState.PENDING)
         deadline = t0 + ACCEPT_TIMEOUT
         while gh.get_comm_state() in waiting and time.perf_counter() < deadline:
@@ -441,16 +447,16 @@ class RosArm:
             code = gh.get_goal_status()
             res = gh.get_result()
             text = (res.error_string if res is not None else "") or gh.get_goal_status_text()
-            now = r.clock.now()
+            now, err = r.clock.now(), worst[0]
             if code == status.SUCCEEDED:
-                return ActionResult(ActionStatus.SUCCEEDED, text or "reached the goal", now)
+                return ActionResult(ActionStatus.SUCCEEDED, text or "reached the goal", now, err)
             if code in (status.PREEMPTED, status.RECALLED):
                 name = "PREEMPTED" if code == status.PREEMPTED else "RECALLED"
-                return ActionResult(ActionStatus.CANCELLED, text or _STATUS_TEXT[name], now)
+                return ActionResult(ActionStatus.CANCELLED, text or _STATUS_TEXT[name], now, err)
             error = res.error_code if res is not None else None
             if error == r.control.FollowJointTrajectoryResult.GOAL_TOLERANCE_VIOLATED:
-                return ActionResult(ActionStatus.FAILED, text, now)
-            return ActionResult(ActionStatus.ABORTED, text or "aborted by the robot", now)
+                return ActionResult(ActionStatus.FAILED, text, now, err)
+            return ActionResult(ActionStatus.ABORTED, text or "aborted by the robot", now, err)
 
         return PolledActionHandle(r.clock, poll, gh.cancel)
 

@@ -62,6 +62,7 @@ log = logging.getLogger(__name__)
 JOINT_STATE_RATE = 100.0  # Hz, as Baxter
 STATE_RATE = 50.0  # Hz: gripper and head state
 SLOW_RATE = 5.0  # Hz: robot state and ground truth
+FEEDBACK_EVERY = 2  # joint-state ticks between trajectory feedbacks (50 Hz)
 
 
 @dataclass
@@ -168,7 +169,7 @@ class SimServer:
                 break
             robot.clock.sleep(dt)
             self._publish_joints()
-            self._poll_goals()
+            self._poll_goals(feedback=ticks % FEEDBACK_EVERY == 0)
             if ticks % state_every == 0:
                 self._publish_grippers()
                 self._publish_head()
@@ -310,9 +311,11 @@ class SimServer:
                 self._goals[side] = None
                 gh.set_canceled(None, "cancelled")
 
-    def _poll_goals(self) -> None:
+    def _poll_goals(self, feedback: bool) -> None:
         with self._lock:
             for side, g in self._goals.items():
+                if g is not None and not g.action.done and feedback:
+                    self._feedback(side, g)
                 if g is None or not g.action.done:
                     continue
                 self._goals[side] = None
@@ -333,6 +336,22 @@ class SimServer:
                         result.GOAL_TOLERANCE_VIOLATED if failed else result.PATH_TOLERANCE_VIOLATED
                     )
                     g.handle.set_aborted(result, res.message)
+
+    def _feedback(self, side: str, g: _Goal) -> None:
+        """Desired, actual and error of the motion now, as Baxter's action server."""
+        ctrl = self.robot.sim.arms[side]
+        ref = ctrl.reference
+        if ref is None:
+            return
+        desired, _ = ref.sample(self.robot.clock.now() - ctrl.start)
+        actual = self.robot.arm(side).joint_positions
+        fb = self.control.FollowJointTrajectoryFeedback()
+        fb.header.stamp = self.stamp()
+        fb.joint_names = list(self.robot.arm(side).joint_names)
+        fb.desired.positions = [float(v) for v in desired]
+        fb.actual.positions = [float(v) for v in actual]
+        fb.error.positions = [float(a - d) for a, d in zip(actual, desired, strict=True)]
+        g.handle.publish_feedback(fb)
 
     # ------------------------------------------------------------------ commands
 
