@@ -5,6 +5,7 @@ import itertools
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import imageio.v3 as iio
 import pytest
@@ -58,6 +59,12 @@ def test_demo_options_refuse_what_a_user_can_get_wrong():
         DemoOptions("rainbw")
     with pytest.raises(ConfigurationError, match="dual uses both arms"):
         DemoOptions("dual", arm="left")
+    with pytest.raises(UnknownName, match="sim, ros"):
+        DemoOptions("rainbow", backend="gazebo")
+    with pytest.raises(ConfigurationError, match="--no-video"):
+        DemoOptions("rainbow", backend="ros", video=Path("x.mp4"))
+    with pytest.raises(ConfigurationError, match="sim-server --realism"):
+        DemoOptions("rainbow", backend="ros", realism="harsh")
     with pytest.raises(UnknownName, match="left, right"):
         DemoOptions("boxes", arm="middle")
 

@@ -97,8 +97,9 @@ def demo(
         ),
     ] = "sim",
 ) -> None:
-    """Run a demo on the simulated Baxter (or through ROS): progress while it runs, a summary at the end,
-    and summary.json, events.jsonl, snapshot.png and a video in the output folder."""
+    """Run a demo on the simulated Baxter (or through ROS): progress while it runs, a
+    summary at the end, and summary.json, events.jsonl, snapshot.png and a video in the
+    output folder."""
     import time as _time
 
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn

@@ -119,7 +119,7 @@ def framework(scenario: str, counts: list[int], seed: int, realism: str | None,
             scenario=scenario,
             seed=seed + i,
             pieces=k,
-            realism=realism,
+            realism=realism if backend == "sim" else None,  # the sim-server's, through ROS
             out=out / f"framework_{backend}_{i}",
             backend=backend,
         )

@@ -116,6 +116,11 @@ class DemoOptions:
             raise UnknownName("demo", self.demo, list(DEMOS))
         if self.backend not in BACKENDS:
             raise UnknownName("backend", self.backend, BACKENDS)
+        if self.backend == "ros" and (self.realism is not None or self.realtime):
+            raise ConfigurationError(
+                "--realism and --realtime belong to the simulator: through ROS the robot "
+                "(or `rapidbaxter sim-server --realism …`) decides them"
+            )
         if self.backend == "ros" and self.video is not None:
             raise ConfigurationError(
                 "--video renders the simulator, which the ros backend does not have: give "

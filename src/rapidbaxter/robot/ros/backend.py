@@ -20,6 +20,7 @@ Time is ROS time (``rospy.get_time``). Two safeguards a real robot needs:
 from __future__ import annotations
 
 import collections
+import functools
 import itertools
 import json
 import socket
@@ -101,6 +102,10 @@ def check_master(timeout: float = 3.0) -> str:
     finally:
         socket.setdefaulttimeout(old)
     return uri
+
+
+def _connected(publisher: Any) -> bool:
+    return bool(publisher.get_num_connections() > 0)
 
 
 def _init_node() -> None:
@@ -422,27 +427,33 @@ class RosArm:
                 worst[0] = max(worst[0], float(np.max(np.abs(fb.error.positions))))
 
         gh = self._client.send_goal(goal, feedback_cb=on_feedback)
-        waiting = (actionlib.CommState.WAITING_FOR_GOAL_ACK, actionlib.CommState.PENDING)
+        comm, status = actionlib.CommState, actionlib.GoalStatus
+        waiting = (comm.WAITING_FOR_GOAL_ACK, comm.PENDING)
+
+        def answered() -> bool:  # accepted, or rejected with its result (the reason)
+            state = gh.get_comm_state()
+            if state in waiting:
+                return False
+            return gh.get_goal_status() != status.REJECTED or state == comm.DONE
+
         deadline = t0 + ACCEPT_TIMEOUT
-        while gh.get_comm_state() in waiting and time.perf_counter() < deadline:
+        while not answered() and time.perf_counter() < deadline:
             r.check_alive()
             time.sleep(0.001)
-        state = gh.get_comm_state()
-        if state in waiting:
+        if not answered():
             gh.cancel()
             raise RobotConnectionLost(
-                f"the {self._side} arm's trajectory server did not accept the goal within "
+                f"the {self._side} arm's trajectory server did not answer the goal within "
                 f"{ACCEPT_TIMEOUT} s"
             )
         self.start_latencies.append(time.perf_counter() - t0)
-        status = actionlib.GoalStatus
-        if state == actionlib.CommState.DONE and gh.get_goal_status() == status.REJECTED:
+        if gh.get_goal_status() == status.REJECTED:
             res = gh.get_result()
             text = (res.error_string if res is not None else "") or gh.get_goal_status_text()
             raise TrajectoryError(f"the robot rejected the trajectory: {text}")
 
         def poll() -> ActionResult | None:
-            if gh.get_comm_state() != actionlib.CommState.DONE:
+            if gh.get_comm_state() != comm.DONE:
                 return None
             code = gh.get_goal_status()
             res = gh.get_result()
@@ -462,6 +473,11 @@ class RosArm:
 
     def stop(self) -> None:
         self._client.cancel_all_goals()
+
+    def unregister(self) -> None:
+        self._client.stop()
+        self._gripper.unregister()
+        self._camera.close()
 
     @property
     def gripper(self) -> RosGripper:
@@ -683,6 +699,12 @@ class RosRobot:
                 lambda: self._assembly is not None and self._assembly.enabled,
                 f"the robot to enable ({ASSEMBLY_STATE}); is the e-stop released?",
             )
+        # A message published before the robot's subscriber has connected is lost:
+        # wait for each command topic's subscriber.
+        commands = [self._head._pan_pub, self._head._nod_pub, self._head._screen]
+        commands += [arm.gripper._pub for arm in self._arms.values()]
+        for pub in commands:
+            self._wait_for(functools.partial(_connected, pub), f"subscriber of {pub.resolved_name}")
         for arm in self._arms.values():
             arm.wait_for_server(self.connect_timeout)
             arm.gripper.wait_ready(self.connect_timeout)
@@ -719,8 +741,7 @@ class RosRobot:
             return
         self._closed = True
         for arm in self._arms.values():
-            arm.gripper.unregister()
-            arm.camera.close()
+            arm.unregister()
         if self._head is not None:
             self._head.unregister()
         for s in self._subs:

@@ -55,6 +55,7 @@ from rapidbaxter.robot.ros.topics import (
 )
 from rapidbaxter.robot.sim_backend import SimRobot
 from rapidbaxter.robot.types import ActionStatus, CameraFrame, JointTrajectory, TrajectoryPoint
+from rapidbaxter.sim.controllers import MotionStatus
 from rapidbaxter.sim.scenario import Scenario
 
 log = logging.getLogger(__name__)
@@ -331,7 +332,10 @@ class SimServer:
                 else:
                     # FAILED: the controller reports failure (goal tolerance, as Baxter's
                     # action server does even when the arm arrived); ABORTED: stopped.
-                    failed = res.status is ActionStatus.FAILED or "settle" in res.message
+                    why = self.robot.sim.arms[side].status  # why the controller stopped
+                    failed = res.status is ActionStatus.FAILED or (
+                        why is MotionStatus.GOAL_TOLERANCE_VIOLATED
+                    )
                     result.error_code = (
                         result.GOAL_TOLERANCE_VIOLATED if failed else result.PATH_TOLERANCE_VIOLATED
                     )
