@@ -24,7 +24,7 @@ from rapidbaxter.errors import ConfigurationError, UnknownName
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import SIDES, Kinematics
 from rapidbaxter.robot.handles import PolledActionHandle
-from rapidbaxter.robot.trajectory import check_trajectory
+from rapidbaxter.robot.trajectory import check_head_pan, check_trajectory
 from rapidbaxter.robot.types import (
     ActionResult,
     ActionStatus,
@@ -264,12 +264,7 @@ class SimHead:
         return self.pan_through([angle], speed)
 
     def pan_through(self, angles: Sequence[float], speed: float = 1.0) -> PolledActionHandle:
-        goals = [float(a) for a in angles]
-        if not goals or not all(np.isfinite(goals)) or not (np.isfinite(speed) and speed > 0):
-            raise ConfigurationError(
-                f"head pan through {goals} rad at {speed} rad/s: give at least one finite "
-                "angle and a speed > 0"
-            )
+        goals = check_head_pan(angles, speed)
         r = self._robot
         with r._locked():
             token = object()  # identifies this command; a newer one overrides it

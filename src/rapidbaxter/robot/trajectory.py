@@ -1,14 +1,15 @@
-"""Checking a joint trajectory against an arm before it is sent (thesis §2.5: misuse
-fails at once, naming the bad point and joint)."""
+"""Checking a command before it is sent — a joint trajectory against an arm, a head pan
+(thesis §2.5: misuse fails at once, naming the bad point and joint)."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from rapidbaxter.errors import TrajectoryError
+from rapidbaxter.errors import ConfigurationError, TrajectoryError
 from rapidbaxter.geometry import FloatArray
 from rapidbaxter.robot.types import JointTrajectory
 
@@ -148,3 +149,15 @@ def check_trajectory(
             "slow the trajectory down (time-parameterise it)"
         )
     return CheckedTrajectory(times=t, positions=q, velocities=vel, accelerations=acc)
+
+
+def check_head_pan(angles: Sequence[float], speed: float) -> list[float]:
+    """The pan angles of a head command, checked (at least one, all finite, a speed
+    > 0); raises :class:`ConfigurationError` naming what is wrong."""
+    goals = [float(a) for a in angles]
+    if not goals or not all(np.isfinite(goals)) or not (np.isfinite(speed) and speed > 0):
+        raise ConfigurationError(
+            f"head pan through {goals} rad at {speed} rad/s: give at least one finite "
+            "angle and a speed > 0"
+        )
+    return goals

@@ -61,7 +61,7 @@ from rapidbaxter.robot.ros.topics import (
     image_rgb,
     trajectory_action,
 )
-from rapidbaxter.robot.trajectory import check_trajectory
+from rapidbaxter.robot.trajectory import check_head_pan, check_trajectory
 from rapidbaxter.robot.types import (
     ActionResult,
     ActionStatus,
@@ -537,12 +537,7 @@ class RosHead:
         return self.pan_through([angle], speed)
 
     def pan_through(self, angles: Sequence[float], speed: float = 1.0) -> PolledActionHandle:
-        goals = [float(a) for a in angles]
-        if not goals or not all(np.isfinite(goals)) or not (np.isfinite(speed) and speed > 0):
-            raise ConfigurationError(
-                f"head pan through {goals} rad at {speed} rad/s: give at least one finite "
-                "angle and a speed > 0"
-            )
+        goals = check_head_pan(angles, speed)
         r = self._robot
         r.check_alive()
         token = object()
