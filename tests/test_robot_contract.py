@@ -151,7 +151,7 @@ def test_head_camera_looks_from_the_head(robot):
 def test_clock_sleeps_and_waits(robot):
     t0 = robot.clock.now()
     robot.clock.sleep(0.5)
-    assert robot.clock.now() - t0 >= 0.5
+    assert robot.clock.now() - t0 >= 0.5 - 1e-6  # sim time is a sum of 2 ms steps
     assert robot.clock.wait_until(lambda: True, 1.0)
     assert not robot.clock.wait_until(lambda: False, 0.2)
     with pytest.raises(ConfigurationError):

@@ -19,6 +19,7 @@ Time is ROS time (``rospy.get_time``). Two safeguards a real robot needs:
 
 from __future__ import annotations
 
+import bisect
 import collections
 import functools
 import itertools
@@ -826,9 +827,18 @@ class RosRobot:
             return self._kinematics.frame_pose(frame, q)
 
     def _pose_at(self, frame: str, stamp: float) -> Pose:
-        """Pose of ``frame`` from the joint state nearest ``stamp`` (the robot's TF)."""
-        history = list(self._history)
+        """Pose of ``frame`` at ``stamp``, from the joint states interpolated there (as
+        TF does), or the nearest one outside the history."""
+        return self._frame_pose(frame, self._joints_at(stamp))
+
+    def _joints_at(self, stamp: float) -> dict[str, float]:
+        history = sorted(self._history, key=lambda h: h[0])
         if not history:
             raise RobotUnreachable("no joint states yet")
-        _, q = min(history, key=lambda h: abs(h[0] - stamp))
-        return self._frame_pose(frame, q)
+        times = [h[0] for h in history]
+        i = bisect.bisect_left(times, stamp)
+        if i == 0 or i == len(history):
+            return history[min(i, len(history) - 1)][1]
+        (t0, q0), (t1, q1) = history[i - 1], history[i]
+        w = 0.0 if t1 <= t0 else (stamp - t0) / (t1 - t0)
+        return {n: q0[n] + w * (q1.get(n, q0[n]) - q0[n]) for n in q0}

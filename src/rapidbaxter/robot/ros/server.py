@@ -191,10 +191,10 @@ class SimServer:
 
     # ------------------------------------------------------------------ publishing
 
-    def _publish_joints(self) -> None:
+    def _publish_joints(self, stamp: Any = None) -> None:
         r = self.robot
         msg = self._sensor.JointState()
-        msg.header.stamp = self.stamp()
+        msg.header.stamp = stamp if stamp is not None else self.stamp()
         msg.header.frame_id = "base"
         msg.name = self._joint_names
         pos = [r.head.pan] + [v for s in SIDES for v in r.arm(s).joint_positions]
@@ -432,6 +432,9 @@ class _CameraStream:
     def _publish(self, frame: CameraFrame) -> None:
         msg = image_message(frame.image, "rgb8")
         msg.header.stamp = self._server.stamp()
+        # The joints as they were at the capture, with its stamp (hardware-synchronised
+        # stamps): the backend poses the camera from the joint state at the image's time.
+        self._server._publish_joints(msg.header.stamp)
         msg.header.frame_id = frame.camera
         self._image.publish(msg)
 
