@@ -74,8 +74,9 @@ from rapidbaxter.screen import fit_to_screen
 
 STAMP_TOLERANCE = 0.5
 """Largest age (either sign) of a robot time stamp by this computer's clock, s."""
-LIVENESS_TIMEOUT = 1.0
-"""Wall seconds without a joint state after which the robot is taken as lost."""
+LIVENESS_TIMEOUT = 2.0
+"""Wall seconds without a joint state after which the robot is taken as lost (Baxter
+publishes them at 100 Hz; a busy workstation may miss a second of them)."""
 ACCEPT_TIMEOUT = 2.0
 """Wall seconds a trajectory action server has to accept or reject a goal."""
 POLL = 0.005  # s between checks while waiting

@@ -148,6 +148,10 @@ class SimServer:
         for server in self._servers.values():
             server.start()
         self._cameras = {name: _CameraStream(self, name) for name in robot.cameras}
+        for cam in robot.cameras.values():
+            # Render once now: the first render sets up the GL context, a pause of
+            # seconds that would otherwise stop the joint states at the first subscriber.
+            cam.capture()
 
     # ------------------------------------------------------------------ time
 
