@@ -54,12 +54,7 @@ class _SimReferee:
 
     @property
     def disallowed_contacts(self) -> list[dict[str, Any]]:
-        return [
-            {"t": round(r.start, 3), "bodies": [r.body1, r.body2], "kind": r.kind,
-             "depth_mm": round(r.max_depth * 1000, 2)}
-            for r in self._robot.sim.audit.records
-            if not r.allowed
-        ]  # fmt: skip
+        return [r.summary() for r in self._robot.sim.audit.records if not r.allowed]
 
     @property
     def false_reports(self) -> int:

@@ -36,6 +36,11 @@ class ContactRecord:
     allowed: bool
     kind: str
 
+    def summary(self) -> dict[str, object]:
+        """For people and JSON: when it began (s), the two bodies, kind, depth (mm)."""
+        return {"t": round(self.start, 3), "bodies": [self.body1, self.body2],
+                "kind": self.kind, "depth_mm": round(self.max_depth * 1000, 2)}  # fmt: skip
+
 
 @dataclass(frozen=True)
 class Disturbance:

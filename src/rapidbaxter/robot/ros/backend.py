@@ -341,9 +341,6 @@ class RosGripper:
         self._pub.unregister()
 
 
-_STATUS_TEXT = {"PREEMPTED": "preempted by a newer trajectory", "RECALLED": "cancelled"}
-
-
 class RosArm:
     def __init__(self, robot: RosRobot, side: str) -> None:
         import actionlib
@@ -464,8 +461,8 @@ class RosArm:
             if code == status.SUCCEEDED:
                 return ActionResult(ActionStatus.SUCCEEDED, text or "reached the goal", now, err)
             if code in (status.PREEMPTED, status.RECALLED):
-                name = "PREEMPTED" if code == status.PREEMPTED else "RECALLED"
-                return ActionResult(ActionStatus.CANCELLED, text or _STATUS_TEXT[name], now, err)
+                why = "preempted by a newer trajectory" if code == status.PREEMPTED else "cancelled"
+                return ActionResult(ActionStatus.CANCELLED, text or why, now, err)
             error = res.error_code if res is not None else None
             if error == r.control.FollowJointTrajectoryResult.GOAL_TOLERANCE_VIOLATED:
                 return ActionResult(ActionStatus.FAILED, text, now, err)

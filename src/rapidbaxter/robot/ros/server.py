@@ -253,16 +253,7 @@ class SimServer:
                 }
                 for name, p in sim.piece_poses().items()
             },
-            "disallowed_contacts": [
-                {
-                    "t": round(r.start, 3),
-                    "bodies": [r.body1, r.body2],
-                    "kind": r.kind,
-                    "depth_mm": round(r.max_depth * 1000, 2),
-                }
-                for r in sim.audit.records
-                if not r.allowed
-            ],
+            "disallowed_contacts": [r.summary() for r in sim.audit.records if not r.allowed],
             "false_reports": self.robot.false_reports,
         }
         self._truth.publish(self._std.String(json.dumps(truth)))
