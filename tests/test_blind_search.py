@@ -62,6 +62,22 @@ def test_search_can_be_cancelled_mid_motion(setup):
     assert np.abs(robot.left.joint_velocities).max() < 0.02
 
 
+def test_a_search_stops_itself_at_the_robot_time_its_condition_holds(setup):
+    robot, groups = setup
+    # Whatever the wall clock does (a watcher thread waking late on a loaded machine),
+    # the stop comes at the same step of robot time: runs repeat exactly.
+    search = BlindSearch([groups["left"]], SearchOptions(velocity_scaling=0.2))
+    t_stop = robot.clock.now() + 1.0
+    handle = search.start(AREA, ("left",), until=lambda: robot.clock.now() >= t_stop)
+    time.sleep(0.3)  # this thread is slow to look: no matter
+    result = handle.wait(timeout=60)
+    assert result.status is ActionStatus.SUCCEEDED and result.message.startswith("stopped")
+    assert t_stop <= robot.clock.now() <= t_stop + 2 * robot.sim.timestep
+    assert handle.report.visited["left"] < handle.report.planned["left"]
+    robot.clock.sleep(0.5)
+    assert np.abs(robot.left.joint_velocities).max() < 0.02  # stopped where it was
+
+
 def test_bad_areas_are_refused():
     with pytest.raises(ConfigurationError, match="width, height"):
         SearchArea(Pose(np.zeros(3)), 0.0, 0.5)

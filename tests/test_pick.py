@@ -163,3 +163,33 @@ def test_a_piece_that_slips_out_on_the_way_is_reported_dropped_and_given_back():
         assert FaceLogger.get().current.face == "surprised"
     finally:
         robot.close()
+
+
+def test_a_hand_over_finds_room_off_a_crowded_border_and_else_puts_the_piece_back():
+    from rapidbaxter.errors import PlanningFailed
+    from rapidbaxter.manipulation import BoxPlace, HandOver
+    from rapidbaxter.motion import PlanningScene
+    from rapidbaxter.perception import PerceivedObject
+    from rapidbaxter.workpieces import DUPLO_SIZE
+
+    boxes = BoxPlace({"green": (Pose(np.array([0.45, -0.40, -0.19])), (0.09, 0.15))})
+    hand_over = HandOver(boxes, "left", x=0.53)  # green's box is on the right
+    found = Pose.from_rotation(np.array([0.44, 0.15, -0.18]), np.eye(3))
+    green = PerceivedObject(30, "piece_30", "green", DUPLO_SIZE, found, 0.0, "truth")
+    scene = PlanningScene()
+    # The seed that failed before: two pieces on the border leave no room on its line.
+    scene.add_box("piece_1", DUPLO_SIZE, Pose(np.array([0.524, -0.001, -0.18])))
+    scene.add_box("piece_41", DUPLO_SIZE, Pose(np.array([0.676, 0.06, -0.18])))
+    spot = hand_over.pose_in(green, scene)
+    assert 0 < abs(spot.position[1]) <= 0.05 + 1e-9
+    for name in ("piece_1", "piece_41"):
+        assert np.linalg.norm(scene.get(name).pose.position[:2] - spot.position[:2]) >= 0.10
+    assert not hand_over.final(green)
+    # Pieces all along the middle: back where it was found, twice, then a typed failure.
+    for k, x in enumerate(np.arange(0.43, 0.74, 0.06)):
+        for dy in (-0.06, 0.06):
+            scene.add_box(f"wall_{k}_{dy}", DUPLO_SIZE, Pose(np.array([x, dy, -0.18])))
+    assert np.allclose(hand_over.pose_in(green, scene).position, found.position)
+    assert np.allclose(hand_over.pose_in(green, scene).position, found.position)
+    with pytest.raises(PlanningFailed, match="put back 2 times"):
+        hand_over.pose_in(green, scene)

@@ -1,6 +1,8 @@
 """The stock states in machines on the simulated robot (realistic profile)."""
 
 import dataclasses
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -8,7 +10,7 @@ import pytest
 from rapidbaxter.geometry import Pose
 from rapidbaxter.manipulation import BoxPlace
 from rapidbaxter.motion import MoveGroup, PlanningScene, SearchArea
-from rapidbaxter.perception import PerceivedObject, PerceptionService
+from rapidbaxter.perception import KnownEnvironment, PerceivedObject, PerceptionService
 from rapidbaxter.robot import SimRobot
 from rapidbaxter.tasks import StateMachineBuilder, TaskContext, TaskState
 from rapidbaxter.tasks.states import (
@@ -188,3 +190,33 @@ def test_a_missed_grasp_goes_back_to_locating_the_piece_and_then_succeeds():
         perception.stop()
     finally:
         robot.close()
+
+
+def _search_once(slow_watcher: bool):
+    """A search that stops when the first piece is seen: robot time and joints then."""
+    robot = SimRobot("boxes", seed=2, realism="realistic")
+    try:
+        perception, ctx = _boxes_cell(robot)
+        objects = KnownEnvironment.objects
+
+        def slowed(self):  # a loaded machine: the state's thread (not the robot's) lags
+            if slow_watcher and threading.current_thread() is threading.main_thread():
+                time.sleep(0.01)
+            return objects(self)
+
+        KnownEnvironment.objects = slowed  # type: ignore[method-assign]
+        try:
+            assert SearchState(AREA, sides=["right"]).handle(ctx) == "found"
+        finally:
+            KnownEnvironment.objects = objects  # type: ignore[method-assign]
+        perception.stop()
+        return robot.clock.now(), robot.right.joint_positions.copy(), ctx.blackboard.get(TARGET)
+    finally:
+        robot.close()
+
+
+def test_a_search_stops_at_the_same_robot_time_however_late_its_watcher_looks():
+    t_fast, q_fast, found_fast = _search_once(slow_watcher=False)
+    t_slow, q_slow, found_slow = _search_once(slow_watcher=True)
+    assert t_fast == t_slow and np.array_equal(q_fast, q_slow)
+    assert found_fast.marker_id == found_slow.marker_id

@@ -1,7 +1,8 @@
 """The dual demo: both arms in turn, each with the single-arm machine of the other
 demos. An arm takes the pieces on its side (near the border: the arm whose box it
 is); a piece whose box is on the other side is put down on the border for the other
-arm. An arm turns aside (parked) when it leaves the shared area after its work, and
+arm. The pieces that need no hand-over go first, so that the border stays clear for
+those that do. An arm turns aside (parked) when it leaves the shared area after its work, and
 before the other works if it still reaches into the middle."""
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ from __future__ import annotations
 from rapidbaxter.demos.common import Cell, Done, pick_and_place, table_area
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.manipulation import BoxPlace, HandOver
+from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.sim.scenario import Scenario
 from rapidbaxter.tasks import StateMachine, StateMachineBuilder
 from rapidbaxter.tasks.states import (
@@ -31,11 +33,20 @@ def build(cell: Cell, scenario: Scenario) -> StateMachine:
     arms = {
         s: pick_and_place(s, HandOver(boxes, s, x=t.center_x), clear_the_way=True) for s in ARMS
     }
+    decide = DecideArmState(owner=boxes.arm_for)
+
+    def hand_overs_last(o: PerceivedObject) -> tuple[bool, float]:
+        y = float(o.position[1])
+        if abs(y - decide.border) <= decide.threshold:
+            return (False, float(o.position[0]))  # to the arm whose box it is
+        arm = "left" if y > decide.border else "right"
+        return (boxes.arm_for(o, decide.border) not in (arm, None), float(o.position[0]))
+
     b = StateMachineBuilder("dual")
-    b.add("search", SearchState(area, sides=ARMS), found="decide", not_found="done")
+    b.add("search", SearchState(area, sides=ARMS, order=hand_overs_last), found="decide",
+          not_found="done")  # fmt: skip
     b.add("done", Done(), success="success", failure="failure")
-    b.add("decide", DecideArmState(owner=boxes.arm_for), left="left_arm", right="right_arm",
-          failure="failure")  # fmt: skip
+    b.add("decide", decide, left="left_arm", right="right_arm", failure="failure")
     for machine in arms.values():  # a piece one arm cannot take goes to the other
         b.add(machine.name, machine, placed="leave", lost="search", skip="other", failure="failure")
     b.add("other", OtherArmState(home="parked"), left="left_arm", right="right_arm",

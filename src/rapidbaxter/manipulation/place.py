@@ -122,13 +122,29 @@ HANDOVER_CLEARANCE = 0.10
 """m between a piece put down on the border and any other piece (centres): two
 half-diagonals of a 2×4 piece (7.2 cm) and room for the open fingers."""
 
+HANDOVER_SPREAD = 0.05
+"""m off the border a hand-over spot may lie when the border itself is taken: well
+inside the band where ``DecideArmState`` (threshold 8 cm) gives a piece to the arm
+whose box it is, with 3 cm for the estimate's error."""
+
+PUT_BACKS = 2
+"""Times a piece may be put back where it was found, for want of a hand-over spot,
+before the hand-over fails: the pieces that block the border go first meanwhile."""
+
 
 class HandOver(PlaceGenerator):
     """Dual-arm sorting (thesis §2.4.2): into the box when it is on ``side``'s side of
-    the table, else down on the border for the other arm to take on (not final)."""
+    the table, else down on the border for the other arm to take on (not final).
+
+    The spot on the border is the nearest one clear of the pieces lying there; when the
+    border is taken, the nearest clear spot within :data:`HANDOVER_SPREAD` of it; when
+    that is taken too (pieces waiting all along the middle), the piece goes back where
+    it was found, for later (at most :data:`PUT_BACKS` times): a demo should take the
+    pieces that need no hand-over first, so that the border clears."""
 
     def __init__(self, boxes: BoxPlace, side: str, border: float = 0.0, x: float = 0.53) -> None:
         self.boxes, self.side, self.border, self.x = boxes, side, border, x
+        self.put_backs: dict[int, int] = {}
 
     def final(self, obj: PerceivedObject) -> bool:
         return self.boxes.arm_for(obj, self.border) in (self.side, None)
@@ -155,16 +171,32 @@ class HandOver(PlaceGenerator):
             for o in (scene.objects().values() if scene is not None else ())
             if not o.fixed and o.name != obj.name
         ]
-        for x in sorted(np.arange(lo, hi + 1e-9, 0.01), key=lambda v: abs(v - x0)):
-            if all(np.linalg.norm(p - (x, self.border)) >= HANDOVER_CLEARANCE for p in others):
-                break
-        else:
+        # The border line first, then ever further off it.
+        spots = sorted(
+            (
+                (float(x), self.border + dy)
+                for x in np.arange(lo, hi + 1e-9, 0.01)
+                for dy in np.arange(-HANDOVER_SPREAD, HANDOVER_SPREAD + 1e-9, 0.01)
+            ),
+            key=lambda s: (round(abs(s[1] - self.border), 3), abs(s[0] - x0)),
+        )
+        for x, y in spots:
+            if all(np.linalg.norm(p - (x, y)) >= HANDOVER_CLEARANCE for p in others):
+                return Pose.from_rotation(np.array([x, y, float(obj.position[2])]), np.eye(3))
+        backs = self.put_backs.get(obj.marker_id, 0)
+        if backs >= PUT_BACKS:
             raise PlanningFailed(
                 f"no room on the border (y={self.border:.2f} m, x {lo:.2f}–{hi:.2f} m) to "
-                f"put the {obj.colour} piece down for the other arm: pieces lie all along it"
+                f"put the {obj.colour} piece down for the other arm: pieces lie all along "
+                f"it, and it was put back {backs} times already"
             )
-        centre = np.array([float(x), self.border, float(obj.position[2])])
-        return Pose.from_rotation(centre, np.eye(3))
+        self.put_backs[obj.marker_id] = backs + 1
+        log.warning(
+            "no room on the border for the %s piece %d: putting it back where it was, for later",
+            obj.colour,
+            obj.marker_id,
+        )
+        return obj.pose
 
 
 class SpectrumPlace(PlaceGenerator):

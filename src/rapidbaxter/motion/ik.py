@@ -38,7 +38,9 @@ class IKOptions:
             gripper on a symmetric piece) or ``free`` (any turn).
         max_attempts: Newton attempts (restarts) before giving up: the limit that makes
             a run repeatable whatever the machine's load.
-        time_budget: s of restarts before giving up regardless (a safety cap).
+        time_budget: s of restarts before giving up regardless: a safety cap, far
+            above the ~0.2 s that ``max_attempts`` take, so that on a loaded machine
+            too the attempts, not the clock, end the search (a run repeats exactly).
         iterations: Newton steps per attempt.
         damping: Levenberg–Marquardt damping of each step.
         max_step: largest joint change of one step, rad.
@@ -48,7 +50,7 @@ class IKOptions:
     orientation_tolerance: float = 0.01
     tool_axis: ToolAxis = "fixed"
     max_attempts: int = 200
-    time_budget: float = 0.5
+    time_budget: float = 5.0
     iterations: int = 40
     damping: float = 1e-6
     max_step: float = 0.5

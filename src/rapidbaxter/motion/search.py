@@ -4,8 +4,10 @@ The rectangle (a corner pose, a width along the corner's x axis and a height alo
 y axis) is cut into camera footprints at a viewing height, overlapping a little; each
 arm visits its share of them in a back-and-forth order, looking straight down, and
 rests at each one for a moment, because marker detection needs still images. The
-search runs on its own thread behind a handle like a trajectory's: wait on it, or
-cancel it when perception has found what it was looking for. Its report says how
+search runs on its own thread behind a handle like a trajectory's: wait on it, cancel
+it, or give it a condition (``until``: perception has found what it looks for) that
+it checks itself as the robot's time passes, so that it stops at the same robot time
+on every run whatever the machine's load. Its report says how
 much of the rectangle the cameras actually saw (from the arms' real joint angles).
 """
 
@@ -248,26 +250,46 @@ class BlindSearch:
 
     # ------------------------------------------------------------------ running
 
-    def start(self, area: SearchArea, sides: Sequence[str] | None = None) -> SearchHandle:
+    def start(
+        self,
+        area: SearchArea,
+        sides: Sequence[str] | None = None,
+        until: Callable[[], bool] | None = None,
+    ) -> SearchHandle:
         """Start the search with ``sides`` (default: every arm given) and return its
-        handle at once."""
+        handle at once. ``until``: a condition the search checks at each step of the
+        robot's time (from the thread that moves the robot, so it must be quick and
+        must not command the robot); once it holds, the arms stop where they are and
+        the search ends ``SUCCEEDED`` ("stopped: …")."""
         sides = tuple(sides or self.groups)
         views = self.views(area, sides)
         handle = SearchHandle(self)
         handle.report.planned = {s: len(v) for s, v in views.items()}
         thread = threading.Thread(
-            target=self._run, args=(handle, area, views), daemon=True, name="blind-search"
+            target=self._run,
+            args=(handle, area, views, until or (lambda: False)),
+            daemon=True,
+            name="blind-search",
         )
         thread.start()
         return handle
 
-    def run(self, area: SearchArea, sides: Sequence[str] | None = None) -> SearchReport:
-        handle = self.start(area, sides)
+    def run(
+        self,
+        area: SearchArea,
+        sides: Sequence[str] | None = None,
+        until: Callable[[], bool] | None = None,
+    ) -> SearchReport:
+        handle = self.start(area, sides, until)
         handle.wait()
         return handle.report
 
     def _run(
-        self, handle: SearchHandle, area: SearchArea, views: dict[str, list[FloatArray]]
+        self,
+        handle: SearchHandle,
+        area: SearchArea,
+        views: dict[str, list[FloatArray]],
+        until: Callable[[], bool],
     ) -> None:
         report = handle.report
         report.visited = dict.fromkeys(views, 0)
@@ -276,9 +298,16 @@ class BlindSearch:
         seen = np.zeros(len(cells), dtype=bool)
         timing = TimingOptions(velocity_scaling=self.options.velocity_scaling)
         status, message = ActionStatus.SUCCEEDED, ""
+        met = False
+
+        def stop() -> bool:
+            nonlocal met
+            met = met or until()
+            return met or handle._cancel.is_set()
+
         try:
             for step in range(max(len(v) for v in views.values())):
-                if handle._cancel.is_set():
+                if stop():
                     break
                 moving: dict[str, ActionHandle] = {}
                 ends: dict[str, np.ndarray] = {}
@@ -294,12 +323,12 @@ class BlindSearch:
                     ends[side] = np.array(traj.points[-1].positions)
                 with handle._lock:
                     handle._active = list(moving.values())
-                if handle._cancel.is_set():
+                if moving:
+                    self.clock.wait_until(_all_done(list(moving.values()), stop), 60.0)
+                if stop():
                     for h in moving.values():
                         h.cancel()
                     break
-                if moving:
-                    self.clock.wait_until(_all_done(list(moving.values())), 60.0)
                 # A view is reached when the arm is there, whatever the controller said
                 # (Baxter's controllers sometimes report a failure that did not happen).
                 reached = [
@@ -309,17 +338,21 @@ class BlindSearch:
                 ]
                 for side in reached:
                     report.visited[side] += 1
-                if handle._cancel.is_set():
-                    break
-                self.clock.wait_until(handle._cancel.is_set, self.options.dwell)
+                self.clock.wait_until(stop, self.options.dwell)
                 for side in reached:
                     seen |= self._seen(side, cells)
                 report.coverage = float(seen.mean())
+                if stop():
+                    break
         except Exception as exc:  # the thread must end its handle whatever happens
             log.exception("blind search failed")
             status, message = ActionStatus.ABORTED, f"the search failed: {exc}"
         if handle._cancel.is_set():
             status, message = ActionStatus.CANCELLED, "cancelled"
+            for g in self.groups.values():
+                g.arm.stop()
+        elif met and status is ActionStatus.SUCCEEDED:
+            status, message = ActionStatus.SUCCEEDED, "stopped: the condition was met"
             for g in self.groups.values():
                 g.arm.stop()
         elif status is ActionStatus.SUCCEEDED:
@@ -363,8 +396,9 @@ class BlindSearch:
         return inside & ~hidden
 
 
-def _all_done(handles: list[ActionHandle]) -> Callable[[], bool]:
-    return lambda: all(h.done for h in handles)
+def _all_done(handles: list[ActionHandle], stop: Callable[[], bool]) -> Callable[[], bool]:
+    """Whether every handle is done, or ``stop()`` holds."""
+    return lambda: all(h.done for h in handles) or stop()
 
 
 def _count(extent: float, footprint: float, step: float) -> int:

@@ -6,8 +6,8 @@ holds it (``HELD``), place puts it down."""
 from __future__ import annotations
 
 import logging
-import threading
 from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -79,9 +79,10 @@ def _world(ctx: TaskContext) -> KnownEnvironment:
 
 class SearchState(TaskState):
     """Sweeps the cameras over ``area`` until the world holds an object inside the area
-    matching ``predicate``; it becomes ``TARGET`` (the one nearest the table's near
-    edge). Pieces already placed (``DONE``) or given up on (``SKIPPED``) are looked
-    past. Outcomes: ``found``, ``not_found`` (the sweep ended without one)."""
+    matching ``predicate``; it becomes ``TARGET``: the least by ``order`` (a sort key
+    of the object; by default the one nearest the table's near edge). Pieces already
+    placed (``DONE``) or given up on (``SKIPPED``) are looked past. Outcomes:
+    ``found``, ``not_found`` (the sweep ended without one)."""
 
     outcomes = ("found", "not_found")
 
@@ -91,9 +92,11 @@ class SearchState(TaskState):
         predicate: Predicate | None = None,
         sides: Sequence[str] | None = None,
         options: SearchOptions | None = None,
+        order: Callable[[PerceivedObject], Any] | None = None,
     ) -> None:
         super().__init__()
         self.area, self.predicate, self.sides, self.options = area, predicate, sides, options
+        self.order = order or (lambda o: float(o.position[0]))
 
     def handle(self, ctx: TaskContext) -> str:
         world = _world(ctx)
@@ -107,21 +110,16 @@ class SearchState(TaskState):
         if not found:
             ctx.face.show(Faces.SEARCHING, "Looking for pieces")
             groups = [ctx.moves[s] for s in (self.sides or ctx.moves)]
-            search = BlindSearch(groups, self.options).start(self.area, self.sides)
-            self.track(search)
-            tick = threading.Event()
-            # The search's own thread moves the robot (and the clock); this one watches.
-            while not search.done and not self.cancel_requested:
-                found = [o for o in world.objects() if wanted(o)]
-                if found:
-                    break
-                tick.wait(0.02)
-            if not search.done:
-                search.cancel()
-            found = found or [o for o in world.objects() if wanted(o)]
+            # The search's own thread moves the robot (and the clock), and stops it at
+            # the step of robot time when perception has one.
+            search = BlindSearch(groups, self.options).start(
+                self.area, self.sides, until=lambda: any(wanted(o) for o in world.objects())
+            )
+            self.wait(search)
+            found = [o for o in world.objects() if wanted(o)]
         if not found:
             return "not_found"
-        target = min(found, key=lambda o: float(o.position[0]))
+        target = min(found, key=self.order)
         ctx.blackboard.set(TARGET, target)
         ctx.face.show(Faces.HAPPY, f"Found a {target.colour} piece")
         return "found"
