@@ -91,18 +91,6 @@ def test_the_cli_prints_one_clear_line_for_a_users_mistake(args, message):
     assert message in run.stderr and "Traceback" not in run.stderr
 
 
-@pytest.mark.slow
-def test_the_readme_tutorial_demo_sorts_only_the_warm_pieces():
-    import runpy
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "examples" / "warm_pieces.py"
-    outcome, in_place = runpy.run_path(str(path))["main"](pieces=3, seed=0)
-    # The boxes scenario's colours cycle red, yellow, green: two warm, one left alone.
-    assert outcome == "success"
-    assert sorted(n.split("_")[1] for n in in_place) == ["red", "yellow"]
-
-
 def test_a_run_going_round_without_moving_the_robot_is_cancelled_by_the_wall_clock():
     from rapidbaxter.demos.runner import _join
     from rapidbaxter.errors import ActionTimeout

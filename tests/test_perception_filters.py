@@ -136,6 +136,20 @@ def test_known_environment_queries():
         env.get(42)
 
 
+def test_objects_are_read_from_one_snapshot_when_the_world_changes_meanwhile():
+    env = KnownEnvironment()
+    env.replace([_piece(1, 0.5), _piece(2, 0.6)])
+    read = env.snapshot
+
+    def snapshot_then_replace():  # perception replaces the world right after a read
+        snap = read()
+        env.replace([_piece(1, 0.5)])
+        return snap
+
+    env.snapshot = snapshot_then_replace  # type: ignore[method-assign]
+    assert [o.marker_id for o in env.objects()] == [1, 2]  # no KeyError on piece 2
+
+
 def test_known_environment_readers_never_see_half_a_state_and_the_writer_is_not_starved():
     env = KnownEnvironment()
     stop = threading.Event()

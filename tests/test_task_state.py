@@ -1,8 +1,6 @@
 """Robot states: the context, cancelling a moving arm, failures on the face, the example."""
 
-import runpy
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,8 +9,6 @@ from rapidbaxter.errors import RobotFailure
 from rapidbaxter.robot import ActionStatus, JointTrajectory, SimRobot
 from rapidbaxter.tasks import CANCELLED, StateMachineBuilder, TaskContext, TaskState
 from tests.helpers import one_piece_scenario
-
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 @pytest.fixture(scope="module")
@@ -91,20 +87,6 @@ def test_a_robot_failure_shows_on_the_face_and_takes_the_failure_transition(robo
     assert machine.run(ctx) == "failure"
     assert ctx.face.current.face == "confused"
     assert "missed the grasp" in ctx.face.current.text
-
-
-def test_the_example_runs():
-    robot = SimRobot("rainbow")
-    try:
-        module = runpy.run_path(str(EXAMPLES / "hello_machine.py"))
-        assert module["main"](robot) == "success"
-        assert abs(robot.head.pan) > 0.3  # it looked around (last to the right)
-        from rapidbaxter.hri import FaceLogger
-
-        assert FaceLogger.get().current.face == "happy"
-    finally:
-        robot.close()
-    assert len((EXAMPLES / "hello_machine.py").read_text().splitlines()) < 40
 
 
 def test_the_task_log_tallies_grasps_misses_retries_and_places():

@@ -56,15 +56,26 @@ def matrix_to_quat(R: ArrayLike) -> FloatArray:
     return _unit_quat(q)
 
 
+def rz(yaw: float) -> FloatArray:
+    """The rotation by ``yaw`` rad about z (the one place it is written)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def yaw_of(R: ArrayLike | Pose) -> float:
+    """The heading of a rotation (or a pose's): the angle of its x axis about z, in
+    (-π, π]; for a rotation about z alone, the inverse of :func:`rz`."""
+    m = R.rotation if isinstance(R, Pose) else np.asarray(R, dtype=float)
+    return float(np.arctan2(m[1, 0], m[0, 0]))
+
+
 def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> FloatArray:
     """URDF convention: fixed-axis X, then Y, then Z (R = Rz · Ry · Rx)."""
     cr, sr = np.cos(roll), np.sin(roll)
     cp, sp = np.cos(pitch), np.sin(pitch)
-    cy, sy = np.cos(yaw), np.sin(yaw)
     rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
     ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-    return rz @ ry @ rx
+    return rz(yaw) @ ry @ rx
 
 
 @dataclass(frozen=True)

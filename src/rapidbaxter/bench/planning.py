@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from rapidbaxter.errors import NoIKSolution, PlanningError, RapidBaxterError
-from rapidbaxter.geometry import FloatArray, Pose
+from rapidbaxter.geometry import FloatArray, Pose, yaw_of
 from rapidbaxter.model import SIDES, named_pose
 from rapidbaxter.model.reach import top_down_rotation
 from rapidbaxter.motion import (
@@ -109,7 +109,7 @@ def _queries(robot: SimRobot, scene: PlanningScene) -> tuple[list[list[Query]], 
     out, dropped = [], 0
     for k, (_, pose) in enumerate(sorted(sim.piece_poses().items())):
         R = pose.rotation
-        yaw = float(np.arctan2(R[1, 0], R[0, 0]))
+        yaw = yaw_of(R)
         above = pose.position + np.array([0.0, 0.0, DUPLO_SIZE[2] / 2 + APPROACH])
         pre = Pose.from_rotation(above, top_down_rotation(yaw + np.pi / 2))
         own = "left" if pose.position[1] > 0 else "right"

@@ -42,7 +42,7 @@ import numpy as np
 from rapidbaxter.demos.rainbow import ARM
 from rapidbaxter.demos.runner import DemoOptions, pieces_in_place, run_demo
 from rapidbaxter.errors import ConfigurationError, RobotFailure
-from rapidbaxter.geometry import Pose
+from rapidbaxter.geometry import Pose, yaw_of
 from rapidbaxter.manipulation import SpectrumPlace, TopGrasp
 from rapidbaxter.manipulation.pick import APPROACH_TIMING
 from rapidbaxter.model import named_pose
@@ -236,7 +236,7 @@ class NaivePicker:
             self.missed += 1
             return
         target = self.strip(obj)
-        yaw = float(np.arctan2(target.rotation[1, 0], target.rotation[0, 0])) + np.pi / 2
+        yaw = yaw_of(target) + np.pi / 2
         R = top_down_rotation(yaw)
         down = target.position + np.array([0.0, 0.0, self.grasp.height + 0.01])
         try:

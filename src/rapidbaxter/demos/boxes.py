@@ -3,11 +3,10 @@ rainbow demo with another place strategy."""
 
 from __future__ import annotations
 
-from rapidbaxter.demos.common import Cell, pick_and_place, sorting, table_area
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.manipulation import BoxPlace
 from rapidbaxter.sim.scenario import Scenario
-from rapidbaxter.tasks import StateMachine
+from rapidbaxter.tasks import Cell, StateMachine, pick_and_place, sorting, table_area
 
 ARM = "right"  # the arm on the boxes' side
 

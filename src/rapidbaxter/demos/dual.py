@@ -7,12 +7,18 @@ before the other works if it still reaches into the middle."""
 
 from __future__ import annotations
 
-from rapidbaxter.demos.common import Cell, Done, pick_and_place, table_area
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.manipulation import BoxPlace, HandOver
 from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.sim.scenario import Scenario
-from rapidbaxter.tasks import StateMachine, StateMachineBuilder
+from rapidbaxter.tasks import (
+    Cell,
+    Done,
+    StateMachine,
+    StateMachineBuilder,
+    pick_and_place,
+    table_area,
+)
 from rapidbaxter.tasks.states import (
     DecideArmState,
     LeaveSharedAreaState,

@@ -3,11 +3,10 @@ colour strip by spectrum."""
 
 from __future__ import annotations
 
-from rapidbaxter.demos.common import Cell, pick_and_place, sorting, table_area
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.manipulation import SpectrumPlace
 from rapidbaxter.sim.scenario import Scenario
-from rapidbaxter.tasks import StateMachine
+from rapidbaxter.tasks import Cell, StateMachine, pick_and_place, sorting, table_area
 
 ARM = "left"  # the arm on the strip's side
 

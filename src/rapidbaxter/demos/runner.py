@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from rapidbaxter.demos import boxes, dual, rainbow
-from rapidbaxter.demos.common import Cell, open_cell
 from rapidbaxter.demos.video import Recorder, snapshot
 from rapidbaxter.errors import ActionTimeout, ConfigurationError, UnknownName
 from rapidbaxter.geometry import Pose
@@ -22,7 +21,7 @@ from rapidbaxter.hri.face_logger import Shown
 from rapidbaxter.robot import Robot, SimRobot
 from rapidbaxter.sim.scenario import Scenario, load_scenario
 from rapidbaxter.sim.workcell import WorkcellError, box_body_name
-from rapidbaxter.tasks import Event, StateMachine, TransitionRecord
+from rapidbaxter.tasks import Cell, Event, StateMachine, TransitionRecord, open_cell
 
 DEMOS: dict[str, Any] = {"rainbow": rainbow, "boxes": boxes, "dual": dual}
 """Demo name → its module (``build(cell, scenario[, arm])``)."""

@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from rapidbaxter.errors import ConfigurationError, NoIKSolution, PlanningError
-from rapidbaxter.geometry import FloatArray, Pose
+from rapidbaxter.geometry import FloatArray, Pose, rz, yaw_of
 from rapidbaxter.model.reach import top_down_rotation
 from rapidbaxter.motion import MoveGroup, PlanningScene
 from rapidbaxter.perception import PerceivedObject
@@ -129,7 +129,7 @@ class GraspGenerator(ABC):
         point, approach and retreat turned with it (a parallel gripper still holds)."""
         out = []
         for d in (ADJUST_YAW, -ADJUST_YAW):
-            Rz = _rz(d)
+            Rz = rz(d)
             a = Rz @ np.asarray(grasp.approach)
             out.append(
                 replace(
@@ -171,16 +171,6 @@ class GraspGenerator(ABC):
         return None
 
 
-def _rz(yaw: float) -> FloatArray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _yaw_of(pose: Pose) -> float:
-    R = pose.rotation
-    return float(np.arctan2(R[1, 0], R[0, 0]))
-
-
 class TopGrasp(GraspGenerator):
     """From above, the fingers closing across the piece's short side (its x axis);
     the yaw turned by π is the second candidate (the same grip, the other way round)."""
@@ -196,7 +186,7 @@ class TopGrasp(GraspGenerator):
         self.height = height
 
     def poses(self, obj: PerceivedObject) -> list[tuple[Pose, FloatArray, str]]:
-        yaw = _yaw_of(obj.pose) + np.pi / 2  # the gripper's closing axis along the piece's x
+        yaw = yaw_of(obj.pose) + np.pi / 2  # the gripper's closing axis along the piece's x
         at = obj.position + np.array([0.0, 0.0, self.height])
         return [
             (Pose.from_rotation(at, top_down_rotation(yaw + flip)), DOWN, f"top {name}")
@@ -226,7 +216,7 @@ class SideGrasp(GraspGenerator):
         self.height = height
 
     def poses(self, obj: PerceivedObject) -> list[tuple[Pose, FloatArray, str]]:
-        yaw = _yaw_of(obj.pose) + np.pi / 2
+        yaw = yaw_of(obj.pose) + np.pi / 2
         at = obj.position + np.array([0.0, 0.0, self.height])
         c, s = np.cos(self.tilt), np.sin(self.tilt)
         tilt = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # about the closing axis

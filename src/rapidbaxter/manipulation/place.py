@@ -18,7 +18,7 @@ from functools import partial
 import numpy as np
 
 from rapidbaxter.errors import ConfigurationError, PlanningFailed, RobotFailure
-from rapidbaxter.geometry import Pose
+from rapidbaxter.geometry import Pose, rz, yaw_of
 from rapidbaxter.hri import FaceLogger, Faces
 from rapidbaxter.manipulation.grasp import PRE_POSTURES, TABLE, TopGrasp
 from rapidbaxter.manipulation.pick import run_stage
@@ -115,7 +115,7 @@ class BoxPlace(PlaceGenerator):
         # where there is room (measured: opened across the 10 cm side, a finger grazed
         # the wall when the piece was held 2 mm off centre).
         axis = floor.rotation[:, 0] if iy >= ix else floor.rotation[:, 1]
-        return Pose.from_rotation(centre, _rz(float(np.arctan2(axis[1], axis[0])) - np.pi / 2))
+        return Pose.from_rotation(centre, rz(float(np.arctan2(axis[1], axis[0])) - np.pi / 2))
 
 
 HANDOVER_CLEARANCE = 0.10
@@ -238,7 +238,7 @@ class SpectrumPlace(PlaceGenerator):
         # The long side (the piece's y) along the strip: the fingers close across the
         # strip, away from the neighbouring slots (opened along the strip, a finger
         # hit the piece in the next slot).
-        return Pose.from_rotation(centre, _rz(-np.pi / 2))
+        return Pose.from_rotation(centre, rz(-np.pi / 2))
 
 
 def place(
@@ -253,7 +253,7 @@ def place(
     face = face or FaceLogger.get()
     scene, side = group.scene, group.side
     target = where.pose_in(obj, scene) if isinstance(where, PlaceGenerator) else where(obj)
-    yaw = float(np.arctan2(target.rotation[1, 0], target.rotation[0, 0])) + np.pi / 2
+    yaw = yaw_of(target) + np.pi / 2
     held = scene.attached().get(obj.name)
     lift = np.array([0.0, 0.0, RELEASE_GAP])
 
@@ -349,8 +349,3 @@ def place(
         run_stage(group, partial(group.plan_cartesian, [above], min_fraction=0.5))
     face.show(Faces.HAPPY, f"The {obj.colour} piece is in place")
     return target
-
-
-def _rz(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

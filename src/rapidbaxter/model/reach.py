@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from rapidbaxter.geometry import FloatArray
+from rapidbaxter.geometry import FloatArray, rz
 from rapidbaxter.model.description import BaxterDescription
 from rapidbaxter.model.kinematics import (
     HEAD_LINKS,
@@ -28,8 +28,7 @@ _DOWN = np.diag([1.0, -1.0, -1.0])
 
 
 def top_down_rotation(yaw: float) -> FloatArray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ _DOWN
+    return rz(yaw) @ _DOWN
 
 
 CLEARANCE = 0.01

@@ -147,7 +147,8 @@ class PerceptionService:
             )
             self.stats["frames"] += 1
         self._refresh()
-        self.stats["handle_ms"] += (time.perf_counter() - t0) * 1000
+        with self._lock:  # both camera threads count here
+            self.stats["handle_ms"] += (time.perf_counter() - t0) * 1000
 
     def _known(self, observations: list[MarkerObservation]) -> list[MarkerObservation]:
         return [o for o in observations if self.registry.lookup(o.marker_id) is not None]

@@ -111,7 +111,8 @@ class KnownEnvironment:
 
     def objects(self) -> list[PerceivedObject]:
         """All objects, sorted by marker id."""
-        return [self.snapshot()[k] for k in sorted(self.snapshot())]
+        snapshot = self.snapshot()  # one snapshot: a replace between two would lose keys
+        return [snapshot[k] for k in sorted(snapshot)]
 
     def get(self, marker_id: int) -> PerceivedObject:
         objs = self.snapshot()

@@ -1,6 +1,8 @@
-"""The state-machine framework (thesis §2.5, §4.4) and its stock states."""
+"""The state-machine framework (thesis §2.5, §4.4), its stock states, and what a
+demo is made of: the cell it runs in and the pick-and-place machines."""
 
 from rapidbaxter.tasks.builder import MachineDefinitionError, StateMachineBuilder
+from rapidbaxter.tasks.cell import Cell, open_cell
 from rapidbaxter.tasks.context import (
     Blackboard,
     BlackboardKey,
@@ -10,25 +12,24 @@ from rapidbaxter.tasks.context import (
     TaskLog,
     TaskState,
 )
+from rapidbaxter.tasks.keys import ARM, DONE, HELD, LAST_ARM, PROBLEM, SKIPPED, TARGET
 from rapidbaxter.tasks.machine import InvalidOutcome, StateMachine, TransitionRecord
+from rapidbaxter.tasks.recipes import Where, pick_and_place, sorting, table_area
 from rapidbaxter.tasks.state import CANCELLED, FAILURE, SUCCESS, State
 from rapidbaxter.tasks.states import (
-    ARM,
-    DONE,
-    HELD,
-    LAST_ARM,
-    PROBLEM,
-    SKIPPED,
-    TARGET,
     ClearTheWayState,
     DecideArmState,
+    Done,
     FocusState,
     GraspState,
     LeaveSharedAreaState,
     OtherArmState,
+    ParkArm,
     PlaceState,
     SearchState,
     SkipTargetState,
+    UseArm,
+    reaches_into,
 )
 
 __all__ = [
@@ -44,8 +45,10 @@ __all__ = [
     "TARGET",
     "Blackboard",
     "BlackboardKey",
+    "Cell",
     "ClearTheWayState",
     "DecideArmState",
+    "Done",
     "Event",
     "FocusState",
     "GraspState",
@@ -54,6 +57,7 @@ __all__ = [
     "LeaveSharedAreaState",
     "MachineDefinitionError",
     "OtherArmState",
+    "ParkArm",
     "PlaceState",
     "SearchState",
     "SkipTargetState",
@@ -64,4 +68,11 @@ __all__ = [
     "TaskLog",
     "TaskState",
     "TransitionRecord",
+    "UseArm",
+    "Where",
+    "open_cell",
+    "pick_and_place",
+    "reaches_into",
+    "sorting",
+    "table_area",
 ]

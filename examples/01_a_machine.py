@@ -1,4 +1,6 @@
-"""A first state machine: Baxter looks around the table twice, then nods and smiles."""
+"""Lesson 1 — a machine. Two states of your own and a builder that wires their
+outcomes: Baxter looks around the table twice, then nods and smiles. Run it with
+``python examples/01_a_machine.py``: it runs on the simulated Baxter."""
 
 import rapidbaxter as rb
 

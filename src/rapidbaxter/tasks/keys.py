@@ -1,0 +1,23 @@
+"""The blackboard keys the stock states read and write, so that a machine of them
+needs no glue: search chooses ``TARGET``, focus refines it, grasp holds it
+(``HELD``), place puts it down and adds it to ``DONE``."""
+
+from __future__ import annotations
+
+from rapidbaxter.perception import PerceivedObject
+from rapidbaxter.tasks.context import BlackboardKey
+
+TARGET = BlackboardKey("target", PerceivedObject)
+"""The object the next states work on."""
+HELD = BlackboardKey("held", PerceivedObject)
+"""The object in a gripper."""
+ARM = BlackboardKey("arm", str)
+"""The arm that works on ``TARGET`` (set by ``DecideArmState``; default: the only one)."""
+LAST_ARM = BlackboardKey("last_arm", str)
+"""The arm that worked last (for ``LeaveSharedAreaState``)."""
+DONE = BlackboardKey("done", tuple)
+"""Marker ids of the pieces placed (a search looks past them)."""
+SKIPPED = BlackboardKey("skipped", tuple)
+"""Marker ids of the pieces given up on (``SkipTargetState``; a search looks past them)."""
+PROBLEM = BlackboardKey("problem", str)
+"""Why the last state that failed did (for the face, the log and the user)."""

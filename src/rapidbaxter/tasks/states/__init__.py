@@ -1,0 +1,39 @@
+"""The stock states (thesis §4.4): search, focus, grasp, place, decide arm, leave the
+shared area. They read and write the blackboard under the keys of
+:mod:`rapidbaxter.tasks.keys`, so that a machine of them needs no glue."""
+
+from rapidbaxter.tasks.keys import ARM, DONE, HELD, LAST_ARM, PROBLEM, SKIPPED, TARGET
+from rapidbaxter.tasks.states.arms import (
+    ClearTheWayState,
+    DecideArmState,
+    LeaveSharedAreaState,
+    OtherArmState,
+    ParkArm,
+    UseArm,
+    reaches_into,
+)
+from rapidbaxter.tasks.states.handling import Done, GraspState, PlaceState, SkipTargetState
+from rapidbaxter.tasks.states.looking import FocusState, SearchState
+
+__all__ = [
+    "ARM",
+    "DONE",
+    "HELD",
+    "LAST_ARM",
+    "PROBLEM",
+    "SKIPPED",
+    "TARGET",
+    "ClearTheWayState",
+    "DecideArmState",
+    "Done",
+    "FocusState",
+    "GraspState",
+    "LeaveSharedAreaState",
+    "OtherArmState",
+    "ParkArm",
+    "PlaceState",
+    "SearchState",
+    "SkipTargetState",
+    "UseArm",
+    "reaches_into",
+]

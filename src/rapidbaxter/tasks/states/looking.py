@@ -1,0 +1,122 @@
+"""The states that look: search the table for a piece, focus on it."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from rapidbaxter.errors import ConfigurationError, RobotFailure
+from rapidbaxter.geometry import Pose
+from rapidbaxter.hri import Faces
+from rapidbaxter.motion import BlindSearch, SearchArea, SearchOptions
+from rapidbaxter.perception import PerceivedObject
+from rapidbaxter.tasks.context import TaskContext, TaskState
+from rapidbaxter.tasks.keys import DONE, SKIPPED, TARGET
+from rapidbaxter.tasks.states.support import (
+    Predicate,
+    arm_of,
+    world_of,
+)
+
+log = logging.getLogger(__name__)
+
+
+class SearchState(TaskState):
+    """Sweeps the cameras over ``area`` until the world holds an object inside the area
+    matching ``predicate``; it becomes ``TARGET``: the least by ``order`` (a sort key
+    of the object; by default the one nearest the table's near edge). Pieces already
+    placed (``DONE``) or given up on (``SKIPPED``) are looked past. Outcomes:
+    ``found``, ``not_found`` (the sweep ended without one)."""
+
+    outcomes = ("found", "not_found")
+
+    def __init__(
+        self,
+        area: SearchArea,
+        predicate: Predicate | None = None,
+        sides: Sequence[str] | None = None,
+        options: SearchOptions | None = None,
+        order: Callable[[PerceivedObject], Any] | None = None,
+    ) -> None:
+        super().__init__()
+        self.area, self.predicate, self.sides, self.options = area, predicate, sides, options
+        self.order = order or (lambda o: float(o.position[0]))
+
+    def handle(self, ctx: TaskContext) -> str:
+        world = world_of(ctx)
+        extra = self.predicate or (lambda o: True)
+        past = {*ctx.blackboard.get(DONE, ()), *ctx.blackboard.get(SKIPPED, ())}
+
+        def wanted(o: PerceivedObject) -> bool:
+            return o.marker_id not in past and _inside(self.area, o.position) and extra(o)
+
+        found = [o for o in world.objects() if wanted(o)]
+        if not found:
+            ctx.face.show(Faces.SEARCHING, "Looking for pieces")
+            groups = [ctx.moves[s] for s in (self.sides or ctx.moves)]
+            # The search's own thread moves the robot (and the clock), and stops it at
+            # the step of robot time when perception has one.
+            search = BlindSearch(groups, self.options).start(
+                self.area, self.sides, until=lambda: any(wanted(o) for o in world.objects())
+            )
+            self.wait(search)
+            found = [o for o in world.objects() if wanted(o)]
+        if not found:
+            return "not_found"
+        target = min(found, key=self.order)
+        ctx.blackboard.set(TARGET, target)
+        ctx.face.show(Faces.HAPPY, f"Found a {target.colour} piece")
+        return "found"
+
+
+def _inside(area: SearchArea, point: np.ndarray) -> bool:
+    local = area.corner.inverse().transform_point(point)
+    return bool(0.0 <= local[0] <= area.width and 0.0 <= local[1] <= area.height)
+
+
+class FocusState(TaskState):
+    """Moves a hand camera above ``TARGET`` at ``height``, offset so the fingers do not
+    hide it (thesis figure 31), and waits until its estimate is steady (moves less than
+    ``steady`` m between looks); ``TARGET`` is updated."""
+
+    def __init__(self, height: float = 0.20, steady: float = 0.002, looks: int = 3) -> None:
+        super().__init__()
+        self.height, self.steady, self.looks = height, steady, looks
+
+    def handle(self, ctx: TaskContext) -> str:
+        world = world_of(ctx)
+        group = arm_of(ctx)
+        target = ctx.blackboard.get(TARGET)
+        ctx.face.show(Faces.CONCENTRATING, f"Taking a closer look at the {target.colour} piece")
+        search = BlindSearch([group], SearchOptions(height=self.height))
+        area = SearchArea(Pose(np.array([0.0, 0.0, target.position[2] - 0.0096])), 1.0, 1.0)
+        last = target.position
+        for _ in range(self.looks):
+            cam_at = np.array(
+                [target.position[0], target.position[1], area.corner.position[2] + self.height]
+            )
+            moved = False
+            for ee in search.ee_targets(group.side, cam_at, area):
+                try:
+                    self.wait(group.execute(group.plan_to_pose(ee), wait=False))  # type: ignore[arg-type]
+                    moved = True
+                    break
+                except RobotFailure as exc:
+                    if exc.fatal:
+                        raise
+                    log.info("focus: %s", exc)
+            if not moved:
+                return "failure"
+            self.sleep(ctx, 1.0)  # perception refines from still images
+            try:
+                target = world.get(target.marker_id)
+            except ConfigurationError:
+                return "failure"  # lost sight of it
+            ctx.blackboard.set(TARGET, target)
+            if float(np.linalg.norm(target.position - last)) < self.steady:
+                break
+            last = target.position
+        return "success"
