@@ -7,7 +7,7 @@ import numpy as np
 from rapidbaxter.model import load_description
 from rapidbaxter.model.reach import TopDownReach, top_down_rotation
 from rapidbaxter.robot import ActionResult, JointTrajectory, SimRobot
-from rapidbaxter.sim.scenario import Scenario, scenario_from_dict
+from rapidbaxter.scenario import Scenario, scenario_from_dict
 
 
 def one_piece_scenario(x: float = 0.05, y: float = 0.15, yaw: float = 0.3, **extra) -> Scenario:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from rapidbaxter.robot import SimRobot
-from rapidbaxter.sim.realism import realism_profile
+from rapidbaxter.scenario.realism import realism_profile
 from tests.helpers import one_piece_scenario
 
 

@@ -1,10 +1,11 @@
 import dataclasses
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from rapidbaxter.errors import ScenarioError
-from rapidbaxter.sim.scenario import (
+from rapidbaxter.scenario import (
     builtin_scenarios,
     load_scenario,
     reachable_by,
@@ -82,6 +83,22 @@ def _bad(**kw):
         (_bad(boxes=[{"color": "red", "x": 0.0, "y": 0.9}]), r"boxes\[0\].*off the table"),
         ({"pieces": {"random": {"count": 80}}}, r"pieces.random.count"),
         ({"tabel": {}}, r"'tabel'.*unknown field"),
+        (
+            _bad(pieces=[{"color": "red", "x": 0, "y": 0, "marker": True}]),
+            r"pieces\[0\]\.marker.*expected int",
+        ),
+        (_bad(pieces=[{"color": "red", "x": 0}]), r"'pieces\[0\]\.y'.*missing field"),
+        ({"table": 3}, r"'table'.*expected a mapping, got int"),
+        ({"boxes": [3]}, r"'boxes\[0\]'.*expected a mapping, got int"),
+        (
+            {"pieces": {"random": {"count": 2}, "extra": 1}},
+            r"'pieces.extra'.*unknown field.*random, fixed",
+        ),
+        (
+            _bad(boxes=[{"color": "red", "x": 0, "y": 0.3, "size": [1, 2]}]),
+            r"boxes\[0\]\.size.*expected tuple\[float, float, float\]",
+        ),
+        ({"arms": "left"}, r"'arms'.*expected tuple\[str, \.\.\.\], got 'left'"),
         (_bad(strip={"x_from": -0.2, "x_to": 0.2}), r"strip.*too short.*8.5 cm"),
         (
             _bad(arms=["left"], strip={"x_from": -0.30, "x_to": 0.30}),
@@ -108,3 +125,23 @@ def test_yaml_errors(tmp_path: Path):
     s = load_scenario(ok)
     assert s.name == "ok" and s.pieces[0].marker == 40
     assert dataclasses.replace(s, name="x").name == "x"
+
+
+@pytest.mark.parametrize("name", builtin_scenarios())
+def test_the_fixed_objects_are_the_simulators_without_building_one(name):
+    from rapidbaxter.scenario.fixed import fixed_objects
+    from rapidbaxter.sim import Simulation
+
+    scenario = load_scenario(name)
+    ours = fixed_objects(scenario)
+    sim = Simulation(scenario, realism="ideal")
+    try:
+        built = sim.fixed_boxes()
+        told = sim.told_boxes()
+    finally:
+        sim.close()
+    assert [o.name for o in ours] == [n for n, _, _ in built]
+    for o, (_, size, pose), (_, _, told_pose) in zip(ours, built, told, strict=True):
+        assert np.allclose(o.size, size, atol=1e-12)
+        assert np.allclose(o.pose.matrix(), pose.matrix(), atol=1e-9)
+        assert np.allclose(o.pose.matrix(), told_pose.matrix(), atol=1e-9)

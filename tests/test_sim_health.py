@@ -7,7 +7,7 @@ import pytest
 
 from rapidbaxter.model import SIDES
 from rapidbaxter.robot import JointTrajectory, SimRobot
-from rapidbaxter.sim.scenario import builtin_scenarios
+from rapidbaxter.scenario import builtin_scenarios
 from tests.helpers import one_piece_scenario
 
 

@@ -11,7 +11,7 @@ from rapidbaxter.manipulation import BoxPlace
 from rapidbaxter.motion import MoveGroup, PlanningScene, SearchArea
 from rapidbaxter.perception import PerceptionService
 from rapidbaxter.robot import SimRobot
-from rapidbaxter.sim.scenario import scenario_from_dict
+from rapidbaxter.scenario import scenario_from_dict
 from rapidbaxter.tasks import (
     ARM,
     SKIPPED,

@@ -61,8 +61,8 @@ from rapidbaxter.robot.ros.backend import (
 )
 from rapidbaxter.robot.ros.launch import SimServerProcess as SimServerProcess
 from rapidbaxter.robot.ros.launch import ensure_master as ensure_master
-from rapidbaxter.sim.scenario import Scenario as Scenario
-from rapidbaxter.sim.scenario import load_scenario as load_scenario
+from rapidbaxter.scenario import Scenario as Scenario
+from rapidbaxter.scenario import load_scenario as load_scenario
 from rapidbaxter.tasks import ARM as ARM
 from rapidbaxter.tasks import CANCELLED as CANCELLED
 from rapidbaxter.tasks import DONE as DONE

@@ -178,7 +178,7 @@ def sim_server(
     """Serve the simulated workcell as a ROS Baxter (Rethink's SDK topics and actions) on
     ROS_MASTER_URI, in real time, for `demo --backend ros`."""
     from rapidbaxter.robot.ros import launch, server
-    from rapidbaxter.sim.scenario import load_scenario
+    from rapidbaxter.scenario import load_scenario
 
     loaded = load_scenario(scenario, seed=seed, pieces=pieces)
 

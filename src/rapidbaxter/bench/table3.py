@@ -52,8 +52,8 @@ from rapidbaxter.perception import PerceivedObject, PerceptionService
 from rapidbaxter.perception.filters import MarkerFilterOptions
 from rapidbaxter.perception.service import PerceptionOptions
 from rapidbaxter.robot import SimRobot
+from rapidbaxter.scenario import Scenario, load_scenario
 from rapidbaxter.sim.contacts import disturbed_pieces
-from rapidbaxter.sim.scenario import Scenario, load_scenario
 
 MAX_TRIES = 4  # the naive script's tries of one piece: 3 retries, as the thesis's script saw
 LOOK = 0.5  # s the naive script waits at each search view for frames

@@ -10,7 +10,7 @@ from __future__ import annotations
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.manipulation import BoxPlace, HandOver
 from rapidbaxter.perception import PerceivedObject
-from rapidbaxter.sim.scenario import Scenario
+from rapidbaxter.scenario import Scenario
 from rapidbaxter.tasks import (
     Cell,
     Done,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.manipulation import SpectrumPlace
-from rapidbaxter.sim.scenario import Scenario
+from rapidbaxter.scenario import Scenario
 from rapidbaxter.tasks import Cell, StateMachine, pick_and_place, sorting, table_area
 
 ARM = "left"  # the arm on the strip's side

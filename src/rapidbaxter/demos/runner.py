@@ -19,8 +19,9 @@ from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger
 from rapidbaxter.hri.face_logger import Shown
 from rapidbaxter.robot import Robot, SimRobot
-from rapidbaxter.sim.scenario import Scenario, load_scenario
-from rapidbaxter.sim.workcell import WorkcellError, box_body_name
+from rapidbaxter.scenario import Scenario, load_scenario
+from rapidbaxter.scenario.fixed import box_body_name
+from rapidbaxter.sim.workcell import WorkcellError
 from rapidbaxter.tasks import Cell, Event, StateMachine, TransitionRecord, open_cell
 
 DEMOS: dict[str, Any] = {"rainbow": rainbow, "boxes": boxes, "dual": dual}

@@ -33,10 +33,10 @@ from rapidbaxter.robot.types import (
     FixedObject,
     JointTrajectory,
 )
+from rapidbaxter.scenario import Scenario, load_scenario
+from rapidbaxter.scenario.realism import RealismProfile
 from rapidbaxter.sim.controllers import JointReference, MotionStatus
 from rapidbaxter.sim.physics import FrameFate, Simulation
-from rapidbaxter.sim.realism import RealismProfile
-from rapidbaxter.sim.scenario import Scenario, load_scenario
 
 log = logging.getLogger(__name__)
 

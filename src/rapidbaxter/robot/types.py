@@ -13,6 +13,7 @@ import numpy as np
 
 from rapidbaxter.camera_model import CameraIntrinsics
 from rapidbaxter.geometry import FloatArray, Pose
+from rapidbaxter.scenario.fixed import FixedObject as FixedObject  # the scenario's
 
 
 @dataclass(frozen=True)
@@ -134,18 +135,3 @@ class CameraFrame:
     camera_pose: Pose
     intrinsics: CameraIntrinsics
     sequence: int
-
-
-@dataclass(frozen=True)
-class FixedObject:
-    """A fixed part of the workcell (table top, a leg, a box wall), as a box.
-
-    Attributes:
-        name: what it is, e.g. ``table_top`` or ``box0_red_wall2``.
-        size: full side lengths (x, y, z), m.
-        pose: the box centre's pose in the robot's base frame.
-    """
-
-    name: str
-    size: tuple[float, float, float]
-    pose: Pose

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from rapidbaxter.camera_model import CameraIntrinsics
-from rapidbaxter.sim.realism import RealismProfile
+from rapidbaxter.scenario.realism import RealismProfile
 from rapidbaxter.sim.workcell import HEAD_SHELL_GROUP
 
 

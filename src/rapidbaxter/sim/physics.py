@@ -21,6 +21,8 @@ from rapidbaxter.errors import UnknownName
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import SIDES, BaxterDescription, Kinematics, load_description, named_pose
 from rapidbaxter.model.reach import TopDownReach, top_down_rotation
+from rapidbaxter.scenario import Scenario
+from rapidbaxter.scenario.realism import RealismProfile, realism_profile
 from rapidbaxter.screen import fit_to_screen
 from rapidbaxter.sim.cameras import CameraRenderer, intrinsics
 from rapidbaxter.sim.contacts import ContactAudit
@@ -31,8 +33,6 @@ from rapidbaxter.sim.controllers import (
     MotionStatus,
     RampedTarget,
 )
-from rapidbaxter.sim.realism import RealismProfile, realism_profile
-from rapidbaxter.sim.scenario import Scenario
 from rapidbaxter.sim.workcell import (
     NOD_RANGE,
     SCREEN_SIZE,
@@ -466,18 +466,3 @@ def _fixed_boxes(
             )
             out.append((m.geom(g).name, (size[0], size[1], size[2]), pose))
     return out
-
-
-def workcell_boxes(
-    scenario: Scenario, desc: BaxterDescription | None = None
-) -> list[tuple[str, tuple[float, float, float], Pose]]:
-    """The fixed boxes of ``scenario``'s workcell, as :meth:`Simulation.fixed_boxes`
-    gives them, without a simulation (a real robot's backend reads its cell this way)."""
-    desc = desc or load_description()
-    spec, layout = build_workcell(
-        desc, scenario, realism_profile(scenario.realism), np.random.default_rng(0)
-    )
-    model = spec.compile()
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    return _fixed_boxes(model, data, layout.static_env_bodies)

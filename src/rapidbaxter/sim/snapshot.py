@@ -10,9 +10,9 @@ import cv2
 import imageio.v3 as iio
 import numpy as np
 
+from rapidbaxter.scenario import load_scenario
 from rapidbaxter.sim.contacts import disturbed_pieces
 from rapidbaxter.sim.physics import Simulation
-from rapidbaxter.sim.scenario import load_scenario
 
 SETTLE_SECONDS = 1.0
 

@@ -17,9 +17,10 @@ import numpy as np
 
 from rapidbaxter.model import CAMERA_NAMES, BaxterDescription
 from rapidbaxter.model.mujoco_robot import robot_spec
+from rapidbaxter.scenario import BOX_WALL, Scenario
+from rapidbaxter.scenario.fixed import FLOOR_Z, box_body_name, box_walls, table_origin, table_parts
+from rapidbaxter.scenario.realism import RealismProfile
 from rapidbaxter.screen import SCREEN_SIZE  # Baxter's head display
-from rapidbaxter.sim.realism import RealismProfile
-from rapidbaxter.sim.scenario import BOX_WALL, Scenario
 from rapidbaxter.workpieces import (
     COLOURS,
     DUPLO_MASS,
@@ -82,11 +83,6 @@ class WorkcellLayout:
     scene_camera: str
     screen_texture: str
     static_env_bodies: tuple[str, ...] = field(default=())
-
-
-def box_body_name(index: int, colour: str) -> str:
-    """The simulator's body of the scenario's ``index``-th box."""
-    return f"box{index}_{colour}"
 
 
 @dataclass(frozen=True)
@@ -223,7 +219,7 @@ def build_workcell(
         name="floor",
         type=mujoco.mjtGeom.mjGEOM_PLANE,
         size=[3, 3, 0.1],
-        pos=[0, 0, -0.93],
+        pos=[0, 0, FLOOR_Z],
         rgba=[0.55, 0.55, 0.52, 1],
     )
     world.add_light(
@@ -235,24 +231,16 @@ def build_workcell(
     )
 
     # Table: a top slab and four legs at its far corners and sides, clear of the pedestal.
-    thickness = 0.03
-    table = world.add_body(name="table", pos=[t.near_edge + t.size[0] / 2, 0, t.top_z])
-    table.add_geom(
-        name="table_top",
-        type=mujoco.mjtGeom.mjGEOM_BOX,
-        size=[t.size[0] / 2, t.size[1] / 2, thickness / 2],
-        pos=[0, 0, -thickness / 2],
-        rgba=[0.82, 0.78, 0.70, 1],
-        friction=TABLE_FRICTION,
-    )
-    leg_h = (t.top_z - thickness) - (-0.93)
-    for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
+    table = world.add_body(name="table", pos=list(table_origin(t)))
+    for name, half, pos in table_parts(t):
+        top = name == "table_top"
         table.add_geom(
-            name=f"table_leg{i}",
+            name=name,
             type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[0.025, 0.025, leg_h / 2],
-            pos=[sx * (t.size[0] / 2 - 0.03), sy * (t.size[1] / 2 - 0.03), -thickness - leg_h / 2],
-            rgba=[0.4, 0.35, 0.3, 1],
+            size=list(half),
+            pos=list(pos),
+            rgba=[0.82, 0.78, 0.70, 1] if top else [0.4, 0.35, 0.3, 1],
+            **({"friction": TABLE_FRICTION} if top else {}),
         )
     # The working area, drawn as a faint outline on the table.
     cx = t.center_x - (t.near_edge + t.size[0] / 2)
@@ -317,22 +305,13 @@ def build_workcell(
         name = box_body_name(i, b.color)
         x, y, z = scenario.table_to_base(b.x, b.y)
         body = world.add_body(name=name, pos=[x, y, z], quat=_quat_about((0, 0, 1), b.yaw))
-        ix, iy, iz = b.size
-        w = BOX_WALL
         rgba = [*COLOURS[b.color], 1]
-        walls = [
-            ([ix / 2 + w, iy / 2 + w, w / 2], [0, 0, w / 2]),
-            ([w / 2, iy / 2 + w, iz / 2], [ix / 2 + w / 2, 0, iz / 2]),
-            ([w / 2, iy / 2 + w, iz / 2], [-ix / 2 - w / 2, 0, iz / 2]),
-            ([ix / 2, w / 2, iz / 2], [0, iy / 2 + w / 2, iz / 2]),
-            ([ix / 2, w / 2, iz / 2], [0, -iy / 2 - w / 2, iz / 2]),
-        ]
-        for k, (size, pos) in enumerate(walls):
+        for k, (half, pos) in enumerate(box_walls(b)):
             body.add_geom(
                 name=f"{name}_wall{k}",
                 type=mujoco.mjtGeom.mjGEOM_BOX,
-                size=size,
-                pos=pos,
+                size=list(half),
+                pos=list(pos),
                 rgba=rgba,
                 friction=TABLE_FRICTION,
             )

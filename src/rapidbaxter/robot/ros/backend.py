@@ -70,6 +70,8 @@ from rapidbaxter.robot.types import (
     FixedObject,
     JointTrajectory,
 )
+from rapidbaxter.scenario import Scenario, load_scenario
+from rapidbaxter.scenario.fixed import fixed_objects
 from rapidbaxter.screen import fit_to_screen
 
 if TYPE_CHECKING:
@@ -651,9 +653,6 @@ class RosRobot:
         connect_timeout: float = 10.0,
         enable: bool = True,
     ) -> None:
-        from rapidbaxter.sim.physics import workcell_boxes
-        from rapidbaxter.sim.scenario import Scenario, load_scenario
-
         self.rospy = import_ros()
         import sensor_msgs.msg
         import std_msgs.msg
@@ -669,7 +668,7 @@ class RosRobot:
         self._desc = load_description()
         self._kinematics = Kinematics(self._desc)
         self._kin_lock = threading.Lock()
-        self._workcell = tuple(FixedObject(n, s, p) for n, s, p in workcell_boxes(scenario))
+        self._workcell = fixed_objects(scenario)  # where the scenario puts them
         self._joints: dict[str, tuple[float, float]] = {}
         self._history: collections.deque[tuple[float, dict[str, float]]] = collections.deque(
             maxlen=300

@@ -55,8 +55,8 @@ from rapidbaxter.robot.ros.topics import (
 )
 from rapidbaxter.robot.sim_backend import SimRobot
 from rapidbaxter.robot.types import ActionStatus, CameraFrame, JointTrajectory, TrajectoryPoint
+from rapidbaxter.scenario import Scenario
 from rapidbaxter.sim.controllers import MotionStatus
-from rapidbaxter.sim.scenario import Scenario
 
 log = logging.getLogger(__name__)
 
