@@ -74,3 +74,21 @@ def test_stale_frames_are_dropped(run):
     before = perception.stats["dropped_stale"]
     perception.handle(stale)
     assert perception.stats["dropped_stale"] == before + 1
+
+
+def test_the_height_filter_measures_from_the_table_the_robot_works_at():
+    from rapidbaxter.scenario import scenario_from_dict
+    from rapidbaxter.scenario.parts import TABLE_TOP_Z
+
+    lower = scenario_from_dict(
+        {"table": {"top_z": -0.25}, "pieces": [{"color": "red", "x": 0.0, "y": -0.1}]}
+    )
+    robot = SimRobot(lower, realism="ideal")
+    try:
+        service = PerceptionService(robot)
+        assert [c.options.table_z for c in service.caches.values()] == [pytest.approx(-0.25)] * 2
+    finally:
+        robot.close()
+    from rapidbaxter.perception import CameraCache
+
+    assert CameraCache("c")._table_z == TABLE_TOP_Z  # on its own: the scenarios' default

@@ -22,8 +22,9 @@ from rapidbaxter.geometry import FloatArray, Pose, rz, yaw_of
 from rapidbaxter.model.reach import top_down_rotation
 from rapidbaxter.motion import MoveGroup, PlanningScene
 from rapidbaxter.perception import PerceivedObject
+from rapidbaxter.scenario.fixed import TABLE_TOP
 
-TABLE = "table_top"
+TABLE = TABLE_TOP  # the planning scene's name of the table top
 """The planning scene's name for the table surface."""
 REST_SNAP = 0.01
 """m: an object seen within this of lying on the table is taken to lie on it."""

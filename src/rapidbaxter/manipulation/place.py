@@ -26,6 +26,7 @@ from rapidbaxter.model.reach import top_down_rotation
 from rapidbaxter.motion import MoveGroup, PlanningScene
 from rapidbaxter.perception import PerceivedObject, PerceptionService
 from rapidbaxter.robot import FixedObject
+from rapidbaxter.scenario.parts import TABLE_TOP_Z
 
 log = logging.getLogger(__name__)
 
@@ -210,7 +211,7 @@ class SpectrumPlace(PlaceGenerator):
         x_from: float,
         x_to: float,
         colours: Sequence[str],
-        table_z: float = -0.19,
+        table_z: float = TABLE_TOP_Z,
         width: float = 0.07,
     ) -> None:
         """Strip geometry in the base frame: its centre line at ``y``, from ``x_from``

@@ -24,6 +24,7 @@ import numpy as np
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.geometry import Pose
 from rapidbaxter.perception.detector import MarkerObservation
+from rapidbaxter.scenario.parts import TABLE_TOP_Z
 
 
 @dataclass(frozen=True)
@@ -34,7 +35,9 @@ class MarkerFilterOptions:
         add_after: accepted after more than this many consecutive packets.
         remove_after: removed after missing from this many packets in a row.
         max_height: m above the table beyond which a marker is ignored.
-        table_z: the table top's height in the base frame, m.
+        table_z: the table top's height in the base frame, m (None: the robot's table,
+            which the perception service reads from its workcell; a cache on its
+            own takes the scenarios' default, ``TABLE_TOP_Z``).
         jump_window: position changes averaged by the jump filter.
         max_mean_jump: m; the mean change above which a marker is dropped
             (0.30 m / 50 packets).
@@ -44,7 +47,7 @@ class MarkerFilterOptions:
     add_after: int = 5
     remove_after: int = 10
     max_height: float = 0.10
-    table_z: float = -0.19
+    table_z: float | None = None
     jump_window: int = 30
     max_mean_jump: float = 0.30 / 50
     alpha: float = 0.3
@@ -85,6 +88,7 @@ class CameraCache:
     def __init__(self, camera: str, options: MarkerFilterOptions | None = None) -> None:
         self.camera = camera
         self.options = options or MarkerFilterOptions()
+        self._table_z = TABLE_TOP_Z if self.options.table_z is None else self.options.table_z
         self.tracks: dict[int, Track] = {}
         self.packets = 0
         self.dropped = {"height": 0, "jump": 0, "missing": 0}
@@ -110,7 +114,7 @@ class CameraCache:
             if mid in excluded or mid in seen:
                 continue
             p = np.asarray(obs.pose.position, dtype=float)
-            if p[2] - o.table_z > o.max_height:
+            if p[2] - self._table_z > o.max_height:
                 self.dropped["height"] += 1
                 continue  # above the table: a false positive or a held piece
             seen.add(mid)

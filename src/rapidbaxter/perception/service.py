@@ -11,6 +11,7 @@ gripper sees the held piece; the planner would otherwise see two copies).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import threading
 import time
@@ -33,6 +34,7 @@ from rapidbaxter.perception.filters import (
 from rapidbaxter.perception.visibility import in_view
 from rapidbaxter.perception.world import KnownEnvironment, MarkerRegistry, PerceivedObject
 from rapidbaxter.robot import CameraFrame, Robot, Subscription
+from rapidbaxter.scenario.fixed import TABLE_TOP
 
 log = logging.getLogger(__name__)
 
@@ -54,6 +56,14 @@ class PerceptionOptions:
     def __post_init__(self) -> None:
         if self.max_age <= 0 or self.publish_rate <= 0:
             raise ConfigurationError("max_age and publish_rate must be > 0")
+
+
+def _table_top(robot: Robot) -> float | None:
+    """The top of the robot's table (its workcell's ``table_top``; None: it has none)."""
+    for o in robot.workcell:
+        if o.name == TABLE_TOP:
+            return float(o.pose.position[2] + o.size[2] / 2)
+    return None
 
 
 def piece_name(marker_id: int) -> str:
@@ -79,9 +89,10 @@ class PerceptionService:
         self.registry = registry or MarkerRegistry()
         self.options = options or PerceptionOptions()
         self._cameras = {side: robot.arm(side).camera for side in cameras}
-        self.caches = {
-            c.name: CameraCache(c.name, self.options.filters) for c in self._cameras.values()
-        }
+        filters = self.options.filters
+        if filters.table_z is None:  # the table the robot works at
+            filters = dataclasses.replace(filters, table_z=_table_top(robot))
+        self.caches = {c.name: CameraCache(c.name, filters) for c in self._cameras.values()}
         self._detectors = {name: MarkerDetector(self.options.detector) for name in self.caches}
         self._subs: list[Subscription] = []
         self._paused: set[str] = set()

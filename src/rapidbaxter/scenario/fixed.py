@@ -19,6 +19,8 @@ FLOOR_Z = -0.93  # m in the base frame: the pedestal's foot, where the legs stan
 LEG_HALF_SIDE = 0.025  # m
 LEG_INSET = 0.03  # m from the table's edges to a leg's centre
 
+TABLE_TOP = "table_top"  # the name of the table's top slab among the fixed objects
+
 Half = tuple[float, float, float]  # half side lengths, m (MuJoCo's box size)
 Point = tuple[float, float, float]
 
@@ -48,7 +50,7 @@ def table_parts(t: TableSpec) -> list[tuple[str, Half, Point]]:
     sizes and centre in the table body's frame (:func:`table_origin`)."""
     thickness = TABLE_THICKNESS
     parts: list[tuple[str, Half, Point]] = [
-        ("table_top", (t.size[0] / 2, t.size[1] / 2, thickness / 2), (0, 0, -thickness / 2))
+        (TABLE_TOP, (t.size[0] / 2, t.size[1] / 2, thickness / 2), (0, 0, -thickness / 2))
     ]
     leg_h = (t.top_z - thickness) - FLOOR_Z
     for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):

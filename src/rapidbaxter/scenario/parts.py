@@ -18,6 +18,11 @@ _FILE_FIELDS = ConfigDict(extra="forbid")
 
 BOX_WALL = 0.005  # box wall thickness, m
 
+TABLE_TOP_Z = -0.19
+"""m: the table top's height in the ``base`` frame (DESIGN.md: ≈ -0.19), the default of
+every scenario's table; code that needs the table of the cell at hand reads it from
+the scenario or the robot's workcell."""
+
 # Gap kept free around a randomly placed piece so the open gripper (57.7 mm between
 # the pads, 6.5 mm pads) fits beside it when closing across its short side.
 RANDOM_PIECE_CLEARANCE = 0.04
@@ -39,7 +44,7 @@ class TableSpec:
 
     __pydantic_config__ = _FILE_FIELDS
 
-    top_z: float = -0.19
+    top_z: float = TABLE_TOP_Z
     center_x: float = 0.53
     work_area: tuple[float, float] = (0.60, 0.60)
     size: tuple[float, float] = (0.75, 1.40)

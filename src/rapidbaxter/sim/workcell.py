@@ -18,7 +18,14 @@ import numpy as np
 from rapidbaxter.model import CAMERA_NAMES, BaxterDescription
 from rapidbaxter.model.mujoco_robot import robot_spec
 from rapidbaxter.scenario import BOX_WALL, Scenario
-from rapidbaxter.scenario.fixed import FLOOR_Z, box_body_name, box_walls, table_origin, table_parts
+from rapidbaxter.scenario.fixed import (
+    FLOOR_Z,
+    TABLE_TOP,
+    box_body_name,
+    box_walls,
+    table_origin,
+    table_parts,
+)
 from rapidbaxter.scenario.realism import RealismProfile
 from rapidbaxter.screen import SCREEN_SIZE  # Baxter's head display
 from rapidbaxter.workpieces import (
@@ -233,7 +240,7 @@ def build_workcell(
     # Table: a top slab and four legs at its far corners and sides, clear of the pedestal.
     table = world.add_body(name="table", pos=list(table_origin(t)))
     for name, half, pos in table_parts(t):
-        top = name == "table_top"
+        top = name == TABLE_TOP
         table.add_geom(
             name=name,
             type=mujoco.mjtGeom.mjGEOM_BOX,
