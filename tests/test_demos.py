@@ -111,7 +111,7 @@ def test_a_run_going_round_without_moving_the_robot_is_cancelled_by_the_wall_clo
             now = staticmethod(lambda: 0.0)
 
     machine = Machine()
-    assert _join(machine, Robot(), deadline=100.0, wall_limit=0.1) == "cancelled"
+    assert _join(machine, Robot(), deadline=100.0, wall_limit=0.1) == ("cancelled", False)
     assert machine.cancelled
 
 

@@ -1,8 +1,10 @@
 """The stock states in machines on the simulated robot (realistic profile)."""
 
+import contextlib
 import dataclasses
 import threading
 import time
+import types
 
 import numpy as np
 import pytest
@@ -122,6 +124,10 @@ def test_other_arm_takes_over_once_per_arm_then_skips():
 
         def move_to_named(self, name):
             self.moved_to.append(name)
+
+        @contextlib.contextmanager
+        def scope(self):  # a move group's cancellable block of motions
+            yield types.SimpleNamespace(done=False, cancel=lambda: None)
 
     arms = {"left": Arm(), "right": Arm()}
     ctx = TaskContext(Robot(), moves=arms, attach_face=False)

@@ -155,6 +155,8 @@ def demo(
     for k, v in files.items():
         console.print(f"{k}: {v}")
     console.print(f"summary: {out / 'summary.json'}")
+    if result.interrupted:
+        raise typer.Exit(130)  # as an interrupted program does, after a clean stop
 
 
 @app.command("sim-server")

@@ -85,6 +85,8 @@ class RobotUnreachable(ConfigurationError):
 class ActionCancelled(RobotFailure):
     """A long action was cancelled before it finished."""
 
+    fatal = True  # no retry, no fallback: every caller lets it through to the machine
+
 
 class ActionTimeout(RobotFailure, TimeoutError):
     """Waiting on a long action ran out of time; the action itself goes on."""

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import functools
 import json
+import logging
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
@@ -23,6 +24,8 @@ from rapidbaxter.scenario import Scenario, load_scenario
 from rapidbaxter.scenario.fixed import box_body_name
 from rapidbaxter.sim.workcell import WorkcellError
 from rapidbaxter.tasks import Cell, Event, StateMachine, TransitionRecord, open_cell
+
+log = logging.getLogger(__name__)
 
 DEMOS: dict[str, Any] = {"rainbow": rainbow, "boxes": boxes, "dual": dual}
 """Demo name → its module (``build(cell, scenario[, arm])``)."""
@@ -175,6 +178,7 @@ class DemoResult:
     false_reports: int
     backend: str = "sim"
     error: str = ""
+    interrupted: bool = False
     """Why the run left through ``failure`` at once (the robot was lost), if it did."""
     files: dict[str, str] = field(default_factory=dict)
     contacts: list[dict[str, Any]] = field(default_factory=list)
@@ -219,6 +223,7 @@ def run_demo(
         def write(event: Event) -> None:
             t = round(event.time - origin, 3)
             events.write(json.dumps({"t": t, "kind": event.kind, **event.data}) + "\n")
+            events.flush()  # each event on disk as it happens: a run can be followed live
             if on_event is not None:
                 on_event(event)
 
@@ -236,7 +241,7 @@ def run_demo(
         wall0 = time.perf_counter()
         t0 = robot.clock.now()
         machine.start(ctx)
-        outcome = _join(
+        outcome, interrupted = _join(
             machine, robot, robot.clock.now() + options.time_limit, 4 * options.time_limit
         )
         wall = time.perf_counter() - wall0
@@ -275,6 +280,7 @@ def run_demo(
             false_reports=referee.false_reports if referee is not None else -1,
             backend=options.backend,
             error=str(lost) if lost is not None else "",
+            interrupted=interrupted,
             files={
                 "events": str(out / "events.jsonl"),
                 **({"snapshot": str(out / "snapshot.png")} if isinstance(robot, SimRobot) else {}),
@@ -335,18 +341,25 @@ def _transition_logger(ctx: Any, name: str) -> Callable[[TransitionRecord], None
     return log
 
 
-def _join(machine: StateMachine, robot: Robot, deadline: float, wall_limit: float) -> str:
+def _join(
+    machine: StateMachine, robot: Robot, deadline: float, wall_limit: float
+) -> tuple[str, bool]:
     """Wait for the machine; cancel it at the robot-time deadline, or after
     ``wall_limit`` wall seconds (a machine going round without moving the robot never
-    reaches a robot-time deadline)."""
+    reaches a robot-time deadline), or on Ctrl-C. Returns the outcome and whether it
+    was Ctrl-C; a second Ctrl-C while the robot stops is not caught."""
     wall_end = time.perf_counter() + wall_limit
     while True:
         try:
-            return machine.join(timeout=0.5)
+            return machine.join(timeout=0.5), False
         except ActionTimeout:
             if robot.clock.now() > deadline or time.perf_counter() > wall_end:
                 machine.cancel()
-                return machine.join()
+                return machine.join(), False
+        except KeyboardInterrupt:
+            log.warning("interrupted: stopping the robot and writing the summary")
+            machine.cancel()
+            return machine.join(), True
 
 
 def pieces_in_place(referee: Referee | SimRobot, scenario: Scenario) -> list[str]:

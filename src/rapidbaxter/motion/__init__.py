@@ -8,6 +8,7 @@ from rapidbaxter.motion.move_group import (
     DualMoveGroup,
     ExecutionReport,
     MotionPlan,
+    MotionScope,
     MoveGroup,
     MoveGroupOptions,
 )
@@ -36,6 +37,7 @@ __all__ = [
     "IKOptions",
     "JointPlanner",
     "MotionPlan",
+    "MotionScope",
     "MoveGroup",
     "MoveGroupOptions",
     "PlanResult",

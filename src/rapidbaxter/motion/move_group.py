@@ -9,13 +9,21 @@ actually made against the plan.
 from __future__ import annotations
 
 import logging
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from rapidbaxter.errors import ConfigurationError, ExecutionFailed, NoIKSolution, PlanningFailed
+from rapidbaxter.errors import (
+    ActionCancelled,
+    ConfigurationError,
+    ExecutionFailed,
+    NoIKSolution,
+    PlanningFailed,
+)
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import SIDES, named_pose
 from rapidbaxter.motion.cartesian import CartesianOptions, cartesian_path
@@ -100,6 +108,27 @@ class MoveGroupOptions:
     ik_goals: int = 4
 
 
+class MotionScope:
+    """A hold on a move group's motions (:meth:`MoveGroup.scope`): :meth:`cancel`, from
+    any thread, stops the motion running now, and every later plan or motion in the
+    scope raises :class:`ActionCancelled`. Tracked by a state like an action handle,
+    so that cancelling a machine stops a pick or a place in the middle."""
+
+    def __init__(self, group: MoveGroup) -> None:
+        self._group = group
+        self._cancelled = threading.Event()
+        self.done = False
+
+    @property
+    def cancelled(self) -> bool:
+        return self._cancelled.is_set()
+
+    def cancel(self) -> None:
+        self._cancelled.set()
+        if not self.done:
+            self._group.stop()
+
+
 class MoveGroup:
     """Plans and moves one arm of ``robot`` in ``scene``."""
 
@@ -126,6 +155,7 @@ class MoveGroup:
         self._vmax = scene.desc.velocity_limits(arm.joints)
         self._open = arm.gripper.opening_range[1]
         self._active: ActionHandle | None = None
+        self._scope: MotionScope | None = None
 
     # ------------------------------------------------------------------ state
 
@@ -153,6 +183,7 @@ class MoveGroup:
         timing: TimingOptions | None = None,
     ) -> MotionPlan:
         """Plan to joint values (``start``: the arm's current joints)."""
+        self.check_cancelled()
         start = self.sync() if start is None else np.asarray(start, dtype=float)
         res = self.planner.plan(start, [np.asarray(goal, dtype=float)])
         return self.timed(res.path, res.planning_time, res.stage, timing=timing)
@@ -166,6 +197,7 @@ class MoveGroup:
     ) -> MotionPlan:
         """Plan to an end-effector pose: goals from IK (nearest the start first, then
         others from restarts), the planner takes the nearest one it can reach."""
+        self.check_cancelled()
         t0 = time.perf_counter()
         start = self.sync() if start is None else np.asarray(start, dtype=float)
         goals = self.ik_goals(pose, start, ik)
@@ -218,6 +250,7 @@ class MoveGroup:
         """A straight-line motion through ``waypoints``; raises :class:`PlanningFailed`
         when less than ``min_fraction`` of it is possible. ``timing``: how fast (default:
         the group's)."""
+        self.check_cancelled()
         t0 = time.perf_counter()
         start = self.sync() if start is None else np.asarray(start, dtype=float)
         cp = cartesian_path(
@@ -255,11 +288,30 @@ class MoveGroup:
 
     # ------------------------------------------------------------------ execution
 
+    @contextmanager
+    def scope(self) -> Iterator[MotionScope]:
+        """The motions of this block, cancellable together (see :class:`MotionScope`)."""
+        outer, scope = self._scope, MotionScope(self)
+        self._scope = scope
+        try:
+            yield scope
+        finally:
+            scope.done = True
+            self._scope = outer
+
+    def check_cancelled(self) -> None:
+        """Raise :class:`ActionCancelled` if the current scope was cancelled."""
+        if self._scope is not None and self._scope.cancelled:
+            raise ActionCancelled(f"{self.side} arm: cancelled")
+
     def execute(
         self, plan: MotionPlan | JointTrajectory, wait: bool = True
     ) -> ExecutionReport | ActionHandle:
         """Send the plan's trajectory to the arm. With ``wait``, follow it to the end and
-        report how the real motion compared with the plan; else return the handle."""
+        report how the real motion compared with the plan; else return the handle.
+        In a cancelled :meth:`scope` it raises :class:`ActionCancelled` (the arm stopped
+        where it was)."""
+        self.check_cancelled()
         traj = plan.trajectory if isinstance(plan, MotionPlan) else plan
         handle = self.arm.follow(traj)
         self._active = handle
@@ -275,11 +327,17 @@ class MoveGroup:
         t_start = clock.now()
         deviation = 0.0
         duration = float(times[-1])
-        while not handle.done:
-            clock.wait_until(lambda: handle.done, 0.1)
+        scope = self._scope
+        stopped = (lambda: scope.cancelled) if scope is not None else (lambda: False)
+        while not handle.done and not stopped():
+            clock.wait_until(lambda: handle.done or stopped(), 0.1)
             t = min(clock.now() - t_start, duration)
             ref = np.array([np.interp(t, times, pos[:, j]) for j in range(pos.shape[1])])
             deviation = max(deviation, float(np.max(np.abs(self.joint_positions - ref))))
+        if stopped():
+            self.stop()
+            self.sync()
+            raise ActionCancelled(f"{self.side} arm: cancelled mid-motion")
         result = handle.result
         assert result is not None
         reported = result.status in (ActionStatus.SUCCEEDED, ActionStatus.FAILED)

@@ -9,7 +9,8 @@ grasped by the next state).
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
@@ -18,6 +19,7 @@ import numpy as np
 from rapidbaxter.errors import ActionCancelled, ConfigurationError, UnknownName
 from rapidbaxter.hri import FaceLogger
 from rapidbaxter.listeners import Listeners
+from rapidbaxter.motion import MoveGroup
 from rapidbaxter.robot import ActionHandle, ActionResult, Robot
 from rapidbaxter.tasks.state import State, check_name
 
@@ -243,6 +245,17 @@ class TaskState(State):
         if self.cancel_requested:
             raise ActionCancelled(f"{type(self).__name__} was cancelled")
         return result
+
+    @contextmanager
+    def moving(self, *groups: MoveGroup) -> Iterator[None]:
+        """The plans and motions of ``groups`` in this block stop when the machine is
+        cancelled: a blocking ``pick()``, ``place()`` or ``move_to_named()`` raises
+        ``ActionCancelled`` with the arm stopped where it was (the machine then ends
+        ``cancelled``)."""
+        with ExitStack() as stack:
+            for g in groups:
+                self.track(stack.enter_context(g.scope()))  # type: ignore[arg-type]
+            yield
 
     def sleep(self, ctx: TaskContext, seconds: float) -> None:
         """Let ``seconds`` of robot time pass; cancellable."""

@@ -74,6 +74,7 @@ class StateMachine(State):
         self._enter_listeners: list[Callable[[str], None]] = []
         self._transition_listeners: list[Callable[[TransitionRecord], None]] = []
         self._thread: threading.Thread | None = None
+        self._finished = threading.Event()
         self._thread_result: tuple[str | None, BaseException | None] = (None, None)
         self.fatal_error: RobotFailure | None = None
         """Why a started machine left through ``failure`` at once (the robot was lost)."""
@@ -167,6 +168,9 @@ class StateMachine(State):
         self.reset_cancel()
         self._thread_result = (None, None)
         self.fatal_error = None
+        # join() waits on this, not on the thread: a Thread.join() interrupted by
+        # Ctrl-C leaves the thread looking finished while it still runs (CPython).
+        finished = self._finished = threading.Event()
 
         def body() -> None:
             try:
@@ -180,6 +184,8 @@ class StateMachine(State):
                 self._thread_result = (FAILURE, None)
             except BaseException as exc:  # handed to join()
                 self._thread_result = (None, exc)
+            finally:
+                finished.set()
 
         self._thread = threading.Thread(target=body, name=f"machine-{self.name}", daemon=True)
         self._thread.start()
@@ -187,16 +193,16 @@ class StateMachine(State):
 
     @property
     def running(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
+        return self._thread is not None and not self._finished.is_set()
 
     def join(self, timeout: float | None = None) -> str:
         """Wait (wall-clock ``timeout`` s) for a started machine; return its outcome,
         or raise what it raised."""
         if self._thread is None:
             raise RapidBaxterError(f"machine {self.name!r} was not started: call start() first")
-        self._thread.join(timeout)
-        if self._thread.is_alive():
+        if not self._finished.wait(timeout):
             raise ActionTimeout(f"machine {self.name!r} still running after {timeout} s")
+        self._thread.join()
         outcome, exc = self._thread_result
         if exc is not None:
             raise exc

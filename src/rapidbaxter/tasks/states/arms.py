@@ -38,7 +38,8 @@ class ParkArm(TaskState):
         self.side = side
 
     def handle(self, ctx: TaskContext) -> str:
-        ctx.moves[self.side].move_to_named("parked")
+        with self.moving(ctx.moves[self.side]):
+            ctx.moves[self.side].move_to_named("parked")
         return "success"
 
 
@@ -107,7 +108,8 @@ class OtherArmState(TaskState):
         if not others:
             ctx.blackboard.set(PROBLEM, f"no arm can take the {target.colour} piece")
             return "skip"
-        ctx.moves[last].move_to_named(self.home)
+        with self.moving(ctx.moves[last]):
+            ctx.moves[last].move_to_named(self.home)
         ctx.blackboard.set(ARM, others[0])
         ctx.face.show(
             Faces.CONCENTRATING, f"Trying the {others[0]} arm on the {target.colour} piece"
@@ -130,7 +132,8 @@ class LeaveSharedAreaState(TaskState):
             return "success"
         group = ctx.moves[side]
         if abs(float(group.end_effector_pose().position[1]) - self.border) < self.half_width:
-            group.move_to_named(self.home)
+            with self.moving(group):
+                group.move_to_named(self.home)
         return "success"
 
 
@@ -162,9 +165,6 @@ class ClearTheWayState(TaskState):
         side = ctx.blackboard.get(ARM)
         for other, group in ctx.moves.items():
             if other != side and reaches_into(group, self.border, self.half_width):
-                group.move_to_named(self.home)
-        return "success"
-        group = ctx.moves[side]
-        if abs(float(group.end_effector_pose().position[1]) - self.border) < self.half_width:
-            group.move_to_named(self.home)
+                with self.moving(group):
+                    group.move_to_named(self.home)
         return "success"

@@ -58,7 +58,8 @@ class GraspState(TaskState):
             target = nearest
         start = ctx.robot.clock.now()
         try:
-            result = pick(group, target, self.generator, ctx.perception, ctx.face)
+            with self.moving(group):
+                result = pick(group, target, self.generator, ctx.perception, ctx.face)
         except MissedGrasp as exc:
             log.info("%s", exc)
             ctx.record("grasp", **piece_fields(target), arm=group.side, result="missed",
@@ -99,7 +100,8 @@ class PlaceState(TaskState):
         group = arm_of(ctx)
         held = ctx.blackboard.get(HELD)
         try:
-            pose = place(group, held, self.where, ctx.perception, ctx.face)
+            with self.moving(group):
+                pose = place(group, held, self.where, ctx.perception, ctx.face)
         except DroppedPiece as exc:
             ctx.record(
                 "place", **piece_fields(held), arm=group.side, result="dropped", message=str(exc)
