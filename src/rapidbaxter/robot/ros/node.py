@@ -1,0 +1,99 @@
+"""The ROS node, the master check and the robot's clock, with the timing limits a real
+robot needs (see :mod:`rapidbaxter.robot.ros.backend`)."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from rapidbaxter.errors import ConfigurationError, RobotUnreachable
+from rapidbaxter.robot.ros.env import import_ros
+
+if TYPE_CHECKING:
+    from rapidbaxter.robot.ros.backend import RosRobot
+
+
+STAMP_TOLERANCE = 0.5
+"""Largest age (either sign) of a robot time stamp by this computer's clock, s."""
+LIVENESS_TIMEOUT = 2.0
+"""Wall seconds without a joint state after which the robot is taken as lost (Baxter
+publishes them at 100 Hz; a busy workstation may miss a second of them)."""
+ACCEPT_TIMEOUT = 2.0
+"""Wall seconds a trajectory action server has to accept or reject a goal."""
+POLL = 0.005  # s between checks while waiting
+
+_node_lock = threading.Lock()
+_node_started = False
+
+
+def check_master(timeout: float = 3.0) -> str:
+    """Return the ROS master's URI, or raise :class:`RobotUnreachable` naming
+    ``ROS_MASTER_URI`` when no master answers there."""
+    import_ros()
+    import rosgraph
+
+    uri = rosgraph.get_master_uri()
+    old = socket.getdefaulttimeout()
+    socket.setdefaulttimeout(timeout)
+    try:
+        rosgraph.Master("/rapidbaxter_probe").getPid()
+    except (OSError, rosgraph.MasterException):
+        raise RobotUnreachable(
+            f"no ROS master answers at ROS_MASTER_URI={uri}: start roscore (or the robot), "
+            "or set ROS_MASTER_URI to the robot's master (http://<robot>.local:11311)"
+        ) from None
+    finally:
+        socket.setdefaulttimeout(old)
+    return uri
+
+
+def connected(publisher: Any) -> bool:
+    return bool(publisher.get_num_connections() > 0)
+
+
+def init_node() -> None:
+    """rospy allows one node per process: start it on first use."""
+    global _node_started
+    rospy = import_ros()
+    with _node_lock:
+        if not _node_started:
+            rospy.init_node("rapidbaxter", anonymous=True, disable_signals=True)
+            _node_started = True
+
+
+class RosClock:
+    """ROS time; waits poll and raise :class:`RobotConnectionLost` if the robot goes."""
+
+    def __init__(self, robot: RosRobot) -> None:
+        self._robot = robot
+
+    def now(self) -> float:
+        return float(self._robot.rospy.get_time())
+
+    def sleep(self, seconds: float) -> None:
+        self.wait_until(lambda: False, seconds)
+
+    def wait_until(self, predicate: Callable[[], bool], timeout: float | None) -> bool:
+        if timeout is not None and (not np.isfinite(timeout) or timeout < 0):
+            raise ConfigurationError(f"timeout must be a finite number ≥ 0 s, got {timeout}")
+        end = None if timeout is None else self.now() + timeout
+        while not predicate():
+            self._robot.check_alive()
+            now = self.now()
+            if end is not None and now >= end:
+                return False
+            time.sleep(POLL if end is None else max(0.0, min(POLL, end - now)))
+        return True
+
+
+class Subscription:
+    def __init__(self, cancel: Callable[[], None]) -> None:
+        self._cancel = cancel
+
+    def cancel(self) -> None:
+        self._cancel()
