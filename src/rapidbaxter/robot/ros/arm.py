@@ -106,7 +106,9 @@ class RosArm:
             if len(fb.error.positions):
                 worst[0] = max(worst[0], float(np.max(np.abs(fb.error.positions))))
 
-        gh = self._client.send_goal(goal, feedback_cb=on_feedback)
+        gh = self._client.send_goal(
+            goal, feedback_cb=on_feedback, transition_cb=lambda _: r.notify()
+        )
         comm, status = actionlib.CommState, actionlib.GoalStatus
         waiting = (comm.WAITING_FOR_GOAL_ACK, comm.PENDING)
 
@@ -116,10 +118,7 @@ class RosArm:
                 return False
             return gh.get_goal_status() != status.REJECTED or state == comm.DONE
 
-        deadline = t0 + ACCEPT_TIMEOUT
-        while not answered() and time.perf_counter() < deadline:
-            r.check_alive()
-            time.sleep(0.001)
+        r.wait_wall(answered, ACCEPT_TIMEOUT)  # woken by the goal's transitions
         if not answered():
             gh.cancel()
             raise RobotConnectionLost(

@@ -109,6 +109,9 @@ class RosRobot:
         self._assembly: Any = None
         self._truth: dict[str, Any] | None = None
         self._truth_count = 0
+        # Every callback counts here and wakes the waits: waits are events, not polls.
+        self._changed = threading.Condition()
+        self._changes = 0
         rospy = self.rospy
         self._subs = [
             rospy.Subscriber(JOINT_STATES, self._sensor.JointState, self._on_joints, queue_size=1),
@@ -194,9 +197,7 @@ class RosRobot:
         """The sim-server's ground truth as published after this call (None when no
         sim-server publishes it within ``timeout`` wall seconds: a real robot)."""
         n = self._truth_count
-        deadline = time.monotonic() + timeout
-        while self._truth_count == n and time.monotonic() < deadline:
-            time.sleep(0.01)
+        self.wait_wall(lambda: self._truth_count != n, timeout, alive=False)
         return self.ground_truth if self._truth_count != n else None
 
     def check_alive(self) -> None:
@@ -217,14 +218,11 @@ class RosRobot:
 
     # Internals
     def _wait_for(self, predicate: Callable[[], bool], what: str) -> None:
-        deadline = time.monotonic() + self.connect_timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise RobotUnreachable(
-                    f"no {what} within {self.connect_timeout} s: is the robot (or "
-                    "`rapidbaxter sim-server`) running on this ROS master?"
-                )
-            time.sleep(0.01)
+        if not self.wait_wall(predicate, self.connect_timeout, alive=False):
+            raise RobotUnreachable(
+                f"no {what} within {self.connect_timeout} s: is the robot (or "
+                "`rapidbaxter sim-server`) running on this ROS master?"
+            )
 
     def _note_stamp(self, what: str, stamp: float) -> None:
         age = float(self.rospy.get_time()) - stamp
@@ -247,13 +245,47 @@ class RosRobot:
         self._joints = joints
         self._history.append((stamp, {n: pv[0] for n, pv in joints.items()}))
         self._last_state_wall = time.monotonic()
+        self.notify()
 
     def _on_assembly(self, msg: Any) -> None:
         self._assembly = msg
+        self.notify()
 
     def _on_truth(self, msg: Any) -> None:
         self._truth = json.loads(msg.data)
         self._truth_count += 1
+        self.notify()
+
+    def notify(self) -> None:
+        """Something the robot reported changed (every subscriber callback ends here,
+        holding no other lock): wake the waits."""
+        with self._changed:
+            self._changes += 1
+            self._changed.notify_all()
+
+    def wait_for_change(self, seen: int, timeout: float) -> int:
+        """Wait until a report after change number ``seen`` arrives, or ``timeout``
+        wall seconds; returns the latest change number."""
+        with self._changed:
+            self._changed.wait_for(lambda: self._changes != seen, max(0.0, timeout))
+            return self._changes
+
+    def wait_wall(
+        self, predicate: Callable[[], bool], timeout: float, *, alive: bool = True
+    ) -> bool:
+        """Wait until ``predicate()`` (re-checked at each report from the robot) or
+        ``timeout`` wall seconds; with ``alive``, raise :class:`RobotConnectionLost`
+        when the joint states stop meanwhile."""
+        deadline = time.monotonic() + timeout
+        seen = self._changes
+        while not predicate():
+            if alive:
+                self.check_alive()
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            seen = self.wait_for_change(seen, min(left, LIVENESS_TIMEOUT / 4))
+        return True
 
     def _joint_array(self, names: Sequence[str], which: int) -> FloatArray:
         joints = self._joints

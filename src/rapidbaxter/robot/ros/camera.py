@@ -4,7 +4,6 @@ at capture time (TF from the joint history)."""
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -44,9 +43,9 @@ class RosCamera:
     @property
     def intrinsics(self) -> CameraIntrinsics:
         if self._intrinsics is None:
-            deadline = time.monotonic() + self._robot.connect_timeout
-            while self._intrinsics is None and time.monotonic() < deadline:
-                time.sleep(0.01)
+            self._robot.wait_wall(
+                lambda: self._intrinsics is not None, self._robot.connect_timeout, alive=False
+            )
         if self._intrinsics is None:
             raise RobotUnreachable(
                 f"no camera_info for {self._name} within {self._robot.connect_timeout} s"
@@ -89,6 +88,7 @@ class RosCamera:
             cy=float(k[5]),
             distortion=tuple(float(v) for v in msg.D) or (0.0,) * 5,
         )
+        self._robot.notify()
 
     def _on_image(self, msg: Any) -> None:
         stamp = msg.header.stamp.to_sec()
@@ -105,6 +105,7 @@ class RosCamera:
             callbacks = list(self._callbacks)
         for cb in callbacks:
             cb(frame)
+        self._robot.notify()
 
     def close(self) -> None:
         with self._lock:

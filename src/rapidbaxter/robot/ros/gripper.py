@@ -33,11 +33,10 @@ class RosGripper:
 
     def _on_state(self, msg: Any) -> None:
         self._state = msg
+        self._robot.notify()
 
     def wait_ready(self, timeout: float) -> None:
-        deadline = time.monotonic() + timeout
-        while self._state is None and time.monotonic() < deadline:
-            time.sleep(0.01)
+        self._robot.wait_wall(lambda: self._state is not None, timeout, alive=False)
         if self._state is None:
             raise RobotUnreachable(
                 f"no {self._side} gripper state on {gripper_topics(self._side)[1]} within "

@@ -58,6 +58,7 @@ class RosHead:
         if rest and self._target is not None and self._arrived(self._target, 0.03):
             self._queue = (owner, rest[1:], speed)
             self._command(rest[0], speed)
+        self._robot.notify()
 
     def _arrived(self, target: float, tol: float) -> bool:
         st = self._state

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import socket
 import threading
-import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -25,7 +24,6 @@ LIVENESS_TIMEOUT = 2.0
 publishes them at 100 Hz; a busy workstation may miss a second of them)."""
 ACCEPT_TIMEOUT = 2.0
 """Wall seconds a trajectory action server has to accept or reject a goal."""
-POLL = 0.005  # s between checks while waiting
 
 _node_lock = threading.Lock()
 _node_started = False
@@ -67,7 +65,8 @@ def init_node() -> None:
 
 
 class RosClock:
-    """ROS time; waits poll and raise :class:`RobotConnectionLost` if the robot goes."""
+    """ROS time. A wait re-checks its predicate at each report from the robot (joint
+    states come at 100 Hz) and raises :class:`RobotConnectionLost` if the robot goes."""
 
     def __init__(self, robot: RosRobot) -> None:
         self._robot = robot
@@ -81,13 +80,17 @@ class RosClock:
     def wait_until(self, predicate: Callable[[], bool], timeout: float | None) -> bool:
         if timeout is not None and (not np.isfinite(timeout) or timeout < 0):
             raise ConfigurationError(f"timeout must be a finite number ≥ 0 s, got {timeout}")
+        robot = self._robot
         end = None if timeout is None else self.now() + timeout
+        seen = robot._changes
         while not predicate():
-            self._robot.check_alive()
+            robot.check_alive()
             now = self.now()
             if end is not None and now >= end:
                 return False
-            time.sleep(POLL if end is None else max(0.0, min(POLL, end - now)))
+            # ROS time and wall time run together here (no simulated time through ROS).
+            left = LIVENESS_TIMEOUT / 4 if end is None else min(LIVENESS_TIMEOUT / 4, end - now)
+            seen = robot.wait_for_change(seen, left)
         return True
 
 
