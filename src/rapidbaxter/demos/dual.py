@@ -2,8 +2,8 @@
 demos. An arm takes the pieces on its side (near the border: the arm whose box it
 is); a piece whose box is on the other side is put down on the border for the other
 arm. The pieces that need no hand-over go first, so that the border stays clear for
-those that do. An arm turns aside (parked) when it leaves the shared area after its work, and
-before the other works if it still reaches into the middle."""
+those that do. An arm turns aside (parked) when it leaves the shared area after its
+work, and before the other works if it still reaches into the middle."""
 
 from __future__ import annotations
 
