@@ -347,9 +347,10 @@ class MoveGroup:
             # false: the arm's actual state decides.
             goal = pos[-1]
             clock.wait_until(
-                lambda: float(np.max(np.abs(self.joint_positions - goal))) < SETTLED,
+                lambda: stopped() or float(np.max(np.abs(self.joint_positions - goal))) < SETTLED,
                 self.options.settle_time,
             )
+            self.check_cancelled()
         final = float(np.max(np.abs(self.joint_positions - pos[-1])))
         ok = reported and final <= self.options.goal_tolerance
         false_report = ok and result.status is ActionStatus.FAILED
