@@ -43,7 +43,7 @@ from rapidbaxter.motion import (
     WorldObject,
     time_parameterize,
 )
-from rapidbaxter.motion.planner import ompl_default
+from rapidbaxter.motion.planner_options import ompl_default
 from rapidbaxter.robot import SimRobot
 from rapidbaxter.workpieces import DUPLO_SIZE
 

@@ -12,7 +12,9 @@ from rapidbaxter.motion.move_group import (
     MoveGroup,
     MoveGroupOptions,
 )
-from rapidbaxter.motion.planner import PLANNERS, JointPlanner, PlannerOptions, PlanResult
+from rapidbaxter.motion.ompl_bridge import PLANNERS
+from rapidbaxter.motion.planner import JointPlanner
+from rapidbaxter.motion.planner_options import PlannerOptions, PlanResult
 from rapidbaxter.motion.scene import AttachedObject, PlanningScene, WorldObject
 from rapidbaxter.motion.search import (
     BlindSearch,

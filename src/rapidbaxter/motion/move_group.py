@@ -28,7 +28,8 @@ from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import SIDES, named_pose
 from rapidbaxter.motion.cartesian import CartesianOptions, cartesian_path
 from rapidbaxter.motion.ik import ArmIK, IKOptions
-from rapidbaxter.motion.planner import JointPlanner, PlannerOptions
+from rapidbaxter.motion.planner import JointPlanner
+from rapidbaxter.motion.planner_options import PlannerOptions
 from rapidbaxter.motion.scene import PlanningScene
 from rapidbaxter.motion.timing import TimingOptions, time_parameterize
 from rapidbaxter.robot import ActionHandle, ActionResult, ActionStatus, JointTrajectory, Robot

@@ -19,20 +19,16 @@ path.
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import logging
 import time
-import weakref
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 from ompl import base as ob
 from ompl import geometric as og
-from ompl import util as ou
 
 from rapidbaxter.errors import (
     ConfigurationError,
@@ -40,143 +36,22 @@ from rapidbaxter.errors import (
     NoIKSolution,
     PlanningTimeout,
     StartInCollision,
-    UnknownName,
 )
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.motion.ik import ArmIK, IKOptions
+from rapidbaxter.motion.ompl_bridge import (
+    OWN_MOTION_VALIDATOR,
+    PLANNERS,
+    MotionCheck,
+    Validity,
+    work_budget,
+)
+from rapidbaxter.motion.planner_options import PlannerOptions, PlanResult
 from rapidbaxter.motion.scene import PlanningScene
 
 log = logging.getLogger(__name__)
-ou.setLogLevel(ou.LOG_ERROR)  # OMPL prints every planner run at INFO
-# OMPL seeds each planner's generator from one process-wide seed, which can only be set
-# before the first generator exists: set it here, so runs of a program repeat exactly.
-PROCESS_SEED = 20260
-ou.RNG.setSeed(PROCESS_SEED)
-
-PLANNERS: dict[str, Callable[[ob.SpaceInformation], ob.Planner]] = {
-    "RRTConnect": og.RRTConnect,
-    "RRT": og.RRT,
-    "RRTstar": og.RRTstar,
-    "PRM": og.PRM,
-    "PRMstar": og.PRMstar,
-    "KPIECE1": og.KPIECE1,
-    "BKPIECE1": og.BKPIECE1,
-    "LBKPIECE1": og.LBKPIECE1,
-    "BITstar": og.BITstar,
-    "FMT": og.FMT,
-}
 
 
-@dataclass(frozen=True)
-class PlannerOptions:
-    """How :class:`JointPlanner` plans.
-
-    Attributes:
-        planner: OMPL planner name (one of ``PLANNERS``).
-        planning_time: s budget of one OMPL attempt.
-        attempts: OMPL attempts with fresh samples before giving up.
-        check_step: m; along a segment, configurations are checked so that no point of
-            the arm (or what it holds) moves more than this between two checks. With
-            the scene's 1 cm padding, a 2 cm step cannot step over an obstacle: a point
-            inside it halfway between two checks is within 1 cm of both.
-        try_direct: first try the straight joint-space line to each goal.
-        start_repair: rad; a start in collision (e.g. just inside an object's padding)
-            is nudged to a free configuration at most this far per joint (0: never).
-        lift_via: then try the tabletop detour: lift the end effector above the highest
-            object on the table, cross, and lower it (three straight segments).
-        simplify: simplify OMPL's path with OMPL's ``PathSimplifier``.
-        simplify_rounds: budget of OMPL's simplification of an OMPL path, in the
-            checks its simplifier makes between its rounds (vertex reduction,
-            shortcutting, smoothing): a budget of work, not of time, so that a run
-            repeats exactly on a loaded machine (measured on the planning benchmark:
-            12 checks cost what the former 0.05 s did, median 29 ms a plan).
-        shortcut: then join each vertex to the farthest one it sees (greedy).
-    """
-
-    planner: str = "RRTConnect"
-    planning_time: float = 1.0
-    attempts: int = 3
-    check_step: float = 0.02
-    try_direct: bool = True
-    start_repair: float = 0.03
-    lift_via: bool = True
-    simplify: bool = True
-    simplify_rounds: int = 12
-    shortcut: bool = True
-
-    def __post_init__(self) -> None:
-        if self.planner not in PLANNERS:
-            raise UnknownName("OMPL planner", self.planner, sorted(PLANNERS))
-        if self.planning_time <= 0 or self.attempts < 1 or not 1e-3 <= self.check_step <= 0.1:
-            raise ConfigurationError(
-                "planning_time must be > 0 s, attempts ≥ 1 and check_step in [1 mm, 10 cm]"
-            )
-        if self.simplify_rounds < 1:
-            raise ConfigurationError(f"simplify_rounds must be ≥ 1, got {self.simplify_rounds}")
-
-
-@dataclass(frozen=True)
-class PlanResult:
-    """A collision-free joint path.
-
-    Attributes:
-        path: (N, 7) joint waypoints, start first.
-        goal_index: which of the goals it reaches.
-        planning_time: s spent, simplification included.
-        stage: ``direct`` (the straight line was free) or the OMPL planner's name.
-        attempts: OMPL attempts made (0 for ``direct``).
-        checks: collision checks made.
-    """
-
-    path: FloatArray
-    goal_index: int
-    planning_time: float
-    stage: str
-    attempts: int
-    checks: int
-
-    @property
-    def length(self) -> float:
-        """Joint-space length of the path, rad."""
-        return float(np.sum(np.linalg.norm(np.diff(self.path, axis=0), axis=1)))
-
-
-class _Validity(ob.StateValidityChecker):
-    """OMPL's question "is this state valid?", answered by the planning scene."""
-
-    def __init__(self, si: ob.SpaceInformation, is_free: Callable[[np.ndarray], bool]) -> None:
-        super().__init__(si)
-        # Weakly: OMPL holds this object from C++, where Python's collector cannot see a
-        # cycle back to the planner (it would outlive the program and be reported leaked).
-        self._is_free = weakref.WeakMethod(is_free)
-
-    def isValid(self, state: ob.State) -> bool:  # noqa: N802 (OMPL's name)
-        fn = self._is_free()
-        return fn is not None and fn(np.array([state[i] for i in range(7)]))
-
-
-class _Motion(ob.MotionValidator):
-    """OMPL's question "is the motion s1 → s2 valid?", answered with the planner's
-    reach-weighted steps (far fewer checks than a uniform joint-space resolution when
-    the wrist moves most)."""
-
-    def __init__(
-        self, si: ob.SpaceInformation, segment_free: Callable[[np.ndarray, np.ndarray], bool]
-    ) -> None:
-        super().__init__(si)
-        self._segment_free = weakref.WeakMethod(segment_free)
-
-    def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
-        fn = self._segment_free()
-        a = np.array([s1[i] for i in range(7)])
-        b = np.array([s2[i] for i in range(7)])
-        return fn is not None and fn(a, b)
-
-
-# Planners known to ask only "is s1 → s2 valid?" get the reach-weighted validator; the
-# others (which also ask where a motion stops being valid) keep OMPL's own.
-_OWN_MOTION_VALIDATOR = {"RRTConnect", "RRT", "PRM", "PRMstar", "FMT", "BITstar"}
-# m added to each joint's distal chain length: the hand, the fingers and a held piece.
 REACH_MARGIN = 0.12
 
 
@@ -205,14 +80,14 @@ class JointPlanner:
         self._ik = ArmIK(side, scene.desc)
         self._clear: tuple[int, float | None] = (-1, None)
         self._si = ob.SpaceInformation(self._space)
-        self._validity = _Validity(self._si, self._is_free)
+        self._validity = Validity(self._si, self._is_free)
         self._si.setStateValidityChecker(self._validity)
         # OMPL's own validator (for planners that need it) steps uniformly in joint
         # space: small enough for the shoulder, whose reach is the longest.
         resolution = self.options.check_step / float(self._reach.max())
         self._si.setStateValidityCheckingResolution(resolution / self._space.getMaximumExtent())
-        if self.options.planner in _OWN_MOTION_VALIDATOR:
-            self._motion = _Motion(self._si, self._segment_free)
+        if self.options.planner in OWN_MOTION_VALIDATOR:
+            self._motion = MotionCheck(self._si, self._segment_free)
             self._si.setMotionValidator(self._motion)
         self._si.setup()
         self._full: np.ndarray | None = None
@@ -447,7 +322,7 @@ class JointPlanner:
             return None, -1
         path = pdef.getSolutionPath()
         if o.simplify:
-            og.PathSimplifier(si).simplify(path, _checks(o.simplify_rounds))
+            og.PathSimplifier(si).simplify(path, work_budget(o.simplify_rounds))
         q = np.array([[st[k] for k in range(7)] for st in path.getStates()])
         end = q[-1]
         index = int(np.argmin([np.linalg.norm(end - g) for g in goals]))
@@ -497,24 +372,6 @@ def _distal_reach(scene: PlanningScene, side: str) -> np.ndarray:
     o.append(data.oMf[model.getFrameId(arm.ee_link)].translation)
     seg = [float(np.linalg.norm(o[k + 1] - o[k])) for k in range(len(arm.joints))]
     return np.array([sum(seg[i:]) for i in range(len(seg))])
-
-
-def ompl_default(options: PlannerOptions | None = None) -> PlannerOptions:
-    """The baseline: OMPL's planner with OMPL's own simplification only (no direct
-    line first, no greedy shortcut)."""
-    return dataclasses.replace(
-        options or PlannerOptions(),
-        try_direct=False,
-        lift_via=False,
-        simplify=True,
-        shortcut=False,
-    )
-
-
-def _checks(n: int) -> ob.PlannerTerminationCondition:
-    """A termination condition that holds from its ``n``-th check on."""
-    count = itertools.count(1)
-    return ob.PlannerTerminationCondition(lambda: next(count) > n)
 
 
 def _prepend(prefix: np.ndarray | None, path: np.ndarray) -> np.ndarray:
