@@ -42,10 +42,7 @@ def build(cell: Cell, scenario: Scenario) -> StateMachine:
     decide = DecideArmState(owner=boxes.arm_for)
 
     def hand_overs_last(o: PerceivedObject) -> tuple[bool, float]:
-        y = float(o.position[1])
-        if abs(y - decide.border) <= decide.threshold:
-            return (False, float(o.position[0]))  # to the arm whose box it is
-        arm = "left" if y > decide.border else "right"
+        arm = decide.decide(o, cell.ctx.moves)  # the arm that will take it
         return (boxes.arm_for(o, decide.border) not in (arm, None), float(o.position[0]))
 
     b = StateMachineBuilder("dual")

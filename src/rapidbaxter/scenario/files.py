@@ -32,8 +32,6 @@ from rapidbaxter.scenario.parts import (
 )
 from rapidbaxter.workpieces import COLOUR_NAMES, colour_of_marker
 
-SECTIONS = ("name", "table", "pieces", "boxes", "strip", "obstacles", "decoys", "arms", "realism")
-
 
 class _File(BaseModel):
     """A scenario file's top level (``pieces`` is checked by hand: a list of pieces,
