@@ -22,7 +22,9 @@ def robot(request):
     from rapidbaxter.robot.ros.launch import SimServerProcess
 
     with SimServerProcess("rainbow", seed=0):
-        r = RosRobot("rainbow", seed=0)
+        # The contract, not liveness (tests/test_ros.py): on a shared CI machine the
+        # sim-server can be starved of the CPU for seconds at a time.
+        r = RosRobot("rainbow", seed=0, liveness_timeout=30.0)
         yield r
         r.close()
 
@@ -81,8 +83,11 @@ def test_a_newer_trajectory_preempts_and_cancel_stops(robot):
     robot.clock.sleep(0.3)
     second.cancel()
     assert second.wait(timeout=5.0).status is ActionStatus.CANCELLED
+    # It comes to rest and holds still (however slowly a loaded sim-server runs).
+    assert robot.clock.wait_until(lambda: np.abs(arm.joint_velocities).max() < 0.05, 5.0)
+    held = arm.joint_positions
     robot.clock.sleep(0.5)
-    assert np.abs(arm.joint_velocities).max() < 0.05  # it holds still
+    assert np.abs(arm.joint_positions - held).max() < 0.02
 
 
 def test_stop_ends_a_motion_and_holds(robot):

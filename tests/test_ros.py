@@ -11,6 +11,7 @@ import pytest
 
 from rapidbaxter.errors import (
     ClockUntrusted,
+    ConfigurationError,
     RobotConnectionLost,
     RobotUnreachable,
     TrajectoryError,
@@ -152,6 +153,13 @@ def test_unreachable_robot_topics_name_the_server(ros_master):
 
     with pytest.raises(RobotUnreachable, match="sim-server"):
         RosRobot("rainbow", connect_timeout=1.0)
+
+
+def test_a_liveness_timeout_must_be_positive(ros_master):
+    from rapidbaxter.robot.ros.backend import RosRobot
+
+    with pytest.raises(ConfigurationError, match="liveness_timeout"):
+        RosRobot("rainbow", liveness_timeout=0.0)
 
 
 def test_generated_messages_have_the_real_robots_md5_sums():

@@ -32,6 +32,7 @@ import numpy as np
 
 from rapidbaxter.errors import (
     ClockUntrusted,
+    ConfigurationError,
     RobotConnectionLost,
     RobotUnreachable,
     UnknownName,
@@ -73,6 +74,9 @@ class RosRobot:
         seed: seeds a scenario's random pieces (only its fixed parts are used here).
         connect_timeout: wall seconds to wait for the robot's topics and servers.
         enable: enable the robot (``/robot/set_super_enable``) on connecting.
+        liveness_timeout: wall seconds without a joint state before the robot counts
+            as lost (Baxter publishes them at 100 Hz; a simulator on a loaded machine
+            may pause for longer).
     """
 
     def __init__(
@@ -82,7 +86,12 @@ class RosRobot:
         seed: int = 0,
         connect_timeout: float = 10.0,
         enable: bool = True,
+        liveness_timeout: float = LIVENESS_TIMEOUT,
     ) -> None:
+        if not (np.isfinite(liveness_timeout) and liveness_timeout > 0):
+            raise ConfigurationError(
+                f"liveness_timeout must be a finite number > 0 s, got {liveness_timeout}"
+            )
         self.rospy = import_ros()
         import sensor_msgs.msg
         import std_msgs.msg
@@ -93,6 +102,8 @@ class RosRobot:
         self._sensor = sensor_msgs.msg
         self._std = std_msgs.msg
         self.connect_timeout = connect_timeout
+        self.liveness_timeout = liveness_timeout
+        """Wall seconds without a joint state before the robot counts as lost."""
         if not isinstance(scenario, Scenario):
             scenario = load_scenario(scenario, seed=seed)
         self._desc = load_description()
@@ -203,10 +214,10 @@ class RosRobot:
     def check_alive(self) -> None:
         """Raise :class:`RobotConnectionLost` when joint states have stopped."""
         last = self._last_state_wall
-        if last is not None and time.monotonic() - last > LIVENESS_TIMEOUT:
+        if last is not None and time.monotonic() - last > self.liveness_timeout:
             raise RobotConnectionLost(
                 f"lost the robot: no joint states on {JOINT_STATES} for "
-                f"{time.monotonic() - last:.1f} s (more than {LIVENESS_TIMEOUT} s); check the "
+                f"{time.monotonic() - last:.1f} s (more than {self.liveness_timeout} s); check the "
                 "robot, the network and ROS_MASTER_URI"
             )
 
@@ -284,7 +295,7 @@ class RosRobot:
             left = deadline - time.monotonic()
             if left <= 0:
                 return False
-            seen = self.wait_for_change(seen, min(left, LIVENESS_TIMEOUT / 4))
+            seen = self.wait_for_change(seen, min(left, self.liveness_timeout / 4))
         return True
 
     def _joint_array(self, names: Sequence[str], which: int) -> FloatArray:

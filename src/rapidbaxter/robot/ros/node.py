@@ -89,7 +89,8 @@ class RosClock:
             if end is not None and now >= end:
                 return False
             # ROS time and wall time run together here (no simulated time through ROS).
-            left = LIVENESS_TIMEOUT / 4 if end is None else min(LIVENESS_TIMEOUT / 4, end - now)
+            slice_ = robot.liveness_timeout / 4
+            left = slice_ if end is None else min(slice_, end - now)
             seen = robot.wait_for_change(seen, left)
         return True
 
