@@ -6,7 +6,7 @@ import time
 import types
 
 from rapidbaxter.robot.ros.backend import RosRobot
-from rapidbaxter.robot.ros.node import RosClock
+from rapidbaxter.robot.ros.node import LIVENESS_TIMEOUT, RosClock
 
 
 def _robot_without_ros() -> RosRobot:
@@ -14,6 +14,7 @@ def _robot_without_ros() -> RosRobot:
     robot._changed = threading.Condition()
     robot._changes = 0
     robot._last_state_wall = None
+    robot.liveness_timeout = LIVENESS_TIMEOUT
     robot.rospy = types.SimpleNamespace(get_time=time.monotonic)
     return robot
 

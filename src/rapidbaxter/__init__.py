@@ -43,8 +43,12 @@ from rapidbaxter.manipulation import place as place
 from rapidbaxter.model.reach import (
     top_down_rotation as top_down_rotation,
 )
+from rapidbaxter.motion import ArmCoordinator as ArmCoordinator
+from rapidbaxter.motion import ArmsConflict as ArmsConflict
 from rapidbaxter.motion import BlindSearch as BlindSearch
+from rapidbaxter.motion import CoordinationOptions as CoordinationOptions
 from rapidbaxter.motion import MoveGroup as MoveGroup
+from rapidbaxter.motion import OtherArmInTheWay as OtherArmInTheWay
 from rapidbaxter.motion import PlannerOptions as PlannerOptions
 from rapidbaxter.motion import PlanningScene as PlanningScene
 from rapidbaxter.motion import SearchArea as SearchArea
@@ -76,6 +80,7 @@ from rapidbaxter.tasks import TARGET as TARGET
 from rapidbaxter.tasks import BlackboardKey as BlackboardKey
 from rapidbaxter.tasks import Cell as Cell
 from rapidbaxter.tasks import ClearTheWayState as ClearTheWayState
+from rapidbaxter.tasks import Concurrence as Concurrence
 from rapidbaxter.tasks import DecideArmState as DecideArmState
 from rapidbaxter.tasks import Done as Done
 from rapidbaxter.tasks import FocusState as FocusState
@@ -113,12 +118,16 @@ __all__ = [
     "ActionCancelled",
     "ActionStatus",
     "ActionTimeout",
+    "ArmCoordinator",
+    "ArmsConflict",
     "BlackboardKey",
     "BlindSearch",
     "BoxPlace",
     "Cell",
     "ClearTheWayState",
+    "Concurrence",
     "ConfigurationError",
+    "CoordinationOptions",
     "DecideArmState",
     "DemoOptions",
     "DemoResult",
@@ -138,6 +147,7 @@ __all__ = [
     "MissedGrasp",
     "MoveGroup",
     "NoIKSolution",
+    "OtherArmInTheWay",
     "OtherArmState",
     "ParkArm",
     "PerceivedObject",

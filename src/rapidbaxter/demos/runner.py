@@ -51,6 +51,11 @@ class Referee(Protocol):
     @property
     def false_reports(self) -> int: ...
 
+    @property
+    def min_arm_distance(self) -> float:
+        """m; the smallest distance between the two arms over the run."""
+        ...
+
 
 class _SimReferee:
     def __init__(self, robot: SimRobot) -> None:
@@ -77,6 +82,10 @@ class _SimReferee:
     @property
     def false_reports(self) -> int:
         return self._robot.false_reports
+
+    @property
+    def min_arm_distance(self) -> float:
+        return self._robot.sim.arm_clearance.min_distance
 
 
 def open_robot(options: DemoOptions) -> tuple[Robot, Callable[[], Referee | None]]:
@@ -176,6 +185,9 @@ class DemoResult:
     disallowed_contacts: int
     disturbed_pieces: int
     false_reports: int
+    min_arm_distance_m: float = -1.0
+    """The smallest distance between the two arms over the run (the referee's; at
+    most its 0.10 m cutoff; -1 without a referee)."""
     backend: str = "sim"
     error: str = ""
     interrupted: bool = False
@@ -278,6 +290,9 @@ def run_demo(
             disallowed_contacts=len(bad) if referee is not None else -1,
             disturbed_pieces=len({d["piece"] for d in knocked}) if referee is not None else -1,
             false_reports=referee.false_reports if referee is not None else -1,
+            min_arm_distance_m=(
+                round(referee.min_arm_distance, 4) if referee is not None else -1.0
+            ),
             backend=options.backend,
             error=str(lost) if lost is not None else "",
             interrupted=interrupted,

@@ -3,6 +3,12 @@ MoveGroup (the analogue of the thesis's ``acamp_moving``, §2.4.1, §4.1)."""
 
 from rapidbaxter.motion.cartesian import CartesianOptions, CartesianPath, cartesian_path
 from rapidbaxter.motion.collision import Box, Cylinder, Sphere
+from rapidbaxter.motion.coordination import (
+    ArmCoordinator,
+    ArmsConflict,
+    CoordinationOptions,
+    OtherArmInTheWay,
+)
 from rapidbaxter.motion.ik import ArmIK, IKOptions
 from rapidbaxter.motion.move_group import (
     DualMoveGroup,
@@ -27,12 +33,15 @@ from rapidbaxter.motion.timing import TimingOptions, time_parameterize
 
 __all__ = [
     "PLANNERS",
+    "ArmCoordinator",
     "ArmIK",
+    "ArmsConflict",
     "AttachedObject",
     "BlindSearch",
     "Box",
     "CartesianOptions",
     "CartesianPath",
+    "CoordinationOptions",
     "Cylinder",
     "DualMoveGroup",
     "ExecutionReport",
@@ -42,6 +51,7 @@ __all__ = [
     "MotionScope",
     "MoveGroup",
     "MoveGroupOptions",
+    "OtherArmInTheWay",
     "PlanResult",
     "PlannerOptions",
     "PlanningScene",

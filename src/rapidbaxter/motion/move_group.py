@@ -12,7 +12,7 @@ import logging
 import threading
 import time
 from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -27,6 +27,7 @@ from rapidbaxter.errors import (
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import SIDES, named_pose
 from rapidbaxter.motion.cartesian import CartesianOptions, cartesian_path
+from rapidbaxter.motion.coordination import ArmCoordinator, OtherArmInTheWay
 from rapidbaxter.motion.ik import ArmIK, IKOptions
 from rapidbaxter.motion.planner import JointPlanner
 from rapidbaxter.motion.planner_options import PlannerOptions
@@ -140,6 +141,7 @@ class MoveGroup:
         scene: PlanningScene,
         options: MoveGroupOptions | None = None,
         rng: np.random.Generator | None = None,
+        coordinator: ArmCoordinator | None = None,
     ) -> None:
         if side not in SIDES:
             raise ConfigurationError(f"a MoveGroup is for one arm, 'left' or 'right', not {side!r}")
@@ -157,6 +159,9 @@ class MoveGroup:
         self._open = arm.gripper.opening_range[1]
         self._active: ActionHandle | None = None
         self._scope: MotionScope | None = None
+        self.coordinator = coordinator
+        """Keeps this arm's motions apart in time from the other arm's, when both work
+        at once (see :mod:`rapidbaxter.motion.coordination`); None: one at a time."""
 
     # ------------------------------------------------------------------ state
 
@@ -186,7 +191,8 @@ class MoveGroup:
         """Plan to joint values (``start``: the arm's current joints)."""
         self.check_cancelled()
         start = self.sync() if start is None else np.asarray(start, dtype=float)
-        res = self.planner.plan(start, [np.asarray(goal, dtype=float)])
+        with self._planning():
+            res = self.planner.plan(start, [np.asarray(goal, dtype=float)])
         return self.timed(res.path, res.planning_time, res.stage, timing=timing)
 
     def plan_to_pose(
@@ -201,9 +207,10 @@ class MoveGroup:
         self.check_cancelled()
         t0 = time.perf_counter()
         start = self.sync() if start is None else np.asarray(start, dtype=float)
-        goals = self.ik_goals(pose, start, ik)
         label = f"pose ({', '.join(f'{v:.3f}' for v in pose.position)}) m"
-        res = self.planner.plan(start, goals, goal_label=label)
+        with self._planning():
+            goals = self.ik_goals(pose, start, ik)
+            res = self.planner.plan(start, goals, goal_label=label)
         return self.timed(res.path, time.perf_counter() - t0, res.stage, timing=timing)
 
     def ik_goals(
@@ -254,9 +261,10 @@ class MoveGroup:
         self.check_cancelled()
         t0 = time.perf_counter()
         start = self.sync() if start is None else np.asarray(start, dtype=float)
-        cp = cartesian_path(
-            self.ik, self.planner, start, waypoints, options or self.options.cartesian
-        )
+        with self._planning():
+            cp = cartesian_path(
+                self.ik, self.planner, start, waypoints, options or self.options.cartesian
+            )
         if cp.fraction < min_fraction - 1e-9:
             end = waypoints[-1].position
             raise PlanningFailed(
@@ -287,6 +295,13 @@ class MoveGroup:
         )
         return MotionPlan(self.side, path, traj, planning_time, stage, fraction)
 
+    def _planning(self) -> AbstractContextManager[None]:
+        """Plan with the other arm where its committed motion leaves it (when both
+        arms work at once)."""
+        if self.coordinator is None:
+            return nullcontext()
+        return self.coordinator.planning(self.side)
+
     # ------------------------------------------------------------------ execution
 
     @contextmanager
@@ -314,14 +329,32 @@ class MoveGroup:
         where it was)."""
         self.check_cancelled()
         traj = plan.trajectory if isinstance(plan, MotionPlan) else plan
+        if self.coordinator is not None:
+            self._wait_for_the_other_arm(traj)
         handle = self.arm.follow(traj)
         self._active = handle
         if not wait:
             return handle
         return self.monitor(handle, traj)
 
+    def _wait_for_the_other_arm(self, traj: JointTrajectory) -> None:
+        """Commit ``traj`` with the coordinator and wait (cancellably) for the start it
+        gives: the earliest at which the other arm's committed motion leaves room."""
+        assert self.coordinator is not None
+        clock = self.robot.clock
+        now = clock.now()
+        start = self.coordinator.schedule(self.side, traj, now)
+        if start > now:
+            scope = self._scope
+            clock.wait_until(lambda: scope is not None and scope.cancelled, start - now)
+            self.coordinator.stats[self.side].waited += clock.now() - now
+            if scope is not None and scope.cancelled:
+                self.coordinator.settle(self.side, self.joint_positions)  # it stays here
+                raise ActionCancelled(f"{self.side} arm: cancelled while waiting for the other arm")
+
     def monitor(self, handle: ActionHandle, traj: JointTrajectory) -> ExecutionReport:
-        """Wait for ``handle`` while comparing the arm with ``traj`` every 0.1 s."""
+        """Wait for ``handle`` while comparing the arm with ``traj`` every 0.1 s (and,
+        with a coordinator, checking every 0.05 s that the other arm keeps its promise)."""
         times = np.array([p.time_from_start or 0.0 for p in traj.points])
         pos = np.array([p.positions for p in traj.points])
         clock = self.robot.clock
@@ -330,14 +363,27 @@ class MoveGroup:
         duration = float(times[-1])
         scope = self._scope
         stopped = (lambda: scope.cancelled) if scope is not None else (lambda: False)
+        coordinator = self.coordinator
+        period = 0.1 if coordinator is None else coordinator.options.step
         while not handle.done and not stopped():
-            clock.wait_until(lambda: handle.done or stopped(), 0.1)
+            clock.wait_until(lambda: handle.done or stopped(), period)
             t = min(clock.now() - t_start, duration)
             ref = np.array([np.interp(t, times, pos[:, j]) for j in range(pos.shape[1])])
             deviation = max(deviation, float(np.max(np.abs(self.joint_positions - ref))))
+            if coordinator is not None and not handle.done:
+                other = self.robot.arm("right" if self.side == "left" else "left")
+                why = coordinator.check(self.side, self.joint_positions, other.joint_positions)
+                if why is not None:
+                    self.stop()
+                    self.sync()
+                    coordinator.settle(self.side, self.joint_positions)
+                    log.warning("%s", why)
+                    raise OtherArmInTheWay(why)
         if stopped():
             self.stop()
             self.sync()
+            if coordinator is not None:
+                coordinator.settle(self.side, self.joint_positions)
             raise ActionCancelled(f"{self.side} arm: cancelled mid-motion")
         result = handle.result
         assert result is not None
@@ -366,6 +412,8 @@ class MoveGroup:
                 self.side, result.status.name, result.message, final, deviation,
             )  # fmt: skip
         self.sync()
+        if coordinator is not None:
+            coordinator.settle(self.side, self.joint_positions)
         return ExecutionReport(result, final, deviation, ok, false_report)
 
     def move_to_joints(self, goal: FloatArray) -> ExecutionReport:

@@ -126,6 +126,7 @@ class _Compiled:
 @dataclass
 class _Local(threading.local):
     checkers: dict[str, CollisionChecker] = field(default_factory=dict)
+    assumed: dict[str, FloatArray] = field(default_factory=dict)
 
 
 class PlanningScene:
@@ -212,10 +213,31 @@ class PlanningScene:
     def arm_joints(self, side: str) -> FloatArray:
         return np.array(self._q[self._q_index[self._side(side)]])
 
+    @contextmanager
+    def assume(self, side: str, q: FloatArray) -> Iterator[None]:
+        """In this block, on this thread only, take ``side``'s arm to be at ``q`` rather
+        than as set: where the other arm will be when its committed motion ends, for
+        planning while it still moves."""
+        side = self._side(side)
+        q = self._arm_values(side, q)
+        assumed = self._local.assumed
+        before = assumed.get(side)
+        assumed[side] = q
+        try:
+            yield
+        finally:
+            if before is None:
+                del assumed[side]
+            else:
+                assumed[side] = before
+
     def configuration(self, side: str | None = None, q: FloatArray | None = None) -> FloatArray:
-        """The full robot configuration with ``side``'s arm at ``q`` (others as set)."""
+        """The full robot configuration with ``side``'s arm at ``q`` (others as set, or
+        as assumed on this thread)."""
         with self._state_lock:
             full = np.array(self._q)
+        for other, q_other in self._local.assumed.items():
+            full[self._q_index[other]] = q_other
         if side is not None and q is not None:
             full[self._q_index[side]] = q
         return full

@@ -132,24 +132,21 @@ class SearchHandle:
         return self._result
 
     def wait(self, timeout: float | None = None) -> ActionResult:
-        """Wait until the search ends (``timeout`` in robot time); the search thread is
-        what moves the robot meanwhile."""
-        clock = self._search.clock
-        start = clock.now()
-        while not self._done.wait(0.01):
-            if timeout is not None and clock.now() - start > timeout:
-                raise ActionTimeout(f"the search did not finish within {timeout} s of robot time")
+        """Wait until the search ends (``timeout`` in robot time); the search's thread
+        moves the robot meanwhile, an actor of the clock (see ``robot.sim_clock``)."""
+        if not self._search.clock.wait_until(self._done.is_set, timeout):
+            raise ActionTimeout(f"the search did not finish within {timeout} s of robot time")
         assert self._result is not None
         return self._result
 
     def cancel(self) -> None:
-        """Stop the search: the arms stop where they are."""
+        """Stop the search: the arms stop where they are (the search's thread ends it
+        at its next step; :meth:`wait` for that)."""
         self._cancel.set()
         with self._lock:
             active = list(self._active)
         for h in active:
             h.cancel()
-        self._done.wait(30)
 
 
 class BlindSearch:
@@ -265,9 +262,16 @@ class BlindSearch:
         views = self.views(area, sides)
         handle = SearchHandle(self)
         handle.report.planned = {s: len(v) for s, v in views.items()}
+        # The thread is an actor of the clock, made here: simulated time then waits for
+        # it, and the run repeats however the threads are scheduled.
+        actor = self.clock.actor("search")
+
+        def body() -> None:
+            with actor:
+                self._run(handle, area, views, until or (lambda: False))
+
         thread = threading.Thread(
-            target=self._run,
-            args=(handle, area, views, until or (lambda: False)),
+            target=body,
             daemon=True,
             name="blind-search",
         )

@@ -45,7 +45,7 @@ class PolledActionHandle:
         return self._result
 
     def wait(self, timeout: float | None = None) -> ActionResult:
-        self._clock.wait_until(lambda: self.done, timeout)  # type: ignore[arg-type]
+        self._clock.wait_until(lambda: self.done, timeout)
         result = self.result
         if result is None:
             raise ActionTimeout(f"the action did not finish within {timeout} s of robot time")

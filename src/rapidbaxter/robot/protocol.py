@@ -10,6 +10,7 @@ to cancel.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -34,9 +35,16 @@ class Clock(Protocol):
 
     def sleep(self, seconds: float) -> None: ...
 
-    def wait_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
+    def wait_until(self, predicate: Callable[[], bool], timeout: float | None) -> bool:
         """Wait until ``predicate()`` is true (checked every control tick) or ``timeout``
-        seconds pass; return whether it became true."""
+        seconds pass (None: no limit); return whether it became true."""
+        ...
+
+    def actor(self, name: str) -> AbstractContextManager[object]:
+        """A context for one of several threads that work at the same time (both arms
+        at once), made in the thread that starts them, in a fixed order; each thread
+        enters its own. In simulation it keeps the threads in step, so that a seeded
+        run repeats; on a real robot it does nothing."""
         ...
 
 

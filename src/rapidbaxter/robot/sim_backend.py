@@ -25,6 +25,7 @@ from rapidbaxter.errors import ConfigurationError, UnknownName
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import SIDES, Kinematics
 from rapidbaxter.robot.handles import PolledActionHandle
+from rapidbaxter.robot.sim_clock import SimClock, Turns
 from rapidbaxter.robot.trajectory import check_head_pan, check_trajectory
 from rapidbaxter.robot.types import (
     ActionResult,
@@ -348,20 +349,6 @@ class SimHead:
         return self._camera
 
 
-class SimClock:
-    def __init__(self, robot: SimRobot) -> None:
-        self._robot = robot
-
-    def now(self) -> float:
-        return self._robot.sim.time
-
-    def sleep(self, seconds: float) -> None:
-        self._robot._advance_until(lambda: False, seconds)
-
-    def wait_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
-        return self._robot._advance_until(predicate, timeout)
-
-
 class SimRobot:
     """Baxter in the MuJoCo workcell, behind the robot interface.
 
@@ -395,6 +382,7 @@ class SimRobot:
         self._turn = threading.Condition(self._lock)
         self._pending = 0
         self._pending_lock = threading.Lock()
+        self._turns = Turns(self._lock, self._turn)
         self._kinematics = Kinematics(self.sim.desc)
         self.realtime = realtime
         self._wall_anchor: tuple[float, float] | None = None
@@ -473,26 +461,40 @@ class SimRobot:
                 self._turn.notify_all()
 
     def _advance_until(self, predicate: Callable[[], bool], timeout: float | None) -> bool:
-        """Step until ``predicate()`` or ``timeout`` s of sim time pass (None: no limit)."""
+        """Step until ``predicate()`` or ``timeout`` s of sim time pass (None: no limit).
+        An actor's wait lets the other actors run at each instant (see ``sim_clock``)."""
         if timeout is not None and (not np.isfinite(timeout) or timeout < 0):
             raise ConfigurationError(f"timeout must be a finite number ≥ 0 s, got {timeout}")
         with self._lock:
-            sim = self.sim
+            sim, turns = self.sim, self._turns
             deadline = None if timeout is None else sim.time + timeout - 1e-9
-            while not predicate():
-                if deadline is not None and sim.time >= deadline:
+            me = turns.current()
+            if predicate():
+                return True
+            if deadline is not None and sim.time >= deadline:
+                return False
+            if me is not None:
+                turns.wait(me, predicate, deadline)
+            while True:
+                if me is not None:
+                    if turns.resumed(me):
+                        return me.result
+                elif predicate():
+                    return True
+                elif deadline is not None and sim.time >= deadline:
                     return False
-                if self._pending:
-                    self._turn.wait(0.001)  # releases the lock for another thread's command
+                if self._pending or not turns.may_step():
+                    # Another thread's command goes in, or an actor runs: let it.
+                    self._turn.wait(0.001 if self._pending else 0.05)
                     continue
                 sim.step()
                 now = sim.time
                 self._head._tick()
                 for cam in self.cameras.values():
                     cam._tick(now)
+                turns.wake(now)
                 if self.realtime:
                     self._pace(now)
-            return True
 
     def _pace(self, now: float) -> None:
         wall = time.perf_counter()

@@ -25,6 +25,7 @@ from rapidbaxter.scenario import Scenario
 from rapidbaxter.scenario.realism import RealismProfile, realism_profile
 from rapidbaxter.screen import fit_to_screen
 from rapidbaxter.sim.cameras import CameraRenderer, intrinsics
+from rapidbaxter.sim.clearance import ArmClearance
 from rapidbaxter.sim.contacts import ContactAudit
 from rapidbaxter.sim.controllers import (
     ArmController,
@@ -173,6 +174,8 @@ class Simulation:
         }
         pieces = {m.body(p).id: p for p in self.layout.pieces}
         self.audit = ContactAudit(m, robot_bodies, fingers, pieces)
+        self.arm_clearance = ArmClearance(m, {s: self._arm_bodies(s) for s in SIDES})
+        """How near the two arms have come (the referee's figure)."""
         self._piece_qadr = {
             m.body(p).id: int(m.jnt_qposadr[m.body_jntadr[m.body(p).id]])
             for p in self.layout.pieces
@@ -220,6 +223,19 @@ class Simulation:
                 out.add(b)
         return out
 
+    def _arm_bodies(self, side: str) -> set[int]:
+        """The bodies of ``side``'s arm: its first joint's body and all below it."""
+        m = self.model
+        top = int(m.jnt_bodyid[m.joint(self.desc.arms[side].joints[0]).id])
+        out = set()
+        for b in range(m.nbody):
+            c = b
+            while c not in (0, top):
+                c = int(m.body_parentid[c])
+            if c == top:
+                out.add(b)
+        return out
+
     @property
     def time(self) -> float:
         return float(self.data.time)
@@ -250,6 +266,8 @@ class Simulation:
             self._step_count += 1
             if self._step_count % 25 == 0:
                 self.audit.check_disturbance(d, self._piece_qadr)
+            if self._step_count % 5 == 0:
+                self.arm_clearance.update(d)
             if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
                 raise RuntimeError(f"MuJoCo became unstable at t={d.time:.3f} s (bad qacc)")
 

@@ -3,6 +3,7 @@ demo is made of: the cell it runs in and the pick-and-place machines."""
 
 from rapidbaxter.tasks.builder import MachineDefinitionError, StateMachineBuilder
 from rapidbaxter.tasks.cell import Cell, open_cell
+from rapidbaxter.tasks.concurrence import Concurrence
 from rapidbaxter.tasks.context import (
     Blackboard,
     BlackboardKey,
@@ -47,6 +48,7 @@ __all__ = [
     "BlackboardKey",
     "Cell",
     "ClearTheWayState",
+    "Concurrence",
     "DecideArmState",
     "Done",
     "Event",

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rapidbaxter.motion import MoveGroup, PlanningScene
+from rapidbaxter.motion import ArmCoordinator, CoordinationOptions, MoveGroup, PlanningScene
 from rapidbaxter.perception import PerceptionService
 from rapidbaxter.robot import Robot
 from rapidbaxter.tasks.context import TaskContext
@@ -22,6 +22,8 @@ class Cell:
     scene: PlanningScene
     perception: PerceptionService
     ctx: TaskContext
+    coordinator: ArmCoordinator | None = None
+    """Keeps the arms apart in time when both work at once (None: one at a time)."""
 
     def close(self) -> None:
         """Stop perception and let the face go (close the robot after this)."""
@@ -29,13 +31,24 @@ class Cell:
         self.ctx.face.detach()
 
 
-def open_cell(robot: Robot, sides: Sequence[str] = ("left", "right"), seed: int = 0) -> Cell:
+def open_cell(
+    robot: Robot,
+    sides: Sequence[str] = ("left", "right"),
+    seed: int = 0,
+    coordinate: bool | CoordinationOptions = False,
+) -> Cell:
     """The workcell's fixed objects in a planning scene, perception feeding it, and
-    a move group per arm in ``sides`` (states choose theirs through ``ARM``)."""
+    a move group per arm in ``sides`` (states choose theirs through ``ARM``). With
+    ``coordinate`` (True, or the options), the arms may work at once: an
+    :class:`ArmCoordinator` keeps their motions apart in time."""
     scene = PlanningScene()
     scene.add_workcell(robot.workcell)
     perception = PerceptionService(robot, scene).start()
-    moves = {s: MoveGroup(robot, s, scene) for s in sides}
+    coordinator = None
+    if coordinate:
+        options = coordinate if isinstance(coordinate, CoordinationOptions) else None
+        coordinator = ArmCoordinator(scene, robot.clock, options)
+    moves = {s: MoveGroup(robot, s, scene, coordinator=coordinator) for s in sides}
     ctx = TaskContext(
         robot,
         world=perception.world,
@@ -43,4 +56,4 @@ def open_cell(robot: Robot, sides: Sequence[str] = ("left", "right"), seed: int 
         perception=perception,
         rng=np.random.default_rng(seed),
     )
-    return Cell(robot, scene, perception, ctx)
+    return Cell(robot, scene, perception, ctx, coordinator)

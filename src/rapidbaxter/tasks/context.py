@@ -11,7 +11,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Generic, TypeVar
 
 import numpy as np
@@ -44,13 +44,44 @@ class BlackboardKey(Generic[T]):
 
 
 class Blackboard:
-    """Data shared between states, under typed keys; safe from any thread."""
+    """Data shared between states, under typed keys; safe from any thread.
+
+    A concurrent container gives each of its machines a :meth:`fork`: its own slots
+    (the piece it works on), with the ``shared`` keys (the pieces done) read and
+    written through to this one."""
 
     def __init__(self) -> None:
         self._values: dict[str, tuple[BlackboardKey[Any], Any]] = {}
         self._lock = threading.Lock()
+        self._updates = threading.Lock()  # for read-modify-write; not held by get/set
+        self._parent: Blackboard | None = None
+        self._shared: frozenset[str] = frozenset()
+
+    def fork(self, shared: tuple[BlackboardKey[Any], ...] = ()) -> Blackboard:
+        """A blackboard of its own, but for the ``shared`` keys, which stay this one's."""
+        child = Blackboard()
+        child._parent, child._shared = self, frozenset(k.name for k in shared)
+        return child
+
+    def _owner(self, key: BlackboardKey[Any]) -> Blackboard:
+        if self._parent is not None and key.name in self._shared:
+            return self._parent._owner(key)
+        return self
+
+    def update(self, key: BlackboardKey[T], change: Callable[[T | None], T]) -> T:
+        """Set ``key`` to ``change(old)`` (``old`` None when unset), atomically: two
+        machines adding to a shared tuple at once both get in."""
+        board = self._owner(key)
+        with board._updates:
+            value = change(board.get(key) if key in board else None)
+            board.set(key, value)
+            return value
 
     def set(self, key: BlackboardKey[T], value: T) -> None:
+        owner = self._owner(key)
+        if owner is not self:
+            owner.set(key, value)
+            return
         if not isinstance(value, key.type):
             raise ConfigurationError(
                 f"blackboard key {key.name!r} holds {key.type.__name__}, not {type(value).__name__}"
@@ -67,6 +98,9 @@ class Blackboard:
     def get(self, key: BlackboardKey[T], default: T = _MISSING) -> T:
         """The value under ``key``; without a default, a missing key is an error that
         lists the keys that are set."""
+        owner = self._owner(key)
+        if owner is not self:
+            return owner.get(key, default)
         with self._lock:
             entry = self._values.get(key.name)
             if entry is None or entry[0] != key:
@@ -77,12 +111,18 @@ class Blackboard:
             return value
 
     def pop(self, key: BlackboardKey[T], default: T = _MISSING) -> T:
+        owner = self._owner(key)
+        if owner is not self:
+            return owner.pop(key, default)
         value = self.get(key, default)
         with self._lock:
             self._values.pop(key.name, None)
         return value
 
     def __contains__(self, key: BlackboardKey[Any]) -> bool:
+        owner = self._owner(key)
+        if owner is not self:
+            return key in owner
         with self._lock:
             entry = self._values.get(key.name)
             return entry is not None and entry[0] == key
@@ -207,9 +247,28 @@ class TaskContext:
         if self.attach_face:
             self.face.attach(self.robot)
 
+    actor: str = ""
+    """Which of the machines running at once this context is (``left``…; empty when
+    only one runs): every event it records names it."""
+
     def record(self, kind: str, **data: Any) -> Event:
-        """Log an event at the robot's time."""
+        """Log an event at the robot's time (naming the actor, when there are several)."""
+        if self.actor:
+            data.setdefault("actor", self.actor)
         return self.log.record(self.robot.clock.now(), kind, **data)
+
+    def fork(self, actor: str, shared: tuple[BlackboardKey[Any], ...] = ()) -> TaskContext:
+        """The context of one of several machines run at once: the same robot, world,
+        arms, face and log; its own blackboard (but for ``shared`` keys) and its own
+        random generator, drawn from this one's (so the runs repeat)."""
+        seed = int(self.rng.integers(2**63))
+        return replace(
+            self,
+            blackboard=self.blackboard.fork(shared),
+            rng=np.random.default_rng(seed),
+            attach_face=False,
+            actor=actor,
+        )
 
 
 class TaskState(State):

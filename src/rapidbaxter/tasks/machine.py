@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rapidbaxter.errors import ActionCancelled, ActionTimeout, RapidBaxterError, RobotFailure
+from rapidbaxter.tasks.concurrence import Concurrence
 from rapidbaxter.tasks.context import TaskContext
 from rapidbaxter.tasks.state import CANCELLED, FAILURE, State
 
@@ -242,6 +243,21 @@ class StateMachine(State):
             if isinstance(state, StateMachine):
                 out.append(f"{indent}state {node} {{")  # Mermaid's composite state takes an id
                 out += state._mermaid_body(f"{node}__", indent + "    ")
+                out.append(f"{indent}}}")
+            elif isinstance(state, Concurrence):
+                # Concurrent regions of one composite state, split by "--".
+                out.append(f"{indent}state {node} {{")
+                for k, (child, sub) in enumerate(state.children.items()):
+                    if k:
+                        out.append(f"{indent}    --")
+                    region = f"{node}__{child}"
+                    if isinstance(sub, StateMachine):
+                        out.append(f"{indent}    state {region} {{")
+                        out += sub._mermaid_body(f"{region}__", indent + "        ")
+                        out.append(f"{indent}    }}")
+                    else:
+                        out.append(f'{indent}    state "{child}" as {region}')
+                    out.append(f"{indent}    [*] --> {region}")
                 out.append(f"{indent}}}")
             else:
                 out.append(f'{indent}state "{name}" as {node}')

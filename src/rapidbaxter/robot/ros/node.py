@@ -3,6 +3,7 @@ robot needs (see :mod:`rapidbaxter.robot.ros.backend`)."""
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import threading
 from collections.abc import Callable
@@ -93,6 +94,10 @@ class RosClock:
             left = slice_ if end is None else min(slice_, end - now)
             seen = robot.wait_for_change(seen, left)
         return True
+
+    def actor(self, name: str) -> contextlib.nullcontext[None]:
+        """Nothing to keep in step: the threads run at once, on the wall clock."""
+        return contextlib.nullcontext()
 
 
 class Subscription:

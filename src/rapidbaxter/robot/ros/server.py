@@ -257,6 +257,7 @@ class SimServer:
             "disturbances": [d.summary() for d in sim.audit.disturbances],
             "workcell_error": sim.workcell_error.summary(),
             "false_reports": self.robot.false_reports,
+            "arm_clearance": sim.arm_clearance.summary(),
         }
         self._truth.publish(self._std.String(json.dumps(truth)))
 

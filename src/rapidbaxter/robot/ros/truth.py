@@ -45,3 +45,8 @@ class GroundTruth:
     @property
     def false_reports(self) -> int:
         return int(self.data["false_reports"])
+
+    @property
+    def min_arm_distance(self) -> float:
+        """m; the smallest distance between the two arms so far."""
+        return float(self.data.get("arm_clearance", {}).get("min_arm_distance_m", -1.0))

@@ -16,7 +16,7 @@ log = logging.getLogger(__name__)
 
 
 def add_marker(ctx: TaskContext, key: BlackboardKey[tuple], marker: int) -> None:
-    ctx.blackboard.set(key, (*ctx.blackboard.get(key, ()), marker))
+    ctx.blackboard.update(key, lambda old: (*(old or ()), marker))
 
 
 def piece_fields(obj: PerceivedObject) -> dict[str, object]:

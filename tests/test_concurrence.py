@@ -1,0 +1,198 @@
+"""Machines at the same time: the simulated clock's actors, and the Concurrence
+container's outcome and cancellation rules."""
+
+import threading
+import time
+
+import pytest
+
+from rapidbaxter.errors import ConfigurationError, RobotConnectionLost
+from rapidbaxter.robot import SimRobot
+from rapidbaxter.tasks import (
+    CANCELLED,
+    DONE,
+    Concurrence,
+    State,
+    StateMachineBuilder,
+    TaskContext,
+    TaskState,
+)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    r = SimRobot("rainbow", seed=0)
+    yield r
+    r.close()
+
+
+def _actors_log(robot: SimRobot) -> list[tuple[str, float]]:
+    clock = robot.clock
+    seen: list[tuple[str, float]] = []
+    plan = {"a": [0.3, 0.3, 0.1], "b": [0.2, 0.4, 0.5]}
+    actors = {name: clock.actor(name) for name in plan}
+
+    def work(name: str) -> None:
+        with actors[name]:
+            for dt in plan[name]:
+                clock.sleep(dt)
+                seen.append((name, round(clock.now() - start, 6)))
+
+    start = clock.now()
+    threads = [threading.Thread(target=work, args=(n,)) for n in plan]
+    for t in threads:
+        t.start()
+    clock.wait_until(lambda: not any(t.is_alive() for t in threads), None)
+    for t in threads:
+        t.join()
+    return seen
+
+
+def test_actors_wake_in_time_order_and_repeat(robot):
+    first = _actors_log(robot)
+    assert first == _actors_log(robot)  # the same on every run
+    times = [t for _, t in first]
+    assert times == sorted(times)  # each wakes at its instant, never late
+    assert dict.fromkeys(n for n, _ in first) == {"b": None, "a": None}
+    # At the same instant (0.6 s) the actor made first runs first.
+    at_06 = [n for n, t in first if abs(t - 0.6) < 1e-3]
+    assert at_06 == ["a", "b"]
+
+
+def test_time_stands_still_while_an_actor_works(robot):
+    clock = robot.clock
+    a, b = clock.actor("a"), clock.actor("b")
+    stamps: dict[str, tuple[float, float]] = {}
+
+    def busy() -> None:
+        with a:
+            t0 = clock.now()
+            time.sleep(0.2)  # computing (planning), no robot wait
+            stamps["a"] = (t0, clock.now())
+
+    def sleeper() -> None:
+        with b:
+            clock.sleep(0.05)
+            stamps["b"] = (0.0, clock.now())
+
+    threads = [threading.Thread(target=busy), threading.Thread(target=sleeper)]
+    for t in threads:
+        t.start()
+    clock.wait_until(lambda: len(stamps) == 2, None)
+    assert stamps["a"][0] == stamps["a"][1]
+    assert stamps["b"][1] >= stamps["a"][1] + 0.05 - 1e-6
+
+
+def test_an_actor_cannot_be_entered_twice(robot):
+    actor = robot.clock.actor("once")
+    with actor, pytest.raises(ConfigurationError, match="already in use"), actor:
+        pass
+    with pytest.raises(ConfigurationError, match="has left"), actor:
+        pass
+
+
+class Ends(State):
+    outcomes = ("success", "failure", "other")
+
+    def __init__(self, outcome: str, after: float = 0.0) -> None:
+        super().__init__()
+        self.outcome, self.after = outcome, after
+
+    def handle(self, ctx):
+        if self._event.wait(self.after):
+            return CANCELLED
+        return self.outcome
+
+
+class WaitsForCancel(State):
+    def handle(self, ctx):
+        if not self._event.wait(10.0):
+            raise AssertionError("never cancelled")
+        return CANCELLED
+
+
+class Raises(State):
+    def handle(self, ctx):
+        raise RobotConnectionLost("the robot is gone")
+
+
+def test_all_succeed():
+    c = Concurrence("both", {"left": Ends("success"), "right": Ends("success", 0.05)})
+    assert c.handle(None) == "success"
+    assert c.child_outcomes == {"left": "success", "right": "success"}
+
+
+def test_the_first_failure_cancels_the_other():
+    c = Concurrence("both", {"left": Ends("failure", 0.05), "right": WaitsForCancel()})
+    assert c.handle(None) == "failure"
+    assert c.child_outcomes == {"left": "failure", "right": CANCELLED}
+
+
+def test_an_outcome_map_picks_the_outcome():
+    c = Concurrence(
+        "both",
+        {"left": Ends("other"), "right": Ends("success")},
+        outcomes=("success", "partly", "failure"),
+        outcome_map={
+            "success": {"left": "success", "right": "success"},
+            "partly": {"right": "success"},
+        },
+    )
+    assert c.handle(None) == "partly"
+
+
+def test_cancelling_the_container_cancels_both():
+    c = Concurrence("both", {"left": WaitsForCancel(), "right": WaitsForCancel()})
+    result: list[str] = []
+    t = threading.Thread(target=lambda: result.append(c.handle(None)))
+    t.start()
+    time.sleep(0.1)
+    c.request_cancel()
+    t.join(5.0)
+    assert result == [CANCELLED]
+    assert c.child_outcomes == {"left": CANCELLED, "right": CANCELLED}
+
+
+def test_an_error_stops_the_others_and_is_raised():
+    c = Concurrence("both", {"left": Raises(), "right": WaitsForCancel()})
+    with pytest.raises(RobotConnectionLost):
+        c.handle(None)
+    assert c.child_outcomes["right"] == CANCELLED
+
+
+def test_bad_definitions_are_clear():
+    with pytest.raises(ConfigurationError, match="not a child"):
+        Concurrence("c", {"a": Ends("success")}, outcome_map={"success": {"b": "success"}})
+    with pytest.raises(ConfigurationError, match="no outcome 'placed'"):
+        Concurrence("c", {"a": Ends("success")}, outcome_map={"success": {"a": "placed"}})
+    with pytest.raises(ConfigurationError, match="not a State"):
+        Concurrence("c", {"a": Ends})  # type: ignore[dict-item]
+
+
+class Sleeps(TaskState):
+    def __init__(self, seconds: float, marker: int) -> None:
+        super().__init__()
+        self.seconds, self.marker = seconds, marker
+
+    def handle(self, ctx: TaskContext) -> str:
+        self.sleep(ctx, self.seconds)
+        ctx.blackboard.update(DONE, lambda old: (*(old or ()), self.marker))
+        ctx.record("slept", seconds=self.seconds)
+        return "success"
+
+
+def test_machines_at_once_on_the_robot_take_the_longer_time(robot):
+    ctx = TaskContext(robot, attach_face=False)
+    c = Concurrence("arms", {"left": Sleeps(1.0, 1), "right": Sleeps(0.4, 2)})
+    machine = (
+        StateMachineBuilder("m").add("arms", c, success="success", failure="failure")
+        .initial("arms").build()
+    )  # fmt: skip
+    t0 = robot.clock.now()
+    assert machine.run(ctx) == "success"
+    assert robot.clock.now() - t0 == pytest.approx(1.0, abs=0.01)  # not 1.4 s: at once
+    events = ctx.log.events("slept")
+    assert [e.data["actor"] for e in events] == ["right", "left"]  # each names its arm
+    assert sorted(ctx.blackboard.get(DONE)) == [1, 2]  # shared, both got in
+    mermaid = machine.to_mermaid()
+    assert "state arms {" in mermaid and "--" in mermaid

@@ -1,0 +1,169 @@
+"""Both arms at once, on the simulator with the arms colliding for real: motions
+coordinated in time, and an arm that is late stopping the other."""
+
+import threading
+
+import numpy as np
+import pytest
+
+from rapidbaxter.errors import ConfigurationError
+from rapidbaxter.geometry import Pose
+from rapidbaxter.motion import ArmCoordinator, CoordinationOptions, MoveGroup, OtherArmInTheWay
+from rapidbaxter.motion.coordination import Commitment
+from rapidbaxter.robot import SimRobot
+from rapidbaxter.scenario.parts import TABLE_TOP_Z
+from rapidbaxter.tasks import open_cell
+
+DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # the gripper pointing down
+
+
+def _pose(x: float, y: float) -> Pose:
+    return Pose(np.array([x, y, TABLE_TOP_Z + 0.18]), DOWN)
+
+
+def _through_the_middle(group: MoveGroup):
+    """The left arm's motion through the middle of the table and back to where it was."""
+    there = group.plan_to_pose(_pose(0.72, -0.02))
+    back = group.plan_to_joints(group.joint_positions, start=there.goal)
+    return group.timed(np.vstack([there.path, back.path[1:]]))
+
+
+def _at_once(robot: SimRobot, work: dict) -> dict:
+    """Run each side's ``work()`` on its own thread, as actors of the clock."""
+    out: dict = {}
+    actors = {side: robot.clock.actor(side) for side in work}
+
+    def run(side: str) -> None:
+        with actors[side]:
+            try:
+                out[side] = work[side]()
+            except Exception as exc:
+                out[side] = exc
+
+    threads = [threading.Thread(target=run, args=(s,)) for s in work]
+    for t in threads:
+        t.start()
+    robot.clock.wait_until(lambda: len(out) == len(work), None)
+    for t in threads:
+        t.join()
+    return out
+
+
+def _cross(coordinate: bool):
+    robot = SimRobot("rainbow", seed=0)
+    cell = open_cell(robot, coordinate=coordinate)
+    left, right = cell.ctx.moves["left"], cell.ctx.moves["right"]
+    through = _through_the_middle(left)
+    to_middle = right.plan_to_pose(_pose(0.72, 0.0))
+    out = _at_once(robot, {"left": lambda: left.execute(through),
+                           "right": lambda: right.execute(to_middle)})  # fmt: skip
+    result = (out, robot.sim.audit.disallowed(), robot.sim.arm_clearance, cell.coordinator)
+    cell.close()
+    robot.close()
+    return result
+
+
+def test_uncoordinated_arms_crossing_the_middle_meet():
+    # The scene the next test coordinates, without coordination: the referee sees
+    # the arms collide (so the next test's clean run is not luck).
+    _, contacts, clearance, _ = _cross(coordinate=False)
+    assert any(c["kind"] == "self" for c in contacts)
+    assert clearance.min_distance < 0.0
+
+
+def test_coordinated_arms_crossing_the_middle_do_not_meet():
+    out, contacts, clearance, coordinator = _cross(coordinate=True)
+    assert out["left"].ok and out["right"].ok  # both got there
+    assert contacts == []
+    assert clearance.min_distance >= 0.02  # the referee's own measure
+    stats = coordinator.stats
+    assert stats["left"].delayed == 0  # first to commit, it went at once
+    assert stats["right"].delayed == 1 and stats["right"].waited > 0.5  # it waited its turn
+    assert min(stats["left"].min_planned, stats["right"].min_planned) >= 0.03
+
+
+def test_a_late_arm_is_stopped_for():
+    robot = SimRobot("rainbow", seed=0)
+    cell = open_cell(robot, coordinate=True)
+    left, right, coordinator = cell.ctx.moves["left"], cell.ctx.moves["right"], cell.coordinator
+    through = _through_the_middle(left)
+    to_middle = right.plan_to_pose(_pose(0.72, 0.0))
+    # The left arm promises the motion at full speed, but runs it three times slower
+    # (a slow arm): the right arm, scheduled on the promise, must be stopped in time.
+    points = through.trajectory.points
+    slow = type(through.trajectory).from_arrays(
+        through.trajectory.joint_names,
+        np.array([p.positions for p in points]),
+        np.array([3.0 * (p.time_from_start or 0.0) for p in points]),
+    )
+
+    def late_left():
+        coordinator.schedule("left", through.trajectory, robot.clock.now())
+        return robot.left.follow(slow).wait()
+
+    out = _at_once(robot, {"left": late_left, "right": lambda: right.execute(to_middle)})
+    assert isinstance(out["right"], OtherArmInTheWay), out["right"]
+    assert "left arm is" in str(out["right"]) and coordinator.stats["right"].stops == 1
+    assert robot.sim.audit.disallowed() == []
+    assert robot.sim.arm_clearance.min_distance >= 0.01
+    cell.close()
+    robot.close()
+
+
+def test_the_distance_between_the_arms():
+    robot = SimRobot("rainbow", seed=0)
+    cell = open_cell(robot, coordinate=True)
+    c = cell.coordinator
+    q_left, q_right = robot.left.joint_positions, robot.right.joint_positions
+    d = c.distance(q_left, q_right)
+    assert 0.1 < d < 1.0
+    # The same as the planner's exact distance over every pair of arm objects.
+    import coal
+    import pinocchio as pin
+
+    cell.ctx.moves["left"].sync()  # the robot's joints into the scene
+    scene = cell.scene
+    model, data = scene.model, scene.model.createData()
+    full = scene.configuration()
+    pin.forwardKinematics(model, data, full)
+    rg = scene.robot
+    exact = min(
+        coal.distance(
+            rg.objects[i].geometry,
+            _tf(data.oMi[rg.objects[i].parentJoint] * rg.objects[i].placement),
+            rg.objects[j].geometry,
+            _tf(data.oMi[rg.objects[j].parentJoint] * rg.objects[j].placement),
+            coal.DistanceRequest(),
+            coal.DistanceResult(),
+        )
+        for i in rg.moving["left"]
+        for j in rg.moving["right"]
+    )
+    assert d == pytest.approx(exact, abs=1e-6)
+    cell.close()
+    robot.close()
+
+
+def _tf(m):
+    import coal
+
+    return coal.Transform3s(m.rotation, m.translation)
+
+
+def test_commitments_hold_their_ends():
+    q0, q1 = np.zeros(7), np.ones(7)
+    from rapidbaxter.robot import JointTrajectory
+
+    c = Commitment.of("left", JointTrajectory.from_arrays(
+        [f"j{i}" for i in range(7)], np.stack([q0, q1]), np.array([0.0, 2.0])), 10.0)  # fmt: skip
+    assert c.end == 12.0
+    got = c.at(np.array([5.0, 11.0, 20.0]))
+    assert np.allclose(got[0], q0) and np.allclose(got[1], 0.5) and np.allclose(got[2], q1)
+
+
+def test_bad_options_are_clear():
+    with pytest.raises(ConfigurationError, match="stop_margin"):
+        CoordinationOptions(margin=0.02, stop_margin=0.03)
+    with pytest.raises(ConfigurationError, match="step"):
+        CoordinationOptions(step=0.0)
+    assert isinstance(ArmCoordinator, type)
