@@ -55,8 +55,40 @@ def test_a_demo_sorts_every_piece_and_writes_its_files(tmp_path, name, pieces, s
         reader.close()
 
 
+@pytest.mark.slow
+def test_both_arms_at_once_sort_every_piece_and_repeat(tmp_path):
+    """The parallel dual demo on a short seeded episode (a piece handed over): both
+    arms move at the same time, never meet, and the run repeats event for event."""
+    seen: dict = {}
+
+    def on_end(cell, robot):
+        seen["both_moving"] = robot.sim.motion_time["both"]
+        seen["stats"] = cell.coordinator.stats
+
+    runs = []
+    for k in range(2):
+        out = tmp_path / str(k)
+        options = DemoOptions("dual", seed=DUAL_SEED, pieces=DUAL_PIECES, out=out, parallel=True,
+                              video=out / "demo.mp4" if k == 0 else None)  # fmt: skip
+        result = run_demo(options, on_end=on_end)
+        assert result.outcome == "success"
+        assert result.pieces_sorted == result.pieces_total == DUAL_PIECES, result.unsorted
+        assert result.disallowed_contacts == 0 and result.disturbed_pieces == 0
+        assert result.min_arm_distance_m >= 0.02
+        assert seen["both_moving"] > 2.0  # seconds with both arms moving at once
+        runs.append((out / "events.jsonl").read_text())
+    events = [json.loads(line) for line in runs[0].splitlines()]
+    assert {e.get("actor") for e in events if e["kind"] == "grasp"} == {"left", "right"}
+    assert any(e["kind"] == "place" and e.get("final") is False for e in events)  # a hand-over
+    assert runs[0] == runs[1]  # seeded: the same run, however the threads were scheduled
+    assert (tmp_path / "0" / "demo.mp4").stat().st_size > 10_000
+
+
 def test_demo_options_refuse_what_a_user_can_get_wrong():
     assert set(DEMOS) == {"rainbow", "boxes", "dual"}
+    assert DemoOptions("dual_parallel").parallel and DemoOptions("dual_parallel").demo == "dual"
+    with pytest.raises(ConfigurationError, match="--parallel is for the dual demo"):
+        DemoOptions("rainbow", parallel=True)
     with pytest.raises(UnknownName, match="rainbow, boxes, dual"):
         DemoOptions("rainbw")
     with pytest.raises(ConfigurationError, match="dual uses both arms"):

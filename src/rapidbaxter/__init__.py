@@ -73,6 +73,7 @@ from rapidbaxter.tasks import DONE as DONE
 from rapidbaxter.tasks import FAILURE as FAILURE
 from rapidbaxter.tasks import HELD as HELD
 from rapidbaxter.tasks import LAST_ARM as LAST_ARM
+from rapidbaxter.tasks import PLACED as PLACED
 from rapidbaxter.tasks import PROBLEM as PROBLEM
 from rapidbaxter.tasks import SKIPPED as SKIPPED
 from rapidbaxter.tasks import SUCCESS as SUCCESS
@@ -85,10 +86,12 @@ from rapidbaxter.tasks import DecideArmState as DecideArmState
 from rapidbaxter.tasks import Done as Done
 from rapidbaxter.tasks import FocusState as FocusState
 from rapidbaxter.tasks import GraspState as GraspState
+from rapidbaxter.tasks import HandToTheOtherArm as HandToTheOtherArm
 from rapidbaxter.tasks import LeaveSharedAreaState as LeaveSharedAreaState
 from rapidbaxter.tasks import OtherArmState as OtherArmState
 from rapidbaxter.tasks import ParkArm as ParkArm
 from rapidbaxter.tasks import PlaceState as PlaceState
+from rapidbaxter.tasks import Reserving as Reserving
 from rapidbaxter.tasks import SearchState as SearchState
 from rapidbaxter.tasks import SkipTargetState as SkipTargetState
 from rapidbaxter.tasks import State as State
@@ -96,7 +99,11 @@ from rapidbaxter.tasks import StateMachine as StateMachine
 from rapidbaxter.tasks import StateMachineBuilder as StateMachineBuilder
 from rapidbaxter.tasks import TaskContext as TaskContext
 from rapidbaxter.tasks import TaskState as TaskState
+from rapidbaxter.tasks import Team as Team
+from rapidbaxter.tasks import TellTheOtherArm as TellTheOtherArm
 from rapidbaxter.tasks import UseArm as UseArm
+from rapidbaxter.tasks import WaitForWork as WaitForWork
+from rapidbaxter.tasks import YieldToTheOtherArm as YieldToTheOtherArm
 from rapidbaxter.tasks import open_cell as open_cell
 from rapidbaxter.tasks import pick_and_place as pick_and_place
 from rapidbaxter.tasks import sorting as sorting
@@ -111,6 +118,7 @@ __all__ = [
     "FAILURE",
     "HELD",
     "LAST_ARM",
+    "PLACED",
     "PROBLEM",
     "SKIPPED",
     "SUCCESS",
@@ -141,6 +149,7 @@ __all__ = [
     "GraspGenerator",
     "GraspState",
     "HandOver",
+    "HandToTheOtherArm",
     "JointTrajectory",
     "KnownEnvironment",
     "LeaveSharedAreaState",
@@ -161,6 +170,7 @@ __all__ = [
     "PlanningTimeout",
     "Pose",
     "RapidBaxterError",
+    "Reserving",
     "Robot",
     "RobotFailure",
     "RosRobot",
@@ -178,9 +188,13 @@ __all__ = [
     "StateMachineBuilder",
     "TaskContext",
     "TaskState",
+    "Team",
+    "TellTheOtherArm",
     "TimingOptions",
     "TopGrasp",
     "UseArm",
+    "WaitForWork",
+    "YieldToTheOtherArm",
     "ensure_master",
     "load_scenario",
     "open_cell",

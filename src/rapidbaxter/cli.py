@@ -76,7 +76,7 @@ def scene(
 
 @app.command()
 def demo(
-    name: Annotated[str, typer.Argument(help="rainbow, boxes or dual")],
+    name: Annotated[str, typer.Argument(help="rainbow, boxes, dual or dual_parallel")],
     scenario: Annotated[
         str | None, typer.Option(help="scenario YAML file or shipped name (default: the demo's)")
     ] = None,
@@ -96,6 +96,9 @@ def demo(
             help="sim (in this process) or ros (a Baxter or sim-server on ROS_MASTER_URI)"
         ),
     ] = "sim",
+    parallel: Annotated[
+        bool, typer.Option("--parallel", help="dual: both arms at once (as dual_parallel)")
+    ] = False,
 ) -> None:
     """Run a demo on the simulated Baxter (or through ROS): progress while it runs, a
     summary at the end, and summary.json, events.jsonl, snapshot.png and a video in the
@@ -110,7 +113,7 @@ def demo(
     options = DemoOptions(
         name, scenario, seed, pieces, arm, realism, realtime,
         None if no_video or (backend == "ros" and video is None) else (video or out / "demo.mp4"),
-        out, backend=backend,
+        out, backend=backend, parallel=parallel,
     )  # fmt: skip
     if backend == "ros":  # before the progress bar: no master is one line
         from rapidbaxter.robot.ros.backend import check_master
@@ -309,6 +312,34 @@ def bench_table3(
     if "start_latency" in result:
         console.print_json(json.dumps({"trajectory start latency": result["start_latency"]}))
     console.print(f"chart: {table3.chart(result, chart)}")
+    _emit(result, json_file)
+
+
+@bench_app.command("dual")
+def bench_dual(
+    json_file: Annotated[
+        Path | None, typer.Option("--json", help="also write the JSON here")
+    ] = None,
+    episodes: Annotated[int, typer.Option(min=1, help="seeded episodes per mode")] = 10,
+    seed: Annotated[int, typer.Option(help="seed of the first episode")] = 0,
+    scenario: Annotated[str, typer.Option(help="scenario YAML file, or a shipped name")] = "dual",
+    realism: Annotated[str, typer.Option(help="ideal, realistic or harsh")] = "realistic",
+    out: Annotated[
+        Path | None, typer.Option(help="folder for the episodes' runs (default: a temporary one)")
+    ] = None,
+    workers: Annotated[int, typer.Option(min=1, help="episodes run at a time (processes)")] = 1,
+) -> None:
+    """Both arms in turn (the thesis's dual demo) against both at once (--parallel),
+    on the same seeded episodes."""
+    from rapidbaxter.bench import dual
+
+    with console.status(f"{episodes} episodes in turn, then {episodes} at once…"):
+        result = dual.run(episodes=episodes, seed=seed, scenario=scenario, realism=realism,
+                          out=out, workers=workers)  # fmt: skip
+    keys = [k for k in result["sequential"] if k not in ("outcomes", "robot_seconds")]
+    _pairs(f"dual: in turn and at once ({result['scenario']}, {result['realism']}, "
+           f"{episodes} episodes)",
+           {k: [result[m][k] for m in dual.MODES] for k in keys}, dual.MODES)  # fmt: skip
     _emit(result, json_file)
 
 

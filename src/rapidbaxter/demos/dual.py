@@ -1,33 +1,58 @@
-"""The dual demo: both arms in turn, each with the single-arm machine of the other
-demos. An arm takes the pieces on its side (near the border: the arm whose box it
+"""The dual demo: both arms in turn (``build``) or at once (``build_parallel``), each
+with the single-arm machine of the other demos. An arm takes the pieces on its side (near the border: the arm whose box it
 is); a piece whose box is on the other side is put down on the border for the other
 arm. The pieces that need no hand-over go first, so that the border stays clear for
 those that do. An arm turns aside (parked) when it leaves the shared area after its
-work, and before the other works if it still reaches into the middle."""
+work, and before the other works if it still reaches into the middle.
+
+At once, each arm runs its own loop — search its side, take a piece, put it in its box
+or down on the border for the other arm, again — in a :class:`Concurrence`; an
+:class:`ArmCoordinator` keeps their motions apart in time, and the middle of the table
+is held by one arm at a time for work on the border (a hand-over put down or taken up).
+An arm with nothing left waits for the other's hand-overs; both done, all is done."""
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
+
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.manipulation import BoxPlace, HandOver
+from rapidbaxter.motion import SearchArea
 from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.scenario import Scenario
 from rapidbaxter.tasks import (
+    HELD,
+    TARGET,
     Cell,
+    Concurrence,
     Done,
+    State,
     StateMachine,
     StateMachineBuilder,
+    TaskContext,
     pick_and_place,
     table_area,
 )
 from rapidbaxter.tasks.states import (
     DecideArmState,
+    HandToTheOtherArm,
     LeaveSharedAreaState,
     OtherArmState,
+    Reserving,
     SearchState,
     SkipTargetState,
+    Team,
+    TellTheOtherArm,
+    WaitForWork,
 )
 
 ARMS = ("left", "right")
+MIDDLE = 0.10
+"""m either side of the border: the band whose pieces either arm may take."""
+RESERVED = 0.15
+"""m either side of the border: work on a piece this near it holds the middle (measured:
+an arm at a piece 12 cm from the border found no grasp while the other worked on it)."""
 
 
 def build(cell: Cell, scenario: Scenario) -> StateMachine:
@@ -57,3 +82,73 @@ def build(cell: Cell, scenario: Scenario) -> StateMachine:
     b.add("leave", LeaveSharedAreaState(home="parked"), success="search", failure="failure")
     b.add("skip", SkipTargetState(), success="search", failure="failure")
     return b.initial("search").build()
+
+
+def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
+    """Both arms at once (see the module); the cell must coordinate the arms
+    (``open_cell(..., coordinate=True)``)."""
+    if not scenario.boxes:
+        raise ConfigurationError(f"the dual demo needs boxes; scenario {scenario.name!r} has none")
+    if cell.coordinator is None:
+        raise ConfigurationError(
+            "the parallel dual demo needs a cell whose arms are coordinated: "
+            "open_cell(robot, coordinate=True)"
+        )
+    t = scenario.table
+    boxes = BoxPlace.from_workcell(cell.robot.workcell)
+    decide = DecideArmState(owner=boxes.arm_for)
+    moves = cell.ctx.moves
+    team = Team(ARMS, lambda o: decide.decide(o, moves))
+    width, depth = t.work_area[1], t.work_area[0]
+    x0 = t.center_x - depth / 2
+
+    def area(side: str, band: float) -> SearchArea:
+        """The arm's side of the table and ``band`` m of the other's."""
+        y0 = -band if side == "left" else -width / 2
+        return table_area((x0 + depth / 2, y0 + (width / 2 + band) / 2, t.top_z),
+                          (depth, width / 2 + band))  # fmt: skip
+
+    def on_the_border(side: str) -> Callable[[TaskContext], bool]:
+        def needs_middle(ctx: TaskContext) -> bool:
+            key = TARGET if TARGET in ctx.blackboard else HELD
+            if key not in ctx.blackboard:
+                return False
+            piece = ctx.blackboard.get(key)
+            hand_over = boxes.arm_for(piece, decide.border) not in (side, None)
+            return hand_over or abs(float(piece.position[1]) - decide.border) < RESERVED
+
+        return needs_middle
+
+    def hand_overs_first(o: PerceivedObject) -> tuple[bool, float]:
+        # At once, the other arm should get its hand-overs while it still has work of
+        # its own (measured: the receiving arm idle 21 s for a hand-over made last).
+        box_arm = boxes.arm_for(o, decide.border)
+        return (box_arm in (team.owner(o), None), float(o.position[0]))
+
+    loops: dict[str, State] = {}
+    for side in ARMS:
+        # Pieces up to the middle band's far edge may be this arm's; its camera sweeps
+        # its own half only (measured: sweeps over the middle blocked the other arm).
+        search = SearchState(
+            area(side, MIDDLE),
+            sweep=area(side, -0.08),
+            predicate=functools.partial(team.takes, side),
+            sides=[side],
+            order=hand_overs_first,
+        )
+        work = pick_and_place(side, HandOver(boxes, side, x=t.center_x), at_once=True)
+        b = StateMachineBuilder(f"{side}_loop")
+        b.add("search", search, found="work", not_found="idle")
+        b.add("work", Reserving(work, side, "middle", on_the_border(side)),
+              placed="leave", lost="search", skip="give_up", failure="failure")  # fmt: skip
+        b.add("leave", LeaveSharedAreaState(home="parked"), success="tell", failure="failure")
+        b.add("tell", TellTheOtherArm(team), success="search", failure="failure")
+        b.add("give_up", HandToTheOtherArm(team), other="search", skip="skip", failure="failure")
+        b.add("skip", SkipTargetState(), success="search", failure="failure")
+        b.add("idle", WaitForWork(team, search, side), work="search", done="success",
+              failure="failure")  # fmt: skip
+        loops[side] = b.initial("search").build()
+    b = StateMachineBuilder("dual_parallel")
+    b.add("arms", Concurrence("arms", loops), success="done", failure="failure")
+    b.add("done", Done(), success="success", failure="failure")
+    return b.initial("arms").build()

@@ -23,7 +23,16 @@ from rapidbaxter.robot import Robot, SimRobot
 from rapidbaxter.scenario import Scenario, load_scenario
 from rapidbaxter.scenario.fixed import box_body_name
 from rapidbaxter.sim.workcell import WorkcellError
-from rapidbaxter.tasks import Cell, Event, StateMachine, TransitionRecord, open_cell
+from rapidbaxter.tasks import (
+    Cell,
+    Concurrence,
+    Event,
+    Reserving,
+    State,
+    StateMachine,
+    TransitionRecord,
+    open_cell,
+)
 
 log = logging.getLogger(__name__)
 
@@ -119,6 +128,7 @@ class DemoOptions:
             robot does, after four times as many wall seconds).
         backend: ``sim`` (the simulated Baxter in this process) or ``ros`` (a Baxter on
             ``ROS_MASTER_URI``: a real one, or ``rapidbaxter sim-server``).
+        parallel: the dual demo with both arms at once (``dual_parallel`` is the same).
     """
 
     demo: str = "rainbow"
@@ -132,8 +142,16 @@ class DemoOptions:
     out: Path = Path("runs/demo")
     time_limit: float = 900.0
     backend: str = "sim"
+    parallel: bool = False
 
     def __post_init__(self) -> None:
+        if self.demo == "dual_parallel":
+            object.__setattr__(self, "demo", "dual")
+            object.__setattr__(self, "parallel", True)
+        if self.parallel and self.demo != "dual":
+            raise ConfigurationError(
+                f"--parallel is for the dual demo (both arms at once), not {self.demo!r}"
+            )
         if self.demo not in DEMOS:
             raise UnknownName("demo", self.demo, list(DEMOS))
         if self.backend not in BACKENDS:
@@ -209,8 +227,11 @@ class DemoResult:
 def run_demo(
     options: DemoOptions,
     on_event: Callable[[Event], None] | None = None,
+    on_end: Callable[[Cell, Robot], None] | None = None,
 ) -> DemoResult:
-    """Run a demo to the end and write its files into ``options.out``."""
+    """Run a demo to the end and write its files into ``options.out``. ``on_end`` is
+    called with the cell and robot when the machine has ended, before they close (for
+    benchmarks that read more than the summary)."""
     module = DEMOS[options.demo]
     scenario = options.loaded
     arms = list(dual.ARMS) if options.demo == "dual" else [options.arm or module.ARM]
@@ -222,10 +243,11 @@ def run_demo(
     unsubscribe: list[Callable[[], None]] = []
     cell: Cell | None = None
     try:
-        cell = open_cell(robot, seed=options.seed)
+        cell = open_cell(robot, seed=options.seed, coordinate=options.parallel)
         ctx = cell.ctx
         machine: StateMachine = (
-            module.build(cell, scenario) if options.demo == "dual"
+            dual.build_parallel(cell, scenario) if options.parallel
+            else module.build(cell, scenario) if options.demo == "dual"
             else module.build(cell, scenario, arms[0])
         )  # fmt: skip
         events = (out / "events.jsonl").open("w")
@@ -310,6 +332,8 @@ def run_demo(
             ],
         )
         (out / "summary.json").write_text(json.dumps(asdict(result), indent=2) + "\n")
+        if on_end is not None:
+            on_end(cell, robot)
         return result
     finally:
         for u in unsubscribe:
@@ -344,9 +368,20 @@ def _machines(machine: StateMachine) -> list[StateMachine]:
     """The machine and the machines nested in it."""
     out = [machine]
     for state in machine.states.values():
-        if isinstance(state, StateMachine):
-            out += _machines(state)
+        for inner in _inside(state):
+            out += _machines(inner)
     return out
+
+
+def _inside(state: State) -> list[StateMachine]:
+    """The machines a state is or holds (concurrent ones, one held by a reservation)."""
+    if isinstance(state, StateMachine):
+        return [state]
+    if isinstance(state, Concurrence):
+        return [m for child in state.children.values() for m in _inside(child)]
+    if isinstance(state, Reserving):
+        return _inside(state.child)
+    return []
 
 
 def _transition_logger(ctx: Any, name: str) -> Callable[[TransitionRecord], None]:

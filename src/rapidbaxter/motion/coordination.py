@@ -133,6 +133,7 @@ class CoordinationStats:
         check_ms: wall ms of each scheduling check.
         stops: times the execution check stopped the arm.
         min_planned: m; the smallest planned distance to the other arm.
+        reserve_waits: times it waited for a region the other arm held.
     """
 
     moves: int = 0
@@ -141,6 +142,7 @@ class CoordinationStats:
     check_ms: list[float] = field(default_factory=list)
     stops: int = 0
     min_planned: float = float("inf")
+    reserve_waits: int = 0
 
 
 @dataclass(frozen=True)
@@ -200,6 +202,7 @@ class ArmCoordinator:
             for side, arm in scene.desc.arms.items()
         }
         self._commitments: dict[str, Commitment] = {}
+        self._regions: dict[str, str] = {}
         self._lock = threading.RLock()
         self.stats = {side: CoordinationStats() for side in SIDES}
 
@@ -246,14 +249,20 @@ class ArmCoordinator:
             apart = _box_gap(ours, theirs)
             if apart >= o.margin:  # nowhere near each other, at any time: the usual case
                 chosen, clearance = 0, apart
-            rows = np.arange(len(grid))
+            # Where the other arm is at rest at its goal, this motion was planned around
+            # it (padded by the margin): those instants need only the stop margin.
+            settled = grid >= other.end
+            moving, resting = np.flatnonzero(~settled), np.flatnonzero(settled)
             cache: dict[tuple[int, int], float] = {}
             known = np.full((n_mine, len(grid)), np.nan)  # sphere bounds by row pair
             for d in range(n_delay if chosen is None else 0):
-                ia = np.clip(rows - d, 0, n_mine - 1)
-                dist = _clearance(ours, ia, theirs, rows, o.margin, cache, known)
-                if dist >= o.margin:
-                    chosen, clearance = d, dist
+                ia = np.clip(np.arange(len(grid)) - d, 0, n_mine - 1)
+                near = _clearance(ours, ia[moving], theirs, moving, o.margin, cache, known)
+                if near < o.margin:
+                    continue
+                rest = _clearance(ours, ia[resting], theirs, resting, o.stop_margin, cache, known)
+                if rest >= o.stop_margin:
+                    chosen, clearance = d, min(near, rest)
                     break
             stats.check_ms.append((time.perf_counter() - t0) * 1000.0)
             if chosen is None:
@@ -268,6 +277,34 @@ class ArmCoordinator:
             stats.delayed += chosen > 0
             stats.min_planned = min(stats.min_planned, clearance)
             return start
+
+    @contextmanager
+    def reserve(self, side: str, region: str) -> Iterator[None]:
+        """Hold ``region`` (a name: ``middle``, the hand-over spot) for ``side`` in this
+        block: the other arm's ``reserve`` of the same region waits (in robot time)
+        until it is released. For work that needs a place to itself for longer than
+        one motion (putting a piece down for the other arm, taking it up)."""
+        clock, stats = self.clock, self.stats[side]
+        t0 = clock.now()
+        while True:
+            with self._lock:
+                holder = self._regions.get(region)
+                if holder in (None, side):
+                    self._regions[region] = side
+                    break
+            clock.wait_until(lambda: self._regions.get(region) in (None, side), None)
+        stats.waited += clock.now() - t0
+        stats.reserve_waits += clock.now() > t0
+        try:
+            yield
+        finally:
+            with self._lock:
+                if holder is None:  # not a re-entry: this block took it
+                    del self._regions[region]
+
+    def holder(self, region: str) -> str | None:
+        """The arm holding ``region`` (None: free)."""
+        return self._regions.get(region)
 
     def settle(self, side: str, q: FloatArray) -> None:
         """``side``'s arm is at rest at ``q`` (its motion ended, or it was stopped)."""
@@ -401,6 +438,8 @@ def _clearance(
     made exact (``coal``) where it is under ``below``. Stops at the first exact
     distance under ``below`` (the answer is then "too near"). ``cache`` keeps the
     exact distances by row pair."""
+    if not len(ia):
+        return np.inf
     if known is None:
         known = np.full((len(a.centres), len(b.centres)), np.nan)
     bounds_here = _bounds(a, ia, b, ib, known)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import AbstractContextManager, contextmanager, nullcontext
 from dataclasses import dataclass, field, replace
 
@@ -64,6 +64,28 @@ class MotionPlan:
     @property
     def goal(self) -> FloatArray:
         return self.path[-1]
+
+
+@dataclass(frozen=True)
+class MotionRecord:
+    """One planned motion sent to the arm (for benchmarks: :attr:`MoveGroup.records`).
+
+    Attributes:
+        stage: how it was planned (``direct``, an OMPL planner, ``cartesian``).
+        path: (N, 7) its joint waypoints.
+        planning_ms: wall ms of planning.
+        coordination_ms: wall ms of checking it against the other arm (0 alone).
+    """
+
+    stage: str
+    path: FloatArray
+    planning_ms: float
+    coordination_ms: float
+
+    @property
+    def length(self) -> float:
+        """Joint-space path length, rad."""
+        return float(np.linalg.norm(np.diff(self.path, axis=0), axis=1).sum())
 
 
 @dataclass(frozen=True)
@@ -160,6 +182,8 @@ class MoveGroup:
         self._active: ActionHandle | None = None
         self._scope: MotionScope | None = None
         self.coordinator = coordinator
+        self.records: list[MotionRecord] = []
+        """Every planned motion sent to the arm, in order."""
         """Keeps this arm's motions apart in time from the other arm's, when both work
         at once (see :mod:`rapidbaxter.motion.coordination`); None: one at a time."""
 
@@ -329,8 +353,14 @@ class MoveGroup:
         where it was)."""
         self.check_cancelled()
         traj = plan.trajectory if isinstance(plan, MotionPlan) else plan
+        checked = 0.0
         if self.coordinator is not None:
             self._wait_for_the_other_arm(traj)
+            checked = self.coordinator.stats[self.side].check_ms[-1]
+        if isinstance(plan, MotionPlan):
+            self.records.append(
+                MotionRecord(plan.stage, plan.path, plan.planning_time * 1000.0, checked)
+            )
         handle = self.arm.follow(traj)
         self._active = handle
         if not wait:
@@ -340,17 +370,31 @@ class MoveGroup:
     def _wait_for_the_other_arm(self, traj: JointTrajectory) -> None:
         """Commit ``traj`` with the coordinator and wait (cancellably) for the start it
         gives: the earliest at which the other arm's committed motion leaves room."""
-        assert self.coordinator is not None
+        scope = self._scope
+        if not self.wait_to_start(traj, lambda: scope is not None and scope.cancelled):
+            raise ActionCancelled(f"{self.side} arm: cancelled while waiting for the other arm")
+
+    def wait_to_start(self, traj: JointTrajectory, stop: Callable[[], bool]) -> bool:
+        """With a coordinator: commit ``traj`` and wait for the start it gives (False,
+        and the arm promised to stay, if ``stop()`` comes first). Without: True."""
+        coordinator = self.coordinator
+        if coordinator is None:
+            return True
         clock = self.robot.clock
         now = clock.now()
-        start = self.coordinator.schedule(self.side, traj, now)
+        start = coordinator.schedule(self.side, traj, now)
         if start > now:
-            scope = self._scope
-            clock.wait_until(lambda: scope is not None and scope.cancelled, start - now)
-            self.coordinator.stats[self.side].waited += clock.now() - now
-            if scope is not None and scope.cancelled:
-                self.coordinator.settle(self.side, self.joint_positions)  # it stays here
-                raise ActionCancelled(f"{self.side} arm: cancelled while waiting for the other arm")
+            clock.wait_until(stop, start - now)
+            coordinator.stats[self.side].waited += clock.now() - now
+        if stop():
+            coordinator.settle(self.side, self.joint_positions)  # it stays here
+            return False
+        return True
+
+    def settled(self) -> None:
+        """Tell the coordinator (if any) that the arm is at rest where it is."""
+        if self.coordinator is not None:
+            self.coordinator.settle(self.side, self.joint_positions)
 
     def monitor(self, handle: ActionHandle, traj: JointTrajectory) -> ExecutionReport:
         """Wait for ``handle`` while comparing the arm with ``traj`` every 0.1 s (and,

@@ -135,11 +135,21 @@ class PlanningScene:
     Args:
         desc: the robot description (default: the Baxter of ``example-robot-data``).
         padding: default safety margin around world objects, m.
+        arm_padding: margin around the other arm when planning one, m (default:
+            ``padding``); when both arms move at once, the coordination margin.
     """
 
-    def __init__(self, desc: BaxterDescription | None = None, *, padding: float = DEFAULT_PADDING):
-        if not 0.0 <= padding < 0.2:
-            raise ConfigurationError(f"padding must be in [0, 0.2) m, got {padding}")
+    def __init__(
+        self,
+        desc: BaxterDescription | None = None,
+        *,
+        padding: float = DEFAULT_PADDING,
+        arm_padding: float | None = None,
+    ):
+        for name, value in (("padding", padding), ("arm_padding", arm_padding)):
+            if value is not None and not 0.0 <= value < 0.2:
+                raise ConfigurationError(f"{name} must be in [0, 0.2) m, got {value}")
+        self.arm_padding = padding if arm_padding is None else arm_padding
         self.desc = desc or load_description()
         self.robot: RobotGeometry = robot_geometry(self.desc)
         self.model = self.robot.model
@@ -479,13 +489,22 @@ class PlanningScene:
                     # What the planned arm must avoid is padded, the rest of the robot
                     # (the other arm, the torso) as much as the world's objects, the
                     # head's generous spheres less.
-                    o = _padded(o, HEAD_PADDING if rg.links[i] in HEAD_LINKS else self.padding)
+                    o = _padded(o, self._robot_padding(i))
                 gm.addGeometryObject(o)
             for a, b in sorted(pairs):
                 if frozenset((a, b)) not in allowed:
                     gm.addCollisionPair(pin.CollisionPair(min(a, b), max(a, b)))
             models[group] = gm
         return _Compiled(version, models, tuple(owners))
+
+    def _robot_padding(self, i: int) -> float:
+        """The padding of robot object ``i`` when it is not what moves."""
+        rg = self.robot
+        if rg.links[i] in HEAD_LINKS:
+            return HEAD_PADDING
+        if any(i in rg.moving[s] for s in SIDES):
+            return self.arm_padding  # the other arm's
+        return self.padding
 
     def _near_at_rest(
         self,
@@ -504,7 +523,7 @@ class PlanningScene:
         still = b if a in moving else a
         if clearance is None or (a in moving) == (b in moving):
             return (a, b)
-        pad = HEAD_PADDING if rg.links[still] in HEAD_LINKS else self.padding
+        pad = self._robot_padding(still)
         if clearance >= pad:
             return (a, b)
         copy = _padded(rg.objects[still], max(clearance, 0.0) / 2)

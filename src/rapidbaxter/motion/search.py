@@ -140,13 +140,14 @@ class SearchHandle:
         return self._result
 
     def cancel(self) -> None:
-        """Stop the search: the arms stop where they are (the search's thread ends it
-        at its next step; :meth:`wait` for that)."""
+        """Stop the search: the arms stop where they are, and the search has ended when
+        this returns (its thread ends it at its next step of robot time)."""
         self._cancel.set()
         with self._lock:
             active = list(self._active)
         for h in active:
             h.cancel()
+        self._search.clock.wait_until(self._done.is_set, 30.0)
 
 
 class BlindSearch:
@@ -322,7 +323,10 @@ class BlindSearch:
                     if traj is None:
                         report.skipped[side] += 1
                         continue
-                    h = self.groups[side].arm.follow(traj)
+                    group = self.groups[side]
+                    if not group.wait_to_start(traj, stop):  # the other arm's turn first
+                        break
+                    h = group.arm.follow(traj)
                     moving[side] = h
                     ends[side] = np.array(traj.points[-1].positions)
                 with handle._lock:
@@ -332,6 +336,8 @@ class BlindSearch:
                 if stop():
                     for h in moving.values():
                         h.cancel()
+                    for side in moving:
+                        self.groups[side].settled()
                     break
                 # A view is reached when the arm is there, whatever the controller said
                 # (Baxter's controllers sometimes report a failure that did not happen).
@@ -340,6 +346,8 @@ class BlindSearch:
                     for side in moving
                     if float(np.max(np.abs(self.groups[side].joint_positions - ends[side]))) < 0.02
                 ]
+                for side in moving:
+                    self.groups[side].settled()
                 for side in reached:
                     report.visited[side] += 1
                 self.clock.wait_until(stop, self.options.dwell)

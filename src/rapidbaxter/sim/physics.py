@@ -175,6 +175,8 @@ class Simulation:
         pieces = {m.body(p).id: p for p in self.layout.pieces}
         self.audit = ContactAudit(m, robot_bodies, fingers, pieces)
         self.arm_clearance = ArmClearance(m, {s: self._arm_bodies(s) for s in SIDES})
+        self.motion_time = dict.fromkeys(("none", "left", "right", "both"), 0.0)
+        """s of robot time with neither arm, only one, or both following a trajectory."""
         """How near the two arms have come (the referee's figure)."""
         self._piece_qadr = {
             m.body(p).id: int(m.jnt_qposadr[m.body_jntadr[m.body(p).id]])
@@ -262,6 +264,8 @@ class Simulation:
             d.ctrl[self._act[self.layout.head_actuator]] = self.head.advance(dt)
             d.ctrl[self._act[self.layout.nod_actuator]] = self._nod_target(now)
             mujoco.mj_step(m, d)
+            left, right = (self.arms[s].status is MotionStatus.ACTIVE for s in SIDES)
+            self.motion_time[("none", "right", "left", "both")[2 * left + right]] += dt
             self.audit.update(d)
             self._step_count += 1
             if self._step_count % 25 == 0:

@@ -13,7 +13,7 @@ from rapidbaxter.tasks.context import (
     TaskLog,
     TaskState,
 )
-from rapidbaxter.tasks.keys import ARM, DONE, HELD, LAST_ARM, PROBLEM, SKIPPED, TARGET
+from rapidbaxter.tasks.keys import ARM, DONE, HELD, LAST_ARM, PLACED, PROBLEM, SKIPPED, TARGET
 from rapidbaxter.tasks.machine import InvalidOutcome, StateMachine, TransitionRecord
 from rapidbaxter.tasks.recipes import Where, pick_and_place, sorting, table_area
 from rapidbaxter.tasks.state import CANCELLED, FAILURE, SUCCESS, State
@@ -23,13 +23,19 @@ from rapidbaxter.tasks.states import (
     Done,
     FocusState,
     GraspState,
+    HandToTheOtherArm,
     LeaveSharedAreaState,
     OtherArmState,
     ParkArm,
     PlaceState,
+    Reserving,
     SearchState,
     SkipTargetState,
+    Team,
+    TellTheOtherArm,
     UseArm,
+    WaitForWork,
+    YieldToTheOtherArm,
     reaches_into,
 )
 
@@ -40,6 +46,7 @@ __all__ = [
     "FAILURE",
     "HELD",
     "LAST_ARM",
+    "PLACED",
     "PROBLEM",
     "SKIPPED",
     "SUCCESS",
@@ -55,12 +62,14 @@ __all__ = [
     "FocusState",
     "GraspState",
     "GraspTally",
+    "HandToTheOtherArm",
     "InvalidOutcome",
     "LeaveSharedAreaState",
     "MachineDefinitionError",
     "OtherArmState",
     "ParkArm",
     "PlaceState",
+    "Reserving",
     "SearchState",
     "SkipTargetState",
     "State",
@@ -69,9 +78,13 @@ __all__ = [
     "TaskContext",
     "TaskLog",
     "TaskState",
+    "Team",
+    "TellTheOtherArm",
     "TransitionRecord",
     "UseArm",
+    "WaitForWork",
     "Where",
+    "YieldToTheOtherArm",
     "open_cell",
     "pick_and_place",
     "reaches_into",

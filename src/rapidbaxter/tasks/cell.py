@@ -41,13 +41,16 @@ def open_cell(
     a move group per arm in ``sides`` (states choose theirs through ``ARM``). With
     ``coordinate`` (True, or the options), the arms may work at once: an
     :class:`ArmCoordinator` keeps their motions apart in time."""
-    scene = PlanningScene()
+    options = None
+    if coordinate:
+        options = (
+            coordinate if isinstance(coordinate, CoordinationOptions) else CoordinationOptions()
+        )
+    # Arms at once plan around each other by the coordination margin.
+    scene = PlanningScene(arm_padding=options.margin if options is not None else None)
     scene.add_workcell(robot.workcell)
     perception = PerceptionService(robot, scene).start()
-    coordinator = None
-    if coordinate:
-        options = coordinate if isinstance(coordinate, CoordinationOptions) else None
-        coordinator = ArmCoordinator(scene, robot.clock, options)
+    coordinator = None if options is None else ArmCoordinator(scene, robot.clock, options)
     moves = {s: MoveGroup(robot, s, scene, coordinator=coordinator) for s in sides}
     ctx = TaskContext(
         robot,

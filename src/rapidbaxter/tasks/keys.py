@@ -15,6 +15,8 @@ ARM = BlackboardKey("arm", str)
 """The arm that works on ``TARGET`` (set by ``DecideArmState``; default: the only one)."""
 LAST_ARM = BlackboardKey("last_arm", str)
 """The arm that worked last (for ``LeaveSharedAreaState``)."""
+PLACED = BlackboardKey("placed", PerceivedObject)
+"""The object put down last (in its place, or for the other arm)."""
 DONE = BlackboardKey("done", tuple)
 """Marker ids of the pieces placed (a search looks past them)."""
 SKIPPED = BlackboardKey("skipped", tuple)

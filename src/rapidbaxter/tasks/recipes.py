@@ -23,6 +23,7 @@ from rapidbaxter.tasks.states import (
     SearchState,
     SkipTargetState,
     UseArm,
+    YieldToTheOtherArm,
 )
 
 Where = PlaceGenerator | Callable[[PerceivedObject], Pose]
@@ -41,23 +42,30 @@ def pick_and_place(
     grasp: GraspGenerator | None = None,
     *,
     clear_the_way: bool = False,
+    at_once: bool = False,
 ) -> StateMachine:
     """One arm takes the chosen piece to where it belongs: focus → grasp → place,
     after the other arm turned aside if it reached into the middle (``clear_the_way``:
-    where both arms work). Outcomes: ``placed``; ``lost`` (missed or dropped: search
-    again); ``skip`` (it cannot be taken: give up on it); ``failure``."""
+    where both arms work in turn). With ``at_once`` (both arms working at the same
+    time), a focus, grasp or place that finds no way waits for the other arm to move
+    on and tries again (:class:`YieldToTheOtherArm`). Outcomes: ``placed``; ``lost`` (missed
+    or dropped: search again); ``skip`` (it cannot be taken: give up on it);
+    ``failure``."""
     b = StateMachineBuilder(f"{side}_arm", outcomes=("placed", "lost", "skip", "failure"))
     b.add("use_arm", UseArm(side), success="clear" if clear_the_way else "focus",
           failure="failure")  # fmt: skip
     if clear_the_way:
         b.add("clear", ClearTheWayState(), success="focus", failure="failure")
-    return (
-        b.add("focus", FocusState(), success="grasp", failure="skip")
-        .add("grasp", GraspState(grasp), success="place", missed="lost", failure="skip")
-        .add("place", PlaceState(where), success="placed", dropped="lost", failure="failure")
-        .initial("use_arm")
-        .build()
-    )
+    no_grasp, no_place = ("yield_grasp", "yield_place") if at_once else ("skip", "failure")
+    b.add("focus", FocusState(), success="grasp", failure=no_grasp)
+    b.add("grasp", GraspState(grasp), success="place", missed="lost", failure=no_grasp)
+    b.add("place", PlaceState(where), success="placed", dropped="lost", failure=no_place)
+    if at_once:
+        b.add("yield_grasp", YieldToTheOtherArm(side), again="focus", stuck="skip",
+              failure="failure")  # fmt: skip
+        b.add("yield_place", YieldToTheOtherArm(side), again="place", stuck="failure",
+              failure="failure")  # fmt: skip
+    return b.initial("use_arm").build()
 
 
 def sorting(name: str, area: SearchArea, arm: str, worker: StateMachine) -> StateMachine:

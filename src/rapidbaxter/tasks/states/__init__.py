@@ -2,7 +2,7 @@
 shared area. They read and write the blackboard under the keys of
 :mod:`rapidbaxter.tasks.keys`, so that a machine of them needs no glue."""
 
-from rapidbaxter.tasks.keys import ARM, DONE, HELD, LAST_ARM, PROBLEM, SKIPPED, TARGET
+from rapidbaxter.tasks.keys import ARM, DONE, HELD, LAST_ARM, PLACED, PROBLEM, SKIPPED, TARGET
 from rapidbaxter.tasks.states.arms import (
     ClearTheWayState,
     DecideArmState,
@@ -14,12 +14,21 @@ from rapidbaxter.tasks.states.arms import (
 )
 from rapidbaxter.tasks.states.handling import Done, GraspState, PlaceState, SkipTargetState
 from rapidbaxter.tasks.states.looking import FocusState, SearchState
+from rapidbaxter.tasks.states.team import (
+    HandToTheOtherArm,
+    Reserving,
+    Team,
+    TellTheOtherArm,
+    WaitForWork,
+    YieldToTheOtherArm,
+)
 
 __all__ = [
     "ARM",
     "DONE",
     "HELD",
     "LAST_ARM",
+    "PLACED",
     "PROBLEM",
     "SKIPPED",
     "TARGET",
@@ -28,12 +37,18 @@ __all__ = [
     "Done",
     "FocusState",
     "GraspState",
+    "HandToTheOtherArm",
     "LeaveSharedAreaState",
     "OtherArmState",
     "ParkArm",
     "PlaceState",
+    "Reserving",
     "SearchState",
     "SkipTargetState",
+    "Team",
+    "TellTheOtherArm",
     "UseArm",
+    "WaitForWork",
+    "YieldToTheOtherArm",
     "reaches_into",
 ]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 
-from rapidbaxter.errors import ConfigurationError, RobotFailure
+from rapidbaxter.errors import ConfigurationError, PlanningError, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
 from rapidbaxter.manipulation import (
@@ -19,7 +19,7 @@ from rapidbaxter.manipulation import (
 )
 from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.tasks.context import TaskContext, TaskState
-from rapidbaxter.tasks.keys import DONE, HELD, LAST_ARM, PROBLEM, SKIPPED, TARGET
+from rapidbaxter.tasks.keys import DONE, HELD, LAST_ARM, PLACED, PROBLEM, SKIPPED, TARGET
 from rapidbaxter.tasks.states.support import (
     add_marker,
     arm_of,
@@ -71,7 +71,12 @@ class GraspState(TaskState):
         except RobotFailure as exc:
             if exc.fatal:
                 raise
-            ctx.record("grasp", **piece_fields(target), arm=group.side, result="failure",
+            # With both arms at once, no way to the piece may be the other arm's doing:
+            # "blocked", not an attempt (the gripper never moved); the arm waits and
+            # tries again, and YieldToTheOtherArm logs the failure if it never gets one.
+            kind = "blocked" if group.coordinator is not None and isinstance(
+                exc, PlanningError) else "grasp"  # fmt: skip
+            ctx.record(kind, **piece_fields(target), arm=group.side, result="failure",
                        duration=ctx.robot.clock.now() - start, message=str(exc))  # fmt: skip
             return failed(ctx, f"Cannot grasp the {target.colour} piece", exc)
         ctx.record(
@@ -119,6 +124,7 @@ class PlaceState(TaskState):
         ctx.record("place", **piece_fields(held), arm=group.side, result="success", final=final,
                    at=[round(float(v), 4) for v in pose.position])  # fmt: skip
         ctx.blackboard.pop(HELD)
+        ctx.blackboard.set(PLACED, held)
         if final:
             add_marker(ctx, DONE, held.marker_id)
         if TARGET in ctx.blackboard:

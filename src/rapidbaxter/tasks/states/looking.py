@@ -28,8 +28,10 @@ class SearchState(TaskState):
     """Sweeps the cameras over ``area`` until the world holds an object inside the area
     matching ``predicate``; it becomes ``TARGET``: the least by ``order`` (a sort key
     of the object; by default the one nearest the table's near edge). Pieces already
-    placed (``DONE``) or given up on (``SKIPPED``) are looked past. Outcomes:
-    ``found``, ``not_found`` (the sweep ended without one)."""
+    placed (``DONE``) or given up on (``SKIPPED``) are looked past. The cameras sweep
+    ``sweep`` (default: ``area``; e.g. only an arm's own half of the table, while the
+    area takes in the middle too). Outcomes: ``found``, ``not_found`` (the sweep ended
+    without one)."""
 
     outcomes = ("found", "not_found")
 
@@ -40,19 +42,29 @@ class SearchState(TaskState):
         sides: Sequence[str] | None = None,
         options: SearchOptions | None = None,
         order: Callable[[PerceivedObject], Any] | None = None,
+        sweep: SearchArea | None = None,
     ) -> None:
         super().__init__()
         self.area, self.predicate, self.sides, self.options = area, predicate, sides, options
         self.order = order or (lambda o: float(o.position[0]))
+        self.sweep = sweep or area
+
+    def wanted(self, ctx: TaskContext) -> Callable[[PerceivedObject], bool]:
+        """Whether an object is one this search looks for (inside the area, matching
+        the predicate, neither placed nor given up on)."""
+        extra = self.predicate or (lambda o: True)
+        board = ctx.blackboard
+
+        def wanted(o: PerceivedObject) -> bool:
+            # Read each time: an arm working at once may place or give up meanwhile.
+            past = (*board.get(DONE, ()), *board.get(SKIPPED, ()))
+            return o.marker_id not in past and _inside(self.area, o.position) and extra(o)
+
+        return wanted
 
     def handle(self, ctx: TaskContext) -> str:
         world = world_of(ctx)
-        extra = self.predicate or (lambda o: True)
-        past = {*ctx.blackboard.get(DONE, ()), *ctx.blackboard.get(SKIPPED, ())}
-
-        def wanted(o: PerceivedObject) -> bool:
-            return o.marker_id not in past and _inside(self.area, o.position) and extra(o)
-
+        wanted = self.wanted(ctx)
         found = [o for o in world.objects() if wanted(o)]
         if not found:
             ctx.face.show(Faces.SEARCHING, "Looking for pieces")
@@ -60,7 +72,7 @@ class SearchState(TaskState):
             # The search's own thread moves the robot (and the clock), and stops it at
             # the step of robot time when perception has one.
             search = BlindSearch(groups, self.options).start(
-                self.area, self.sides, until=lambda: any(wanted(o) for o in world.objects())
+                self.sweep, self.sides, until=lambda: any(wanted(o) for o in world.objects())
             )
             self.wait(search)
             found = [o for o in world.objects() if wanted(o)]

@@ -1,0 +1,247 @@
+"""The states of arms that work at the same time (a :class:`Concurrence` of one loop
+per arm): who takes which piece, pieces put down for the other arm, a place both may
+need held by one at a time, and knowing when both are done."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Sequence
+
+from rapidbaxter.errors import ActionCancelled, ConfigurationError
+from rapidbaxter.hri import Faces
+from rapidbaxter.perception import PerceivedObject
+from rapidbaxter.tasks.context import TaskContext, TaskState
+from rapidbaxter.tasks.keys import ARM, DONE, HELD, PLACED, PROBLEM, TARGET
+from rapidbaxter.tasks.state import State
+from rapidbaxter.tasks.states.arms import reaches_into
+from rapidbaxter.tasks.states.looking import SearchState
+from rapidbaxter.tasks.states.support import piece_fields
+
+
+class Team:
+    """What arms working at once tell each other (one ``Team`` shared by their loops).
+
+    Args:
+        sides: the arms.
+        owner: the arm a piece belongs to (e.g. ``DecideArmState(...).decide``).
+    """
+
+    def __init__(
+        self, sides: Sequence[str], owner: Callable[[PerceivedObject], str | None]
+    ) -> None:
+        if len(set(sides)) < 2:
+            raise ConfigurationError(f"a team needs two arms or more, got {tuple(sides)}")
+        self.sides = tuple(sides)
+        self.owner = owner
+        self._lock = threading.Lock()
+        self._idle: set[str] = set()
+        self._posted: dict[str, list[int]] = {s: [] for s in self.sides}
+        self._gave_up: dict[int, set[str]] = {}
+
+    def takes(self, side: str, obj: PerceivedObject) -> bool:
+        """Whether ``side`` is the arm for ``obj``: its owner, or the arm left when the
+        owner gave up on it."""
+        with self._lock:
+            gave = set(self._gave_up.get(obj.marker_id, ()))
+        if side in gave:
+            return False
+        if gave:
+            return True
+        return self.owner(obj) == side
+
+    def give_up(self, side: str, obj: PerceivedObject) -> str | None:
+        """``side`` cannot take ``obj``: the arm that may try it now (None: none left)."""
+        with self._lock:
+            gave = self._gave_up.setdefault(obj.marker_id, set())
+            gave.add(side)
+            left = [s for s in self.sides if s not in gave]
+        if left:
+            self.post(left[0], obj.marker_id)
+        return left[0] if left else None
+
+    def post(self, side: str, marker: int) -> None:
+        """Tell ``side`` there is a piece for it (put down at the border, or given up)."""
+        with self._lock:
+            self._posted[side].append(marker)
+
+    def posts(self, side: str) -> list[int]:
+        """The markers posted to ``side`` and not yet taken."""
+        with self._lock:
+            return list(self._posted[side])
+
+    def take_posts(self, side: str) -> list[int]:
+        with self._lock:
+            posts, self._posted[side] = self._posted[side], []
+            return posts
+
+    def set_idle(self, side: str, idle: bool) -> None:
+        with self._lock:
+            (self._idle.add if idle else self._idle.discard)(side)
+
+    def all_idle(self) -> bool:
+        with self._lock:
+            return self._idle >= set(self.sides)
+
+
+class WaitForWork(TaskState):
+    """An arm that found nothing to do waits: for a piece the other arm puts down for
+    it (or gave up on), a piece of its own that perception sees meanwhile, or every
+    arm idle — then all is done. Outcomes: ``work`` (search again), ``done``."""
+
+    outcomes = ("work", "done", "failure")
+
+    def __init__(self, team: Team, search: SearchState, side: str, poll: float = 1.0) -> None:
+        super().__init__()
+        self.team, self.search, self.side, self.poll = team, search, side, poll
+
+    def handle(self, ctx: TaskContext) -> str:
+        team, side = self.team, self.side
+        world = ctx.world
+        wanted = self.search.wanted(ctx)
+
+        def work() -> bool:
+            done = ctx.blackboard.get(DONE, ())
+            posted = any(m not in done for m in team.posts(side))  # not taken meanwhile
+            return posted or any(wanted(o) for o in world.objects())
+
+        group = ctx.moves[side]
+        if reaches_into(group, 0.0, 0.25):  # out of the other's way while it works
+            with self.moving(group):
+                group.move_to_named("parked")
+        team.set_idle(side, True)
+        ctx.face.show(Faces.NEUTRAL, f"The {side} arm waits for the other")
+        while True:
+            ctx.robot.clock.wait_until(
+                lambda: self.cancel_requested or work() or team.all_idle(), self.poll
+            )
+            if self.cancel_requested:
+                team.set_idle(side, False)
+                raise ActionCancelled("WaitForWork was cancelled")
+            if work():
+                team.set_idle(side, False)
+                team.take_posts(side)
+                return "work"
+            if team.all_idle():
+                return "done"  # it stays idle: the other arms see that it is done
+
+
+class YieldToTheOtherArm(TaskState):
+    """A grasp or place found no way, and the other arm may be what is in the way (it
+    works near, or its next motion ends there): wait until it has moved on — made two
+    motions (within ``timeout`` s; if it makes none within ``idle`` s, it is not what
+    will move away) — then try again. Outcomes: ``again``; ``stuck`` after ``tries``
+    yields for one piece (or with no other arm working at once)."""
+
+    outcomes = ("again", "stuck", "failure")
+
+    def __init__(self, side: str, tries: int = 3, timeout: float = 10.0, idle: float = 2.0) -> None:
+        super().__init__()
+        self.side, self.tries, self.timeout, self.idle = side, tries, timeout, idle
+        self._yields: dict[int, int] = {}
+
+    def handle(self, ctx: TaskContext) -> str:
+        coordinator = ctx.moves[self.side].coordinator
+        key = TARGET if TARGET in ctx.blackboard else HELD
+        if coordinator is None or key not in ctx.blackboard:
+            return "stuck"
+        piece = ctx.blackboard.get(key)
+        marker = piece.marker_id
+        done = self._yields.get(marker, 0)
+        if done >= self.tries:
+            if key == TARGET:  # the grasp that never found a way counts as a failed one
+                ctx.record("grasp", **piece_fields(piece), arm=self.side, result="failure",
+                           duration=0.0, message=ctx.blackboard.get(PROBLEM, ""))  # fmt: skip
+            return "stuck"
+        self._yields[marker] = done + 1
+        other = next(s for s in ctx.moves if s != self.side)
+        moves = coordinator.stats[other]
+        before, t0 = moves.moves, ctx.robot.clock.now()
+        clock = ctx.robot.clock
+        # An other arm that makes no motion for a while is not what will move away.
+        if clock.wait_until(lambda: self.cancel_requested or moves.moves > before, self.idle):
+            clock.wait_until(
+                lambda: self.cancel_requested or moves.moves >= before + 2, self.timeout
+            )
+        if self.cancel_requested:
+            raise ActionCancelled("YieldToTheOtherArm was cancelled")
+        ctx.record(
+            "yield", arm=self.side, marker=marker, waited=round(ctx.robot.clock.now() - t0, 3)
+        )
+        return "again"
+
+
+class TellTheOtherArm(TaskState):
+    """After a place: a piece put down for the other arm (not ``DONE``: a hand-over) is
+    posted to it, so that an idle other arm wakes up for it."""
+
+    def __init__(self, team: Team) -> None:
+        super().__init__()
+        self.team = team
+
+    def handle(self, ctx: TaskContext) -> str:
+        if PLACED not in ctx.blackboard:
+            return "success"
+        placed = ctx.blackboard.get(PLACED)
+        side = ctx.blackboard.get(ARM)
+        if placed.marker_id not in ctx.blackboard.get(DONE, ()):
+            for other in self.team.sides:
+                if other != side:
+                    self.team.post(other, placed.marker_id)
+        return "success"
+
+
+class HandToTheOtherArm(TaskState):
+    """The arm gave up on ``TARGET`` (no grasp it can reach): another arm that has not
+    tried it gets it. Outcomes: ``other`` (given), ``skip`` (every arm gave up)."""
+
+    outcomes = ("other", "skip", "failure")
+
+    def __init__(self, team: Team) -> None:
+        super().__init__()
+        self.team = team
+
+    def handle(self, ctx: TaskContext) -> str:
+        target = ctx.blackboard.get(TARGET)
+        other = self.team.give_up(ctx.blackboard.get(ARM), target)
+        if other is None:
+            return "skip"
+        ctx.blackboard.pop(TARGET)
+        ctx.face.show(Faces.CONCENTRATING, f"The {other} arm will try the {target.colour} piece")
+        return "other"
+
+
+class Reserving(State):
+    """Runs ``child`` holding ``region`` for the arm, when ``when(ctx)`` says the work
+    needs it (a piece on the border, a hand-over): the other arm's ``Reserving`` of the
+    same region waits until this one is done. Without a coordinator (one arm at a
+    time) it just runs ``child``. Its outcomes are the child's."""
+
+    def __init__(
+        self, child: State, side: str, region: str, when: Callable[[TaskContext], bool]
+    ) -> None:
+        super().__init__()
+        self.child, self.side, self.region, self.when = child, side, region, when
+        self.outcomes = child.outcomes
+
+    def handle(self, ctx: TaskContext) -> str:
+        self.child.reset_cancel()
+        coordinator = ctx.moves[self.side].coordinator
+        if coordinator is None or not self.when(ctx):
+            return self._run(ctx)
+        t0 = ctx.robot.clock.now()
+        with coordinator.reserve(self.side, self.region):
+            waited = ctx.robot.clock.now() - t0
+            ctx.record("reserve", arm=self.side, region=self.region, waited=round(waited, 3))
+            if self.cancel_requested:
+                raise ActionCancelled("cancelled while waiting for the other arm")
+            return self._run(ctx)
+
+    def _run(self, ctx: TaskContext) -> str:
+        self.child.enter(ctx)
+        try:
+            return self.child.handle(ctx)
+        finally:
+            self.child.exit(ctx)
+
+    def on_cancel(self) -> None:
+        self.child.request_cancel()
