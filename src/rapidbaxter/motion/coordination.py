@@ -19,9 +19,7 @@ commitment: an arm that is late (slow, stopped, a controller that reported a fal
 end) no longer keeps the promise, and the arm whose next moments would bring it
 nearer than ``stop_margin`` to where the other really is is stopped.
 
-Distances come from the planner's collision geometry (URDF cylinders and boxes,
-and what each gripper holds): bounding spheres first, the exact distance
-(``coal``) only for the pairs the spheres cannot clear.
+Distances come from the planner's collision geometry (:mod:`~rapidbaxter.motion.arm_distance`).
 """
 
 from __future__ import annotations
@@ -32,15 +30,13 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
-import coal
 import numpy as np
-import pinocchio as pin
-from scipy.spatial.distance import cdist
 
 from rapidbaxter.errors import ConfigurationError, ExecutionFailed, PlanningFailed
 from rapidbaxter.geometry import FloatArray
 from rapidbaxter.model import SIDES
-from rapidbaxter.motion.scene import PlanningScene, _se3
+from rapidbaxter.motion.arm_distance import ArmGeometry, box_gap, clearance
+from rapidbaxter.motion.scene import PlanningScene
 from rapidbaxter.robot import Clock, JointTrajectory
 
 
@@ -145,35 +141,6 @@ class CoordinationStats:
     reserve_waits: int = 0
 
 
-@dataclass(frozen=True)
-class _Body:
-    joint: int  # pinocchio joint the object moves with
-    placement: pin.SE3  # in the joint's frame
-    geometry: coal.CollisionGeometry
-    centres: FloatArray  # (k, 3) bounding spheres, in the object's frame
-    radii: FloatArray  # (k,)
-
-
-def _spheres(geometry: coal.CollisionGeometry) -> tuple[FloatArray, FloatArray]:
-    """Spheres covering the object, along its longest axis, each at most √2 × its
-    thickness in radius (a cylinder's thickness is its radius; a box's, the
-    half-diagonal of its cross-section)."""
-    geometry.computeLocalAABB()
-    lo, hi = np.array(geometry.aabb_local.min_), np.array(geometry.aabb_local.max_)
-    half, mid = (hi - lo) / 2, (hi + lo) / 2
-    if isinstance(geometry, coal.Cylinder):
-        axis, thick = 2, float(geometry.radius)
-    else:
-        axis = int(np.argmax(half))
-        thick = float(np.linalg.norm(np.delete(half, axis)))
-    n = max(1, int(np.ceil(half[axis] / max(thick, 1e-3))))
-    seg = half[axis] / n
-    offsets = (np.arange(n) * 2 + 1 - n) * seg
-    centres = np.repeat(mid[None, :], n, axis=0)
-    centres[:, axis] += offsets
-    return centres, np.full(n, float(np.hypot(thick, seg)))
-
-
 class ArmCoordinator:
     """Keeps two arms that move at once apart in time (see the module)."""
 
@@ -183,24 +150,7 @@ class ArmCoordinator:
         self.scene = scene
         self.clock = clock
         self.options = options or CoordinationOptions()
-        self.model = scene.model
-        self._data = self.model.createData()
-        rg = scene.robot
-        self._arm_bodies = {
-            side: [
-                _Body(g.parentJoint, g.placement, g.geometry, *_spheres(g.geometry))
-                for i, g in enumerate(rg.objects)
-                if i in rg.moving[side]
-            ]
-            for side in SIDES
-        }
-        self._ee_frame = {
-            side: self.model.getFrameId(arm.ee_link) for side, arm in scene.desc.arms.items()
-        }
-        self._q_index = {
-            side: np.array([self.model.joints[self.model.getJointId(j)].idx_q for j in arm.joints])
-            for side, arm in scene.desc.arms.items()
-        }
+        self.geometry = ArmGeometry(scene)
         self._commitments: dict[str, Commitment] = {}
         self._regions: dict[str, str] = {}
         self._lock = threading.RLock()
@@ -243,12 +193,12 @@ class ArmCoordinator:
             n_delay = int(np.ceil(min(remaining, o.max_delay) / o.step)) + 1
             horizon = now + (n_delay + n_mine) * o.step
             grid = now + np.arange(n_delay + n_mine + 1) * o.step
-            theirs = self._sweep(other.side, other.at(grid))
-            ours = self._sweep(side, mine.at(np.arange(n_mine) * o.step))
-            chosen, clearance = None, np.inf
-            apart = _box_gap(ours, theirs)
+            theirs = self.geometry.sweep(other.side, other.at(grid))
+            ours = self.geometry.sweep(side, mine.at(np.arange(n_mine) * o.step))
+            chosen, least = None, np.inf
+            apart = box_gap(ours, theirs)
             if apart >= o.margin:  # nowhere near each other, at any time: the usual case
-                chosen, clearance = 0, apart
+                chosen, least = 0, apart
             # Where the other arm is at rest at its goal, this motion was planned around
             # it (padded by the margin): those instants need only the stop margin.
             settled = grid >= other.end
@@ -257,12 +207,12 @@ class ArmCoordinator:
             known = np.full((n_mine, len(grid)), np.nan)  # sphere bounds by row pair
             for d in range(n_delay if chosen is None else 0):
                 ia = np.clip(np.arange(len(grid)) - d, 0, n_mine - 1)
-                near = _clearance(ours, ia[moving], theirs, moving, o.margin, cache, known)
+                near = clearance(ours, ia[moving], theirs, moving, o.margin, cache, known)
                 if near < o.margin:
                     continue
-                rest = _clearance(ours, ia[resting], theirs, resting, o.stop_margin, cache, known)
+                rest = clearance(ours, ia[resting], theirs, resting, o.stop_margin, cache, known)
                 if rest >= o.stop_margin:
-                    chosen, clearance = d, min(near, rest)
+                    chosen, least = d, min(near, rest)
                     break
             stats.check_ms.append((time.perf_counter() - t0) * 1000.0)
             if chosen is None:
@@ -275,7 +225,7 @@ class ArmCoordinator:
             self._commitments[side] = Commitment.of(side, traj, start)
             stats.moves += 1
             stats.delayed += chosen > 0
-            stats.min_planned = min(stats.min_planned, clearance)
+            stats.min_planned = min(stats.min_planned, least)
             return start
 
     @contextmanager
@@ -327,10 +277,10 @@ class ArmCoordinator:
             return None
         t = now + np.arange(int(o.horizon / o.step) + 1) * o.step
         q_mine = np.vstack([np.asarray(actual, dtype=float)[None, :], mine.at(t)])
-        ours = self._sweep(side, q_mine)
-        theirs = self._sweep(other_side, np.asarray(other_actual, dtype=float)[None, :])
+        ours = self.geometry.sweep(side, q_mine)
+        theirs = self.geometry.sweep(other_side, np.asarray(other_actual, dtype=float)[None, :])
         rows = np.arange(len(q_mine))
-        dist = _clearance(ours, rows, theirs, np.zeros_like(rows), o.stop_margin, {})
+        dist = clearance(ours, rows, theirs, np.zeros_like(rows), o.stop_margin, {})
         if dist >= o.stop_margin:
             return None
         self.stats[side].stops += 1
@@ -341,151 +291,11 @@ class ArmCoordinator:
 
     def distance(self, q_left: FloatArray, q_right: FloatArray) -> float:
         """The distance between the two arms (and what they hold) at these joints, m."""
-        left = self._sweep("left", np.asarray(q_left, dtype=float)[None, :])
-        right = self._sweep("right", np.asarray(q_right, dtype=float)[None, :])
+        left = self.geometry.sweep("left", np.asarray(q_left, dtype=float)[None, :])
+        right = self.geometry.sweep("right", np.asarray(q_right, dtype=float)[None, :])
         zero = np.zeros(1, dtype=int)
-        return _clearance(left, zero, right, zero, np.inf, {})
-
-    # ------------------------------------------------------------------ geometry
-
-    def _bodies(self, side: str) -> list[_Body]:
-        bodies = list(self._arm_bodies[side])
-        for att in self.scene.attached().values():
-            if att.side != side:
-                continue
-            frame = self.model.frames[self._ee_frame[side]]
-            geometry = att.shape.collision_geometry(0.0)
-            bodies.append(
-                _Body(
-                    frame.parentJoint,
-                    frame.placement * _se3(att.in_hand),
-                    geometry,
-                    *_spheres(geometry),
-                )
-            )
-        return bodies
-
-    def _sweep(self, side: str, Q: FloatArray) -> _Sweep:
-        """``side``'s arm (and what it holds) at each row of ``Q``: its spheres' centres."""
-        bodies = self._bodies(side)
-        joints = np.unique([b.joint for b in bodies])
-        slot = {int(j): k for k, j in enumerate(joints)}
-        which = np.array([slot[b.joint] for b in bodies for _ in b.centres])
-        pts = np.array([b.placement.act(c) for b in bodies for c in b.centres])  # joint frames
-        full = pin.neutral(self.model)
-        frames = np.empty((len(Q), len(joints), 4, 4))
-        for i, q in enumerate(Q):
-            full[self._q_index[side]] = q
-            pin.forwardKinematics(self.model, self._data, full)
-            for k, j in enumerate(joints):
-                frames[i, k] = self._data.oMi[int(j)].homogeneous
-        per = frames[:, which]  # (m, k, 4, 4)
-        centres = np.einsum("mkab,kb->mka", per[:, :, :3, :3], pts) + per[:, :, :3, 3]
-        return _Sweep(
-            bodies=bodies,
-            centres=centres,
-            radii=np.array([r for b in bodies for r in b.radii]),
-            owner=np.array([i for i, b in enumerate(bodies) for _ in b.centres]),
-            frames={int(j): frames[:, k] for k, j in enumerate(joints)},
-        )
-
-
-@dataclass
-class _Sweep:
-    """One arm over time samples: bounding spheres, and joint frames for exact checks."""
-
-    bodies: list[_Body]
-    centres: FloatArray  # (m, k, 3)
-    radii: FloatArray  # (k,)
-    owner: FloatArray  # (k,) body index of each sphere
-    frames: dict[int, FloatArray]  # joint id → (m, 4, 4)
-
-    def transform(self, body: int, row: int) -> coal.Transform3s:
-        b = self.bodies[body]
-        m = self.frames[b.joint][row] @ b.placement.homogeneous
-        return coal.Transform3s(m[:3, :3], m[:3, 3])
-
-
-def _gaps(a: _Sweep, i: int, b: _Sweep, ib: np.ndarray) -> FloatArray:
-    """(len(ib), ka, kb): sphere-to-sphere gaps between ``a`` at row ``i`` and ``b`` at
-    rows ``ib``."""
-    gap = np.linalg.norm(a.centres[i][None, :, None, :] - b.centres[ib][:, None, :, :], axis=-1)
-    return gap - (a.radii[:, None] + b.radii[None, :])[None]
-
-
-def _bounds(a: _Sweep, ia: np.ndarray, b: _Sweep, ib: np.ndarray, known: FloatArray) -> FloatArray:
-    """The spheres' lower bound of the distance for each row pair (``ia``, ``ib``),
-    from ``known`` (rows of a × rows of b, NaN where not yet computed), which it fills."""
-    here = known[ia, ib]
-    todo = np.flatnonzero(np.isnan(here))
-    reach = a.radii[:, None, None] + b.radii[None, None, :]
-    kb = b.centres.shape[1]
-    for i in np.unique(ia[todo]):  # one row of a against all its partners at once
-        at = todo[ia[todo] == i]
-        rows = ib[at]
-        gap = cdist(a.centres[i], b.centres[rows].reshape(-1, 3)).reshape(-1, len(rows), kb)
-        here[at] = (gap - reach).min(axis=(0, 2))
-        known[i, rows] = here[at]
-    return here
-
-
-def _clearance(
-    a: _Sweep, ia: np.ndarray, b: _Sweep, ib: np.ndarray, below: float,
-    cache: dict[tuple[int, int], float], known: FloatArray | None = None,
-) -> float:  # fmt: skip
-    """The smallest distance between ``a`` at rows ``ia`` and ``b`` at rows ``ib``
-    (paired): the spheres' bound (kept in ``known`` across calls on the same sweeps),
-    made exact (``coal``) where it is under ``below``. Stops at the first exact
-    distance under ``below`` (the answer is then "too near"). ``cache`` keeps the
-    exact distances by row pair."""
-    if not len(ia):
-        return np.inf
-    if known is None:
-        known = np.full((len(a.centres), len(b.centres)), np.nan)
-    bounds_here = _bounds(a, ia, b, ib, known)
-    near = np.flatnonzero(bounds_here < below)
-    best = float(np.delete(bounds_here, near).min()) if len(near) < len(bounds_here) else np.inf
-    for row in near[np.argsort(bounds_here[near])]:  # the most likely to be too near first
-        key = (int(ia[row]), int(ib[row]))
-        d = cache.get(key)
-        if d is None:
-            gap = _gaps(a, key[0], b, np.array([key[1]]))[0]
-            ka, kb = np.nonzero(gap < below)
-            pairs: dict[tuple[int, int], float] = {}
-            for x, y in zip(ka, kb, strict=True):
-                pair = (int(a.owner[x]), int(b.owner[y]))
-                pairs[pair] = min(pairs.get(pair, np.inf), float(gap[x, y]))
-            d = np.inf
-            for i, j in sorted(pairs, key=pairs.__getitem__):  # nearest first
-                d = min(d, float(coal.distance(
-                    a.bodies[i].geometry, a.transform(i, key[0]),
-                    b.bodies[j].geometry, b.transform(j, key[1]),
-                    coal.DistanceRequest(), coal.DistanceResult(),
-                )))  # fmt: skip
-                if d < below:
-                    break
-            if not np.isfinite(d):
-                d = float(bounds_here[row])
-            cache[key] = d
-        best = min(best, d)
-        if best < below:
-            break
-    return best
-
-
-def _box_gap(a: _Sweep, b: _Sweep) -> float:
-    """A lower bound of the distance between two sweeps over all their rows: the gap
-    between the boxes that hold all their spheres."""
-    a_lo = (a.centres - a.radii[None, :, None]).min(axis=(0, 1))
-    a_hi = (a.centres + a.radii[None, :, None]).max(axis=(0, 1))
-    b_lo = (b.centres - b.radii[None, :, None]).min(axis=(0, 1))
-    b_hi = (b.centres + b.radii[None, :, None]).max(axis=(0, 1))
-    return float(np.linalg.norm(np.maximum(0.0, np.maximum(a_lo - b_hi, b_lo - a_hi))))
+        return clearance(left, zero, right, zero, np.inf, {})
 
 
 def _other(side: str) -> str:
     return "right" if side == "left" else "left"
-
-
-def _transform(m: pin.SE3) -> coal.Transform3s:
-    return coal.Transform3s(np.asarray(m.rotation), np.asarray(m.translation))

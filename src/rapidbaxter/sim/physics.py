@@ -214,21 +214,16 @@ class Simulation:
         return names
 
     def _robot_bodies(self) -> set[int]:
-        m = self.model
-        root = m.body("base").id
-        out = set()
-        for b in range(m.nbody):
-            c = b
-            while c not in (0, root):
-                c = int(m.body_parentid[c])
-            if c == root:
-                out.add(b)
-        return out
+        return self._subtree(self.model.body("base").id)
 
     def _arm_bodies(self, side: str) -> set[int]:
         """The bodies of ``side``'s arm: its first joint's body and all below it."""
         m = self.model
-        top = int(m.jnt_bodyid[m.joint(self.desc.arms[side].joints[0]).id])
+        return self._subtree(int(m.jnt_bodyid[m.joint(self.desc.arms[side].joints[0]).id]))
+
+    def _subtree(self, top: int) -> set[int]:
+        """Body ``top`` and every body below it."""
+        m = self.model
         out = set()
         for b in range(m.nbody):
             c = b
