@@ -196,3 +196,36 @@ def test_machines_at_once_on_the_robot_take_the_longer_time(robot):
     assert sorted(ctx.blackboard.get(DONE)) == [1, 2]  # shared, both got in
     mermaid = machine.to_mermaid()
     assert "state arms {" in mermaid and "--" in mermaid
+
+
+def test_a_team_shares_out_pieces_and_hands_over_given_up_ones():
+    from types import SimpleNamespace
+
+    from rapidbaxter.tasks import Team
+
+    piece = SimpleNamespace(marker_id=7, position=(0.6, -0.2, 0.0))
+    team = Team(("left", "right"), owner=lambda o: "right" if o.position[1] < 0 else "left")
+    assert team.takes("right", piece) and not team.takes("left", piece)
+    assert team.give_up("right", piece) == "left"  # the other arm may try it now
+    assert team.takes("left", piece) and not team.takes("right", piece)
+    assert team.posts("left") == [7] and team.take_posts("left") == [7] and not team.posts("left")
+    assert team.give_up("left", piece) is None  # every arm gave up: it is skipped
+    team.set_idle("left", True)
+    assert not team.all_idle()
+    team.set_idle("right", True)
+    assert team.all_idle()
+    with pytest.raises(ConfigurationError, match="two arms"):
+        Team(("left",), owner=lambda o: "left")
+
+
+def test_a_forked_blackboard_keeps_its_own_slots_and_shares_the_rest():
+    from rapidbaxter.tasks import ARM, Blackboard
+
+    parent = Blackboard()
+    a, b = parent.fork((DONE,)), parent.fork((DONE,))
+    a.set(ARM, "left")
+    b.set(ARM, "right")
+    assert a.get(ARM) == "left" and b.get(ARM) == "right" and ARM not in parent
+    a.update(DONE, lambda old: (*(old or ()), 1))
+    b.update(DONE, lambda old: (*(old or ()), 2))
+    assert parent.get(DONE) == (1, 2) == a.get(DONE) == b.get(DONE)

@@ -77,6 +77,7 @@ def test_rainbow_demo_sorts_both_pieces_through_ros(ros_master, tmp_path):
     assert r.pieces_sorted == r.pieces_total == 2, r.unsorted
     assert r.disallowed_contacts == 0, r.contacts
     assert r.grasps >= 2 and r.error == ""
+    assert 0.0 < r.min_arm_distance_m <= 0.1  # the sim-server's referee, through ROS
 
 
 def test_server_killed_mid_trajectory_is_a_clear_error(ros_master):
