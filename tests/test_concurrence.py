@@ -210,6 +210,8 @@ def test_a_team_shares_out_pieces_and_hands_over_given_up_ones():
     assert team.takes("left", piece) and not team.takes("right", piece)
     assert team.posts("left") == [7] and team.take_posts("left") == [7] and not team.posts("left")
     assert team.give_up("left", piece) is None  # every arm gave up: it is skipped
+    team.moved(7)  # put down somewhere new: its owner may try again
+    assert team.takes("right", piece)
     team.set_idle("left", True)
     assert not team.all_idle()
     team.set_idle("right", True)

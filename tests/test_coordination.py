@@ -1,6 +1,7 @@
 """Both arms at once, on the simulator with the arms colliding for real: motions
 coordinated in time, and an arm that is late stopping the other."""
 
+import itertools
 import threading
 
 import numpy as np
@@ -167,3 +168,32 @@ def test_bad_options_are_clear():
     with pytest.raises(ConfigurationError, match="step"):
         CoordinationOptions(step=0.0)
     assert isinstance(ArmCoordinator, type)
+
+
+def test_a_region_is_held_by_one_arm_at_a_time_first_come_first_served():
+    robot = SimRobot("rainbow", seed=0)
+    cell = open_cell(robot, coordinate=True)
+    c, clock = cell.coordinator, robot.clock
+    held: list[tuple[str, float, float]] = []
+
+    def work(side: str, times: int, first_wait: float):
+        def run():
+            clock.sleep(first_wait)
+            for _ in range(times):
+                with c.reserve(side, "middle"):
+                    t0 = clock.now()
+                    clock.sleep(1.0)
+                    held.append((side, t0, clock.now()))
+            return side
+
+        return run
+
+    # The left arm takes the middle twice in a row; the right asks while it holds it.
+    _at_once(robot, {"left": work("left", 2, 0.0), "right": work("right", 1, 0.5)})
+    assert [h[0] for h in held] == ["left", "right", "left"]  # it queued behind the right
+    spans = sorted((a, b) for _, a, b in held)
+    assert all(b1 <= a2 + 1e-9 for (_, b1), (a2, _) in itertools.pairwise(spans))  # never both
+    assert c.stats["right"].reserve_waits == 1 and c.stats["left"].reserve_waits == 1
+    assert c.holder("middle") is None
+    cell.close()
+    robot.close()

@@ -145,8 +145,13 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         b.add("tell", TellTheOtherArm(team), success="search", failure="failure")
         b.add("give_up", HandToTheOtherArm(team), other="search", skip="skip", failure="failure")
         b.add("skip", SkipTargetState(), success="search", failure="failure")
-        b.add("idle", WaitForWork(team, search, side), work="search", done="success",
+        b.add("idle", WaitForWork(team, search, side), work="search", done="last_look",
               failure="failure")  # fmt: skip
+        # Before it ends, a sweep of the middle too: a piece by the border that the
+        # halves' sweeps missed, or that slipped out of a gripper there (measured).
+        b.add("last_look", SearchState(area(side, MIDDLE), predicate=search.predicate,
+                                       sides=[side], order=hand_overs_first),
+              found="work", not_found="success")  # fmt: skip
         loops[side] = b.initial("search").build()
     b = StateMachineBuilder("dual_parallel")
     b.add("arms", Concurrence("arms", loops), success="done", failure="failure")

@@ -7,6 +7,7 @@ from rapidbaxter.manipulation.place import (
     DroppedPiece,
     HandOver,
     PlaceGenerator,
+    PutBack,
     SpectrumPlace,
     place,
 )
@@ -21,6 +22,7 @@ __all__ = [
     "MissedGrasp",
     "PickResult",
     "PlaceGenerator",
+    "PutBack",
     "SideGrasp",
     "SpectrumPlace",
     "TopGrasp",

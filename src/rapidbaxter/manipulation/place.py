@@ -200,6 +200,17 @@ class HandOver(PlaceGenerator):
         return obj.pose
 
 
+class PutBack(PlaceGenerator):
+    """Back where the piece was found, to be taken again later (not final): for a
+    piece that cannot go where it belongs yet."""
+
+    def pose(self, obj: PerceivedObject) -> Pose:
+        return obj.pose
+
+    def final(self, obj: PerceivedObject) -> bool:
+        return False
+
+
 class SpectrumPlace(PlaceGenerator):
     """Along the colour strip: each colour has a slot, the piece lies in it with its
     long side along the strip, and further pieces of a colour stack on the first

@@ -26,13 +26,18 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from rapidbaxter.errors import ConfigurationError, ExecutionFailed, PlanningFailed
+from rapidbaxter.errors import (
+    ActionCancelled,
+    ConfigurationError,
+    ExecutionFailed,
+    PlanningFailed,
+)
 from rapidbaxter.geometry import FloatArray
 from rapidbaxter.model import SIDES
 from rapidbaxter.motion.arm_distance import ArmGeometry, box_gap, clearance
@@ -153,6 +158,7 @@ class ArmCoordinator:
         self.geometry = ArmGeometry(scene)
         self._commitments: dict[str, Commitment] = {}
         self._regions: dict[str, str] = {}
+        self._queues: dict[str, list[str]] = {}
         self._lock = threading.RLock()
         self.stats = {side: CoordinationStats() for side in SIDES}
 
@@ -229,27 +235,46 @@ class ArmCoordinator:
             return start
 
     @contextmanager
-    def reserve(self, side: str, region: str) -> Iterator[None]:
+    def reserve(
+        self, side: str, region: str, stop: Callable[[], bool] = lambda: False
+    ) -> Iterator[None]:
         """Hold ``region`` (a name: ``middle``, the hand-over spot) for ``side`` in this
         block: the other arm's ``reserve`` of the same region waits (in robot time)
-        until it is released. For work that needs a place to itself for longer than
-        one motion (putting a piece down for the other arm, taking it up)."""
+        until it is released. First come, first served: an arm that releases a region
+        and asks for it again goes behind one that was waiting (measured: without the
+        queue, an arm handing pieces over kept the middle for 36 s while the other
+        waited to take them). For work that needs a place to itself for longer than
+        one motion (putting a piece down for the other arm, taking it up). Raises
+        :class:`ActionCancelled` if ``stop()`` comes true while it waits."""
         clock, stats = self.clock, self.stats[side]
         t0 = clock.now()
-        while True:
+        with self._lock:
+            mine = self._regions.get(region) == side  # a re-entry: already held
+            if not mine:
+                self._queues.setdefault(region, []).append(side)
+
+        def my_turn() -> bool:
+            queue = self._queues.get(region, [])
+            return region not in self._regions and bool(queue) and queue[0] == side
+
+        while not mine:
             with self._lock:
-                holder = self._regions.get(region)
-                if holder in (None, side):
+                if my_turn():
+                    self._queues[region].pop(0)
                     self._regions[region] = side
                     break
-            clock.wait_until(lambda: self._regions.get(region) in (None, side), None)
+            clock.wait_until(lambda: my_turn() or stop(), None)
+            if stop():
+                with self._lock:
+                    self._queues[region].remove(side)
+                raise ActionCancelled(f"{side} arm: cancelled while waiting for the {region}")
         stats.waited += clock.now() - t0
         stats.reserve_waits += clock.now() > t0
         try:
             yield
         finally:
-            with self._lock:
-                if holder is None:  # not a re-entry: this block took it
+            if not mine:
+                with self._lock:
                     del self._regions[region]
 
     def holder(self, region: str) -> str | None:

@@ -8,7 +8,7 @@ from collections.abc import Callable
 import numpy as np
 
 from rapidbaxter.geometry import Pose
-from rapidbaxter.manipulation import GraspGenerator, PlaceGenerator
+from rapidbaxter.manipulation import GraspGenerator, PlaceGenerator, PutBack
 from rapidbaxter.motion import SearchArea
 from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.tasks.builder import StateMachineBuilder
@@ -48,9 +48,10 @@ def pick_and_place(
     after the other arm turned aside if it reached into the middle (``clear_the_way``:
     where both arms work in turn). With ``at_once`` (both arms working at the same
     time), a focus, grasp or place that finds no way waits for the other arm to move
-    on and tries again (:class:`YieldToTheOtherArm`). Outcomes: ``placed``; ``lost`` (missed
-    or dropped: search again); ``skip`` (it cannot be taken: give up on it);
-    ``failure``."""
+    on and tries again (:class:`YieldToTheOtherArm`), and a piece that still finds no
+    way down goes back where it was found, to be taken again. Outcomes: ``placed``;
+    ``lost`` (missed or dropped: search again); ``skip`` (it cannot be taken: give up
+    on it); ``failure``."""
     b = StateMachineBuilder(f"{side}_arm", outcomes=("placed", "lost", "skip", "failure"))
     b.add("use_arm", UseArm(side), success="clear" if clear_the_way else "focus",
           failure="failure")  # fmt: skip
@@ -63,7 +64,10 @@ def pick_and_place(
     if at_once:
         b.add("yield_grasp", YieldToTheOtherArm(side), again="focus", stuck="skip",
               failure="failure")  # fmt: skip
-        b.add("yield_place", YieldToTheOtherArm(side), again="place", stuck="failure",
+        # Still no way down: back where it was found, to be taken again later.
+        b.add("yield_place", YieldToTheOtherArm(side), again="place", stuck="put_back",
+              failure="failure")  # fmt: skip
+        b.add("put_back", PlaceState(PutBack()), success="lost", dropped="lost",
               failure="failure")  # fmt: skip
     return b.initial("use_arm").build()
 

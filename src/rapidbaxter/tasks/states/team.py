@@ -9,6 +9,7 @@ from collections.abc import Callable, Sequence
 
 from rapidbaxter.errors import ActionCancelled, ConfigurationError
 from rapidbaxter.hri import Faces
+from rapidbaxter.motion import MotionScope
 from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.tasks.context import TaskContext, TaskState
 from rapidbaxter.tasks.keys import ARM, DONE, HELD, PLACED, PROBLEM, TARGET
@@ -58,6 +59,13 @@ class Team:
         if left:
             self.post(left[0], obj.marker_id)
         return left[0] if left else None
+
+    def moved(self, marker: int) -> None:
+        """The piece lies somewhere new (put down for the other arm): the arms that
+        gave up on it where it was may try it again (measured: else an arm took back,
+        and put down again, the piece it had just handed over, round and round)."""
+        with self._lock:
+            self._gave_up.pop(marker, None)
 
     def post(self, side: str, marker: int) -> None:
         """Tell ``side`` there is a piece for it (put down at the border, or given up)."""
@@ -141,7 +149,7 @@ class YieldToTheOtherArm(TaskState):
 
     def handle(self, ctx: TaskContext) -> str:
         coordinator = ctx.moves[self.side].coordinator
-        key = TARGET if TARGET in ctx.blackboard else HELD
+        key = HELD if HELD in ctx.blackboard else TARGET  # placing it, or grasping it
         if coordinator is None or key not in ctx.blackboard:
             return "stuck"
         piece = ctx.blackboard.get(key)
@@ -184,6 +192,7 @@ class TellTheOtherArm(TaskState):
         placed = ctx.blackboard.get(PLACED)
         side = ctx.blackboard.get(ARM)
         if placed.marker_id not in ctx.blackboard.get(DONE, ()):
+            self.team.moved(placed.marker_id)
             for other in self.team.sides:
                 if other != side:
                     self.team.post(other, placed.marker_id)
@@ -222,6 +231,7 @@ class Reserving(State):
         super().__init__()
         self.child, self.side, self.region, self.when = child, side, region, when
         self.outcomes = child.outcomes
+        self._scope: MotionScope | None = None
 
     def handle(self, ctx: TaskContext) -> str:
         self.child.reset_cancel()
@@ -229,11 +239,23 @@ class Reserving(State):
         if coordinator is None or not self.when(ctx):
             return self._run(ctx)
         t0 = ctx.robot.clock.now()
-        with coordinator.reserve(self.side, self.region):
+        group = ctx.moves[self.side]
+        if coordinator.holder(self.region) not in (None, self.side) and reaches_into(
+            group, 0.0, 0.25
+        ):
+            # Out of the way of the arm working there, while this one waits (measured:
+            # an untucked forearm waiting by the middle blocked every put-down there).
+            with group.scope() as scope:
+                self._scope = scope
+                if self.cancel_requested:
+                    scope.cancel()
+                try:
+                    group.move_to_named("parked")
+                finally:
+                    self._scope = None
+        with coordinator.reserve(self.side, self.region, lambda: self.cancel_requested):
             waited = ctx.robot.clock.now() - t0
             ctx.record("reserve", arm=self.side, region=self.region, waited=round(waited, 3))
-            if self.cancel_requested:
-                raise ActionCancelled("cancelled while waiting for the other arm")
             return self._run(ctx)
 
     def _run(self, ctx: TaskContext) -> str:
@@ -245,3 +267,6 @@ class Reserving(State):
 
     def on_cancel(self) -> None:
         self.child.request_cancel()
+        scope = self._scope
+        if scope is not None:
+            scope.cancel()
