@@ -79,6 +79,7 @@ from rapidbaxter.tasks import SKIPPED as SKIPPED
 from rapidbaxter.tasks import SUCCESS as SUCCESS
 from rapidbaxter.tasks import TARGET as TARGET
 from rapidbaxter.tasks import BlackboardKey as BlackboardKey
+from rapidbaxter.tasks import Busy as Busy
 from rapidbaxter.tasks import Cell as Cell
 from rapidbaxter.tasks import ClearTheWayState as ClearTheWayState
 from rapidbaxter.tasks import Concurrence as Concurrence
@@ -131,6 +132,7 @@ __all__ = [
     "BlackboardKey",
     "BlindSearch",
     "BoxPlace",
+    "Busy",
     "Cell",
     "ClearTheWayState",
     "Concurrence",

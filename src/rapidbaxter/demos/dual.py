@@ -35,6 +35,7 @@ from rapidbaxter.tasks import (
     table_area,
 )
 from rapidbaxter.tasks.states import (
+    Busy,
     DecideArmState,
     HandToTheOtherArm,
     LeaveSharedAreaState,
@@ -151,7 +152,8 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         # halves' sweeps missed, or that slipped out of a gripper there (measured).
         b.add("last_look", SearchState(area(side, MIDDLE), predicate=search.predicate,
                                        sides=[side], order=hand_overs_first),
-              found="work", not_found="success")  # fmt: skip
+              found="busy", not_found="success")  # fmt: skip
+        b.add("busy", Busy(team, side), success="work", failure="failure")
         loops[side] = b.initial("search").build()
     b = StateMachineBuilder("dual_parallel")
     b.add("arms", Concurrence("arms", loops), success="done", failure="failure")

@@ -18,6 +18,7 @@ from rapidbaxter.tasks.machine import InvalidOutcome, StateMachine, TransitionRe
 from rapidbaxter.tasks.recipes import Where, pick_and_place, sorting, table_area
 from rapidbaxter.tasks.state import CANCELLED, FAILURE, SUCCESS, State
 from rapidbaxter.tasks.states import (
+    Busy,
     ClearTheWayState,
     DecideArmState,
     Done,
@@ -53,6 +54,7 @@ __all__ = [
     "TARGET",
     "Blackboard",
     "BlackboardKey",
+    "Busy",
     "Cell",
     "ClearTheWayState",
     "Concurrence",

@@ -15,6 +15,7 @@ from rapidbaxter.tasks.states.arms import (
 from rapidbaxter.tasks.states.handling import Done, GraspState, PlaceState, SkipTargetState
 from rapidbaxter.tasks.states.looking import FocusState, SearchState
 from rapidbaxter.tasks.states.team import (
+    Busy,
     HandToTheOtherArm,
     Reserving,
     Team,
@@ -32,6 +33,7 @@ __all__ = [
     "PROBLEM",
     "SKIPPED",
     "TARGET",
+    "Busy",
     "ClearTheWayState",
     "DecideArmState",
     "Done",

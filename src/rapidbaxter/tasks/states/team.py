@@ -133,6 +133,19 @@ class WaitForWork(TaskState):
                 return "done"  # it stays idle: the other arms see that it is done
 
 
+class Busy(TaskState):
+    """The arm has work again (after it was idle): the other arms must not take the
+    team as done."""
+
+    def __init__(self, team: Team, side: str) -> None:
+        super().__init__()
+        self.team, self.side = team, side
+
+    def handle(self, ctx: TaskContext) -> str:
+        self.team.set_idle(self.side, False)
+        return "success"
+
+
 class YieldToTheOtherArm(TaskState):
     """A grasp or place found no way, and the other arm may be what is in the way (it
     works near, or its next motion ends there): wait until it has moved on — made two
