@@ -28,7 +28,9 @@ def _connect(**server):
 
     srv = SimServerProcess("rainbow", **server)
     try:
-        return srv, RosRobot("rainbow")
+        # 10 s, not Baxter's 2 s: a shared CI machine can starve the sim-server that
+        # long; the tests that kill it wait 30 s for the loss to be noticed.
+        return srv, RosRobot("rainbow", liveness_timeout=10.0)
     except BaseException:
         srv.stop()
         raise
