@@ -71,6 +71,9 @@ def test_ctrl_c_during_a_demo_stops_the_robot_writes_the_summary_and_exits_130(t
         [sys.executable, "-m", "rapidbaxter.cli", "demo", "rainbow", "--pieces", "1",
          "--no-video", "--out", str(tmp_path)],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        # As a terminal's foreground program: a test run started in the background by
+        # a shell ignores SIGINT, and its children would inherit that.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     events = tmp_path / "events.jsonl"
     deadline = time.monotonic() + 300

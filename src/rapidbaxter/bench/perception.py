@@ -26,11 +26,12 @@ import numpy as np
 
 from rapidbaxter.errors import RapidBaxterError
 from rapidbaxter.geometry import Pose
-from rapidbaxter.motion import ExecutionReport, MoveGroup, PlanningScene, SearchArea
+from rapidbaxter.motion import ExecutionReport, MoveGroup, PlanningScene
 from rapidbaxter.motion.search import BlindSearch, SearchOptions
 from rapidbaxter.perception import CameraCache, MarkerDetector, MarkerObservation, MarkerRegistry
 from rapidbaxter.perception.visibility import in_view
 from rapidbaxter.robot import SimRobot
+from rapidbaxter.tasks import table_area
 from rapidbaxter.workpieces import DUPLO_SIZE
 
 log = logging.getLogger(__name__)
@@ -109,7 +110,8 @@ def _sweep(robot: SimRobot, views: int, seed: int) -> dict[str, Any]:
     searches = {
         h: BlindSearch(list(groups.values()), SearchOptions(height=z)) for h, z in HEIGHTS.items()
     }
-    area = SearchArea(Pose(np.array([0.23, -0.30, -0.19])), 0.60, 0.60)
+    table = sim.scenario.table
+    area = table_area((table.center_x, 0.0, table.top_z), table.work_area)
     registry = MarkerRegistry()
     detector = MarkerDetector()
     rng = np.random.default_rng(seed)
@@ -125,7 +127,7 @@ def _sweep(robot: SimRobot, views: int, seed: int) -> dict[str, Any]:
         attempts += 1
         height = names[done % 2]
         # A view over a random point of the table, by the arm on that side.
-        target = np.array([rng.uniform(0.35, 0.72), rng.uniform(-0.22, 0.22), -0.19])
+        target = np.array([rng.uniform(0.35, 0.72), rng.uniform(-0.22, 0.22), table.top_z])
         side = "left" if target[1] > 0 else "right"
         cam_at = target + np.array([0.0, 0.0, HEIGHTS[height]])
         group = groups[side]
