@@ -182,10 +182,10 @@ class MoveGroup:
         self._active: ActionHandle | None = None
         self._scope: MotionScope | None = None
         self.coordinator = coordinator
-        self.records: list[MotionRecord] = []
-        """Every planned motion sent to the arm, in order."""
         """Keeps this arm's motions apart in time from the other arm's, when both work
         at once (see :mod:`rapidbaxter.motion.coordination`); None: one at a time."""
+        self.records: list[MotionRecord] = []
+        """Every planned motion sent to the arm, in order."""
 
     # ------------------------------------------------------------------ state
 
