@@ -14,8 +14,9 @@ from rapidbaxter.tasks.context import (
     TaskState,
 )
 from rapidbaxter.tasks.keys import ARM, DONE, HELD, LAST_ARM, PLACED, PROBLEM, SKIPPED, TARGET
-from rapidbaxter.tasks.machine import InvalidOutcome, StateMachine, TransitionRecord
+from rapidbaxter.tasks.machine import StateMachine, TransitionRecord
 from rapidbaxter.tasks.recipes import Where, pick_and_place, sorting, table_area
+from rapidbaxter.tasks.running import InvalidOutcome
 from rapidbaxter.tasks.state import CANCELLED, FAILURE, SUCCESS, State
 from rapidbaxter.tasks.states import (
     Busy,

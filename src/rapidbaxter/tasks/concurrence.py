@@ -20,9 +20,10 @@ from collections.abc import Iterable, Mapping
 from contextlib import AbstractContextManager, nullcontext
 from typing import Any
 
-from rapidbaxter.errors import ActionCancelled, ConfigurationError, RobotFailure
+from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.tasks.context import BlackboardKey, TaskContext
 from rapidbaxter.tasks.keys import DONE, SKIPPED
+from rapidbaxter.tasks.running import run_state
 from rapidbaxter.tasks.state import CANCELLED, FAILURE, SUCCESS, State, check_name, check_outcomes
 
 log = logging.getLogger(__name__)
@@ -117,7 +118,7 @@ class Concurrence(State):
             child_ctx = ctx.fork(child, self.shared) if isinstance(ctx, TaskContext) else ctx
             try:
                 with actor:
-                    outcome = self._run_child(child, state, child_ctx)
+                    outcome = run_state(self.name, child, state, child_ctx)
                     with self._lock:
                         self.child_outcomes[child] = outcome
                     log.info("%s: %s ended %s", self.name, child, outcome)
@@ -153,28 +154,6 @@ class Concurrence(State):
         if self.cancel_requested:
             return CANCELLED
         return self._outcome()
-
-    def _run_child(self, child: str, state: State, ctx: Any) -> str:
-        state.enter(ctx)
-        try:
-            outcome = state.handle(ctx)
-        except ActionCancelled:
-            return CANCELLED
-        except RobotFailure as exc:
-            if exc.fatal or FAILURE not in state.outcomes:
-                raise
-            log.warning("%s: %s failed: %s", self.name, child, exc)
-            return FAILURE
-        finally:
-            state.exit(ctx)
-        if state.cancel_requested:
-            return CANCELLED
-        if outcome not in state.outcomes:
-            raise ConfigurationError(
-                f"concurrence {self.name!r}: child {child!r} returned {outcome!r}, not one of "
-                f"its outcomes {state.outcomes}"
-            )
-        return outcome
 
     def _outcome(self) -> str:
         for outcome, need in self.outcome_map.items():

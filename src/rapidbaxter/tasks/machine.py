@@ -14,16 +14,13 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from rapidbaxter.errors import ActionCancelled, ActionTimeout, RapidBaxterError, RobotFailure
+from rapidbaxter.errors import ActionTimeout, RapidBaxterError, RobotFailure
 from rapidbaxter.tasks.concurrence import Concurrence
 from rapidbaxter.tasks.context import TaskContext
+from rapidbaxter.tasks.running import run_state
 from rapidbaxter.tasks.state import CANCELLED, FAILURE, State
 
 log = logging.getLogger(__name__)
-
-
-class InvalidOutcome(RapidBaxterError):
-    """A state returned an outcome it does not declare."""
 
 
 @dataclass(frozen=True)
@@ -125,34 +122,7 @@ class StateMachine(State):
         return (*self.outcomes, CANCELLED)
 
     def _run_state(self, name: str, state: State, ctx: Any) -> str:
-        try:
-            state.enter(ctx)
-            try:
-                outcome = state.handle(ctx)
-            except ActionCancelled:
-                return CANCELLED
-            except RobotFailure as exc:
-                # An expected robot failure (no plan, missed grasp) is the state's
-                # failure outcome, shown on the face (thesis §2.5).
-                if FAILURE not in state.outcomes:
-                    raise
-                log.warning("%s: state %r failed: %s", self.name, name, exc)
-                if isinstance(ctx, TaskContext):
-                    ctx.face.failure(exc)
-                if exc.fatal:
-                    raise  # no state can mend it: every machine up to start() leaves
-                return FAILURE
-        finally:
-            state.exit(ctx)
-        if outcome == CANCELLED and state.cancel_requested:
-            return CANCELLED
-        if outcome not in state.outcomes:
-            raise InvalidOutcome(
-                f"state {name!r} ({type(state).__name__}) returned {outcome!r}, which is not "
-                f"one of its outcomes {state.outcomes}: return one of them, or declare it in "
-                f"{type(state).__name__}.outcomes"
-            )
-        return outcome
+        return run_state(self.name, name, state, ctx)
 
     def on_cancel(self) -> None:
         with self._lock:

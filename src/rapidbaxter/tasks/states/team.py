@@ -13,6 +13,7 @@ from rapidbaxter.motion import MotionScope
 from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.tasks.context import TaskContext, TaskState
 from rapidbaxter.tasks.keys import ARM, DONE, HELD, PLACED, PROBLEM, TARGET
+from rapidbaxter.tasks.running import run_state
 from rapidbaxter.tasks.state import State
 from rapidbaxter.tasks.states.arms import reaches_into
 from rapidbaxter.tasks.states.looking import SearchState
@@ -272,11 +273,7 @@ class Reserving(State):
             return self._run(ctx)
 
     def _run(self, ctx: TaskContext) -> str:
-        self.child.enter(ctx)
-        try:
-            return self.child.handle(ctx)
-        finally:
-            self.child.exit(ctx)
+        return run_state("reserving", self.region, self.child, ctx)
 
     def on_cancel(self) -> None:
         self.child.request_cancel()
