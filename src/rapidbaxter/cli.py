@@ -99,6 +99,12 @@ def demo(
     parallel: Annotated[
         bool, typer.Option("--parallel", help="dual: both arms at once (as dual_parallel)")
     ] = False,
+    layout: Annotated[
+        str | None,
+        typer.Option(
+            help="how the random pieces lie: random, crowded, cross, centre, edge, rotated"
+        ),
+    ] = None,
 ) -> None:
     """Run a demo on the simulated Baxter (or through ROS): progress while it runs, a
     summary at the end, and summary.json, events.jsonl, snapshot.png and a video in the
@@ -113,7 +119,7 @@ def demo(
     options = DemoOptions(
         name, scenario, seed, pieces, arm, realism, realtime,
         None if no_video or (backend == "ros" and video is None) else (video or out / "demo.mp4"),
-        out, backend=backend, parallel=parallel,
+        out, backend=backend, parallel=parallel, layout=layout,
     )  # fmt: skip
     if backend == "ros":  # before the progress bar: no master is one line
         from rapidbaxter.robot.ros.backend import check_master
@@ -160,6 +166,79 @@ def demo(
     console.print(f"summary: {out / 'summary.json'}")
     if result.interrupted:
         raise typer.Exit(130)  # as an interrupted program does, after a clean stop
+
+
+@app.command()
+def campaign(
+    demo: Annotated[str, typer.Argument(help="rainbow, boxes, dual or dual_parallel")],
+    episodes: Annotated[int, typer.Option(min=1, help="seeded episodes per profile and layout")],
+    out: Annotated[Path, typer.Option(help="the campaign's folder (an existing one resumes)")],
+    realism: Annotated[
+        list[str] | None, typer.Option(help="ideal, realistic or harsh (repeat for several)")
+    ] = None,
+    layout: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="random, crowded, cross, centre, edge or rotated (repeat for several; "
+            "default: the scenario's own random placement)"
+        ),
+    ] = None,
+    scenario: Annotated[
+        str | None, typer.Option(help="scenario YAML file or shipped name (default: the demo's)")
+    ] = None,
+    pieces: Annotated[int | None, typer.Option(help="number of random pieces")] = None,
+    seed_base: Annotated[int, typer.Option(help="seed of the first episode")] = 0,
+    workers: Annotated[
+        int, typer.Option(min=1, help="CPUs of the local Ray started for the run")
+    ] = 2,
+    address: Annotated[
+        str | None, typer.Option(help="an existing Ray cluster's address (ray://… or host:port)")
+    ] = None,
+    time_limit: Annotated[float, typer.Option(help="robot seconds per episode")] = 600.0,
+) -> None:
+    """Many seeded episodes of a demo on Ray, each recorded as it ends (records.jsonl),
+    and a report of reliability with Wilson intervals and the failure modes, each with
+    the seeds and command that replay it (report.md, report.json, report.png)."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    from rapidbaxter.campaign import CampaignOptions, run_campaign
+
+    options = CampaignOptions(
+        demo, episodes, out, tuple(realism or ["realistic"]), tuple(layout or [None]),
+        scenario, pieces, seed_base, workers, address, time_limit,
+    )  # fmt: skip
+    counts = {"ok": 0, "failed": 0}
+    with Progress(
+        TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+        TextColumn("sorted all {task.fields[ok]} · not {task.fields[failed]} · {task.fields[last]}"),
+        TimeRemainingColumn(), console=console,
+    ) as progress:  # fmt: skip
+        task = progress.add_task(f"campaign {demo}", total=len(options.specs()), ok=0,
+                                 failed=0, last="")  # fmt: skip
+
+        def on_record(record: dict[str, Any], done: int, total: int) -> None:
+            counts["ok" if record["success"] else "failed"] += 1
+            modes = ", ".join(record["failure_modes"]) or "clean"
+            progress.update(task, completed=done, ok=counts["ok"], failed=counts["failed"],
+                            last=f"{record['key']}: {record['outcome']} ({modes})")  # fmt: skip
+
+        report = run_campaign(options, on_record)
+    rows = [(f"{prof} {name}", a) for prof, p in report["profiles"].items()
+            for name, a in [*p["layouts"].items(), ("all", p)]]  # fmt: skip
+    _table(f"campaign {demo}", rows, ["episodes", "episode_success", "grasps",
+           "grasp_reliability", "disallowed_contacts", "disturbed_pieces",
+           "robot_s_per_grasp_median"])  # fmt: skip
+    for prof, p in report["profiles"].items():
+        for mode, m in p["failure_modes"].items():
+            console.print(f"[yellow]{prof} {mode}[/yellow]: {m['count']} in {m['episodes']} "
+                          f"episodes; replay: {m['replay'][0]}")  # fmt: skip
+    console.print(f"report: {out / 'report.md'}")
 
 
 @app.command("sim-server")

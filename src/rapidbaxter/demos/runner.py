@@ -129,6 +129,8 @@ class DemoOptions:
         backend: ``sim`` (the simulated Baxter in this process) or ``ros`` (a Baxter on
             ``ROS_MASTER_URI``: a real one, or ``rapidbaxter sim-server``).
         parallel: the dual demo with both arms at once (``dual_parallel`` is the same).
+        layout: the family the random pieces are placed by (``scenario.LAYOUTS``;
+            None: the scenario's).
     """
 
     demo: str = "rainbow"
@@ -143,6 +145,7 @@ class DemoOptions:
     time_limit: float = 900.0
     backend: str = "sim"
     parallel: bool = False
+    layout: str | None = None
 
     def __post_init__(self) -> None:
         if self.demo == "dual_parallel":
@@ -177,7 +180,9 @@ class DemoOptions:
     @functools.cached_property
     def loaded(self) -> Scenario:
         """The scenario the run uses (loaded once)."""
-        return load_scenario(self.scenario or self.demo, seed=self.seed, pieces=self.pieces)
+        return load_scenario(
+            self.scenario or self.demo, seed=self.seed, pieces=self.pieces, layout=self.layout
+        )
 
 
 @dataclass

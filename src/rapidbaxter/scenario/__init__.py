@@ -14,7 +14,7 @@ from rapidbaxter.scenario.files import (
     load_scenario,
     scenario_from_dict,
 )
-from rapidbaxter.scenario.layout import assign_markers, place_random
+from rapidbaxter.scenario.layout import LAYOUTS, assign_markers, place_random
 from rapidbaxter.scenario.parts import (
     BOX_WALL,
     RANDOM_PIECE_CLEARANCE,
@@ -31,6 +31,7 @@ from rapidbaxter.scenario.realism import PROFILES, RealismProfile, realism_profi
 
 __all__ = [
     "BOX_WALL",
+    "LAYOUTS",
     "PROFILES",
     "RANDOM_PIECE_CLEARANCE",
     "STRIP_SLOT",

@@ -141,10 +141,15 @@ def _value(data: Any, loc: Sequence[int | str]) -> Any:
 
 
 def scenario_from_dict(
-    data: Mapping[str, Any], *, seed: int | None = None, count: int | None = None
+    data: Mapping[str, Any],
+    *,
+    seed: int | None = None,
+    count: int | None = None,
+    layout: str | None = None,
 ) -> Scenario:
     """Build and validate a scenario from parsed YAML. ``seed`` overrides the random
-    seed, ``count`` the number of random pieces."""
+    seed, ``count`` the number of random pieces, ``layout`` the family they are placed
+    by (``scenario.layout.LAYOUTS``)."""
     f: _File = _checked(_File, data)
     table = f.table or TableSpec()
     random: RandomPieces | None = None
@@ -169,6 +174,12 @@ def scenario_from_dict(
                 "pieces", "this scenario places its pieces by hand: there is no count to change"
             )
         random = dataclasses.replace(random, count=count)
+    if layout is not None:
+        if random is None:
+            raise ScenarioError(
+                "pieces", "this scenario places its pieces by hand: there is no layout to change"
+            )
+        random = dataclasses.replace(random, layout=layout)
     obstacles = f.obstacles or ()
     decoys = f.decoys or ()
     for i, dc in enumerate(decoys):
@@ -179,8 +190,12 @@ def scenario_from_dict(
             )
     # Random pieces keep clear of the decoys as of obstacles (a label's footprint).
     clear = (*obstacles, *(ObstacleSpec(dc.x, dc.y, dc.yaw, (0.03, 0.03, 0.001)) for dc in decoys))
+    # Where each colour goes (for the layouts that put pieces away from it).
+    destinations = {b.color: b.y for b in f.boxes or ()}
+    if f.strip is not None:
+        destinations.update(dict.fromkeys(f.strip.colors, f.strip.y))
     pieces = (
-        place_random(random, table, f.arms, fixed=explicit, obstacles=clear)
+        place_random(random, table, f.arms, explicit, clear, destinations)
         if random is not None
         else assign_markers(explicit)
     )
@@ -212,9 +227,14 @@ def builtin_scenarios() -> tuple[str, ...]:
 
 
 def load_scenario(
-    path_or_name: str | Path, *, seed: int | None = None, pieces: int | None = None
+    path_or_name: str | Path,
+    *,
+    seed: int | None = None,
+    pieces: int | None = None,
+    layout: str | None = None,
 ) -> Scenario:
-    """Load a scenario from a YAML file, or a shipped one by name (``rainbow``)."""
+    """Load a scenario from a YAML file, or a shipped one by name (``rainbow``);
+    ``seed``, ``pieces`` and ``layout`` override its random pieces'."""
     path = Path(path_or_name)
     if not path.suffix and not path.exists():
         path = builtin_scenario_dir() / f"{path_or_name}.yaml"
@@ -235,4 +255,4 @@ def load_scenario(
         raise ScenarioError("<root>", f"expected a mapping, got {type(data).__name__}")
     data = dict(data)
     data.setdefault("name", path.stem)
-    return scenario_from_dict(data, seed=seed, count=pieces)
+    return scenario_from_dict(data, seed=seed, count=pieces, layout=layout)

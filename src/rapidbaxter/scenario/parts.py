@@ -67,13 +67,16 @@ class PieceSpec:
 
 @dataclass(frozen=True)
 class RandomPieces:
-    """``count`` pieces of ``colors`` (cycled) at random non-overlapping reachable spots."""
+    """``count`` pieces of ``colors`` (cycled) at random non-overlapping reachable
+    spots, placed by the family ``layout`` (``scenario.layout.LAYOUTS``: ``random``,
+    ``crowded``, ``cross``, ``centre``, ``edge``, ``rotated``)."""
 
     __pydantic_config__ = _FILE_FIELDS
 
     count: StrictInt
     colors: tuple[str, ...] = COLOUR_NAMES
     seed: StrictInt = 0
+    layout: str = "random"
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,117 @@
+"""One episode of a campaign: a demo run on one seed, and its record."""
+
+from __future__ import annotations
+
+import json
+import shlex
+import time
+import traceback
+from collections import Counter
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from rapidbaxter.campaign.failures import Failure, classify
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """What an episode runs: the demo (``dual_parallel`` for both arms at once), the
+    scenario (None: the demo's), the layout family (None: the scenario's own random
+    placement), the realism profile, the seed, the number of pieces (None: the
+    layout's) and the robot-time limit (s)."""
+
+    demo: str
+    seed: int
+    profile: str = "realistic"
+    layout: str | None = None
+    scenario: str | None = None
+    pieces: int | None = None
+    time_limit: float = 600.0
+
+    @property
+    def key(self) -> str:
+        """The episode's name in the campaign (its folder)."""
+        return f"{self.profile}-{self.layout or 'random'}-{self.seed:05d}"
+
+
+def replay_command(spec: EpisodeSpec) -> str:
+    """The command that runs the episode again alone, with a video."""
+    args = ["rapidbaxter", "demo", spec.demo, "--seed", str(spec.seed), "--realism", spec.profile]
+    if spec.layout is not None:
+        args += ["--layout", spec.layout]
+    if spec.scenario is not None:
+        args += ["--scenario", str(spec.scenario)]
+    if spec.pieces is not None:
+        args += ["--pieces", str(spec.pieces)]
+    args += ["--out", f"runs/replay-{spec.key}"]
+    return shlex.join(args)
+
+
+def run_episode(spec: EpisodeSpec, out: str | Path) -> dict[str, Any]:
+    """Run the episode into ``out``/episodes/KEY and return its record. An error
+    inside the run is recorded (mode ``crash``, with its traceback), not raised: a
+    campaign loses no episode."""
+    from rapidbaxter.demos.runner import DemoOptions, run_demo
+
+    folder = Path(out) / "episodes" / spec.key
+    wall0 = time.perf_counter()
+    record = _head(spec, folder)
+    try:
+        options = DemoOptions(
+            spec.demo, scenario=spec.scenario, seed=spec.seed, pieces=spec.pieces,
+            realism=spec.profile, out=folder, time_limit=spec.time_limit, layout=spec.layout,
+        )  # fmt: skip
+        result = run_demo(options)
+        summary = asdict(result)
+        events = [json.loads(line) for line in (folder / "events.jsonl").read_text().splitlines()]
+        failures = classify(events, summary, options.loaded.table.top_z)
+    except Exception as exc:  # a bug: recorded with its traceback, the campaign goes on
+        return crash_record(spec, out, exc, time.perf_counter() - wall0)
+    modes = Counter(f.mode for f in failures)
+    sorted_all = summary["pieces_sorted"] == summary["pieces_total"] and not summary["unsorted"]
+    record.update(
+        outcome=summary["outcome"],
+        # An episode succeeds when the demo says so and every piece is where it belongs.
+        success=summary["outcome"] == "success" and sorted_all and summary["pieces_total"] > 0,
+        pieces_total=summary["pieces_total"],
+        pieces_sorted=summary["pieces_sorted"],
+        grasps=summary["grasps"],
+        missed=summary["missed"],
+        failed=summary["failed"],
+        skipped=summary["skipped"],
+        max_retries=summary["max_retries"],
+        disallowed_contacts=summary["disallowed_contacts"],
+        disturbed_pieces=summary["disturbed_pieces"],
+        robot_s=summary["sim_seconds"],
+        wall_s=round(time.perf_counter() - wall0, 2),
+        failure_modes=dict(sorted(modes.items())),
+        failures=[f.as_dict() for f in failures],
+    )
+    return record
+
+
+def _head(spec: EpisodeSpec, folder: Path) -> dict[str, Any]:
+    return {
+        "key": spec.key,
+        **asdict(spec),
+        "layout": spec.layout or "random",
+        "replay": replay_command(spec),
+        "dir": str(folder),
+    }
+
+
+def crash_record(
+    spec: EpisodeSpec, out: str | Path, exc: BaseException, wall: float = 0.0
+) -> dict[str, Any]:
+    """The record of an episode that raised ``exc`` instead of ending: a failed
+    episode of mode ``crash``, its traceback kept."""
+    detail = "".join(traceback.format_exception(exc))[-2000:]
+    return {
+        **_head(spec, Path(out) / "episodes" / spec.key),
+        "outcome": "error", "success": False, "pieces_total": 0, "pieces_sorted": 0,
+        "grasps": 0, "missed": 0, "failed": 0, "skipped": 0, "max_retries": 0,
+        "disallowed_contacts": 0, "disturbed_pieces": 0, "robot_s": 0.0,
+        "wall_s": round(wall, 2), "failure_modes": {"crash": 1},
+        "failures": [Failure("crash", detail=detail).as_dict()],
+    }  # fmt: skip

@@ -1,0 +1,160 @@
+"""Campaigns: the failure modes named from a run's log, the report's figures and
+intervals, resuming, and a small campaign on a local Ray."""
+
+import json
+import shlex
+
+import pytest
+
+from rapidbaxter.campaign import (
+    CampaignOptions,
+    EpisodeSpec,
+    build_report,
+    classify,
+    replay_command,
+    run_campaign,
+    run_episode,
+    wilson,
+)
+from rapidbaxter.campaign.runner import RECORDS
+from rapidbaxter.errors import ConfigurationError, UnknownName
+
+
+def test_wilson_interval_matches_the_textbook_values():
+    # Brown, Cai & DasGupta (2001) / any statistics table, z = 1.96.
+    assert wilson(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)
+    assert wilson(10, 10) == pytest.approx((0.7225, 1.0), abs=1e-4)
+    assert wilson(50, 100) == pytest.approx((0.4038, 0.5962), abs=1e-4)
+    assert wilson(297, 300)[0] == pytest.approx(0.9710, abs=1e-3)
+    assert wilson(0, 0) == (0.0, 1.0)
+    with pytest.raises(ValueError, match="within 0…3"):
+        wilson(4, 3)
+
+
+EVENTS = [
+    {"t": 1.0, "kind": "grasp", "marker": 0, "result": "missed", "message": "closed on nothing"},
+    {"t": 2.0, "kind": "grasp", "marker": 0, "result": "success"},
+    {"t": 3.0, "kind": "place", "marker": 0, "result": "dropped", "message": "slipped"},
+    {"t": 4.0, "kind": "grasp", "marker": 10, "result": "failure", "message": "no reachable grasp"},
+    {"t": 5.0, "kind": "skip", "marker": 10, "reason": "Cannot grasp"},
+    {"t": 6.0, "kind": "place", "marker": 20, "result": "failure",
+     "message": "no room on the border (y=0.00 m)"},
+    {"t": 7.0, "kind": "contact", "bodies": ["r_gripper", "table"], "contact": "robot-world"},
+    {"t": 8.0, "kind": "disturbed", "piece": "piece_30", "moved_mm": 12.0, "by": "r_finger"},
+    {"t": 9.0, "kind": "transition", "machine": "m", "source": "a", "target": "b"},
+]  # fmt: skip
+
+
+def test_every_failure_of_a_log_is_named():
+    summary = {"outcome": "success", "unsorted": [
+        {"piece": "piece_10", "colour": "red", "at": [0.5, -0.1, -0.18]},
+        {"piece": "piece_20", "colour": "blue", "at": [0.5, 0.0, 0.05]},  # in the air
+    ]}  # fmt: skip
+    modes = [f.mode for f in classify(EVENTS, summary, table_z=-0.19)]
+    assert modes == [
+        "failed_grasp", "dropped_piece", "planning_failure", "gave_up", "place_without_room",
+        "contact", "disturbance", "unsorted_piece", "held_at_end", "false_success",
+    ]  # fmt: skip
+    assert classify([], {"outcome": "cancelled", "unsorted": []}, -0.19)[0].mode == "timeout"
+    interrupted = {"outcome": "cancelled", "interrupted": True, "unsorted": []}
+    assert classify([], interrupted, -0.19) == []
+    failed = classify([], {"outcome": "failure", "error": "lost", "unsorted": []}, -0.19)
+    assert [(f.mode, f.detail) for f in failed] == [("demo_failure", "lost")]
+
+
+def _record(seed, layout="random", profile="realistic", success=True, grasps=4, missed=0,
+            modes=None):  # fmt: skip
+    spec = EpisodeSpec("boxes", seed, profile, None if layout == "random" else layout)
+    return {"key": spec.key, "seed": seed, "profile": profile, "layout": layout,
+            "success": success, "grasps": grasps, "missed": missed, "failed": 0,
+            "pieces_total": 4, "pieces_sorted": 4 if success else 3, "disallowed_contacts": 0,
+            "disturbed_pieces": 0, "robot_s": 20.0 * grasps, "wall_s": 30.0,
+            "failure_modes": modes or {}, "replay": replay_command(spec)}  # fmt: skip
+
+
+def test_the_report_has_the_issues_figures_per_profile_and_layout():
+    records = [_record(s) for s in range(8)]
+    records += [_record(8, success=False, grasps=5, missed=1,
+                        modes={"failed_grasp": 1, "unsorted_piece": 1})]  # fmt: skip
+    records += [_record(s, layout="crowded") for s in range(3)]
+    records += [_record(0, profile="harsh", success=False, modes={"timeout": 1})]
+    report = build_report(records, {"demo": "boxes"})
+    real = report["profiles"]["realistic"]
+    assert {"episodes", "episodes_succeeded", "episode_success", "episode_success_wilson95",
+            "grasps", "missed", "grasp_reliability", "grasp_reliability_wilson95",
+            "disallowed_contacts", "disturbed_pieces", "robot_s_per_grasp_median",
+            "failure_modes"} <= set(real)  # fmt: skip
+    assert (real["episodes"], real["episodes_succeeded"]) == (12, 11)
+    assert real["episode_success_wilson95"] == pytest.approx(wilson(11, 12), abs=1e-4)
+    assert (real["grasps"], real["missed"]) == (49, 1)
+    assert real["grasp_reliability"] == pytest.approx(48 / 49, abs=1e-4)
+    assert real["robot_s_per_grasp_median"] == 20.0
+    assert real["failure_modes"]["failed_grasp"]["seeds"] == [8]
+    assert "--seed 8" in real["failure_modes"]["failed_grasp"]["replay"][0]
+    assert set(real["layouts"]) == {"random", "crowded"}
+    assert real["layouts"]["crowded"]["episodes"] == 3
+    assert report["profiles"]["harsh"]["failure_modes"]["timeout"]["count"] == 1
+
+
+def test_the_replay_command_is_a_demo_command_that_runs_that_episode():
+    import typer.main
+
+    from rapidbaxter.cli import app
+
+    spec = EpisodeSpec("dual_parallel", 17, "harsh", "cross", pieces=5)
+    args = shlex.split(replay_command(spec))
+    assert args[:3] == ["rapidbaxter", "demo", "dual_parallel"]
+    demo = typer.main.get_command(app).commands["demo"]  # type: ignore[attr-defined]
+    ctx = demo.make_context("demo", args[2:])
+    assert (ctx.params["seed"], ctx.params["realism"], ctx.params["layout"]) == (
+        17,
+        "harsh",
+        "cross",
+    )
+    assert (ctx.params["name"], ctx.params["pieces"]) == ("dual_parallel", 5)
+
+
+def test_a_campaign_resumes_and_refuses_another_campaigns_folder(tmp_path):
+    options = CampaignOptions("boxes", 2, tmp_path, pieces=1)
+    done = [_record(s) for s in range(2)]
+    (tmp_path / RECORDS).write_text("".join(json.dumps(r) + "\n" for r in done) + '{"cut')
+    # Every episode is there: nothing runs (no Ray is started), the report is written.
+    report = run_campaign(options)
+    assert report["profiles"]["realistic"]["episodes"] == 2
+    assert (tmp_path / "report.md").read_text().startswith("# Campaign: boxes")
+    assert (tmp_path / "report.png").stat().st_size > 0
+    with pytest.raises(ConfigurationError, match="another campaign"):
+        run_campaign(CampaignOptions("rainbow", 2, tmp_path))
+
+
+def test_campaign_options_name_what_is_wrong(tmp_path):
+    with pytest.raises(UnknownName, match="layout"):
+        CampaignOptions("boxes", 1, tmp_path, layouts=("heap",))
+    with pytest.raises(UnknownName, match="realism"):
+        CampaignOptions("boxes", 1, tmp_path, profiles=("sloppy",))
+    with pytest.raises(UnknownName, match="demo"):
+        CampaignOptions("juggling", 1, tmp_path)
+    with pytest.raises(ConfigurationError, match="--episodes"):
+        CampaignOptions("boxes", 0, tmp_path)
+
+
+@pytest.mark.slow
+def test_a_small_campaign_on_a_local_ray_and_each_episode_alone(tmp_path):
+    options = CampaignOptions("rainbow", 2, tmp_path, pieces=1, workers=2, time_limit=120)
+    seen = []
+    report = run_campaign(options, lambda r, done, total: seen.append((r["key"], done, total)))
+    assert sorted(k for k, _, _ in seen) == ["realistic-random-00000", "realistic-random-00001"]
+    assert [d for _, d, _ in seen] == [1, 2] and seen[0][2] == 2
+    real = report["profiles"]["realistic"]
+    assert real["episodes"] == 2 and real["grasps"] >= 2
+    assert real["grasp_reliability_wilson95"][1] <= 1.0
+    records = {r["key"]: r for r in map(json.loads, (tmp_path / RECORDS).read_text().splitlines())}
+    # Reproducible alone from its seed, in this process: the same run.
+    alone = run_episode(EpisodeSpec("rainbow", 1, pieces=1, time_limit=120), tmp_path / "alone")
+    ray_run = records["realistic-random-00001"]
+    for key in ("outcome", "grasps", "missed", "pieces_sorted", "robot_s", "failure_modes"):
+        assert alone[key] == ray_run[key], key
+    # Resumed: nothing runs again.
+    again = []
+    run_campaign(options, lambda r, d, t: again.append(r))
+    assert again == [] and len((tmp_path / RECORDS).read_text().splitlines()) == 2
