@@ -7,6 +7,10 @@ import rapidbaxter as rb
 WARM = ("red", "orange", "yellow")
 
 
+def warm(piece: rb.PerceivedObject) -> bool:
+    return piece.colour in WARM
+
+
 class OnlyWarm(rb.TaskState):
     """The custom state: is the piece found one we want?"""
 
@@ -14,7 +18,7 @@ class OnlyWarm(rb.TaskState):
 
     def handle(self, ctx: rb.TaskContext) -> str:
         piece = ctx.blackboard.get(rb.TARGET)
-        if piece.colour in WARM:
+        if warm(piece):
             return "wanted"
         ctx.blackboard.set(rb.PROBLEM, f"{piece.colour} is not a warm colour")
         return "unwanted"
@@ -30,8 +34,8 @@ def build(cell: rb.Cell, scenario: rb.Scenario) -> rb.StateMachine:
         .add("search", rb.SearchState(area, sides=["right"]), found="choose", not_found="done")
         .add("choose", OnlyWarm(), wanted=arm.name, unwanted="skip", failure="failure")
         .add(arm.name, arm, placed="search", lost="search", skip="skip", failure="failure")
-        .add("skip", rb.SkipTargetState(), success="search", failure="failure")
-        .add("done", rb.Done(), success="success", failure="failure")
+        .add("skip", rb.SkipTargetState(tries=1), success="search", failure="failure")
+        .add("done", rb.Done(wanted=warm), success="success", failure="failure")
         .initial("park")
         .build()
     )

@@ -81,7 +81,6 @@ def test_a_users_own_image_and_face_can_be_shown(robot, face):
 
 
 def test_face_logger_is_safe_under_concurrent_calls(robot, face):
-    n_before = len(face.history)
     errors = []
 
     def worker(k):
@@ -99,7 +98,9 @@ def test_face_logger_is_safe_under_concurrent_calls(robot, face):
     for t in threads:
         t.join(30)
     assert not errors
-    assert len(face.history) == n_before + 30
+    # Every call recorded once (the history keeps the last 200: compare the newest 30).
+    newest = sorted(s.text for s in list(face.history)[-30:])
+    assert newest == sorted(f"thread {k} call {i}" for k in range(6) for i in range(5))
     # The screen holds exactly the last face recorded: show and display are one step.
     last = face.current
     by_name = {f.name: f for f in Faces.all()}

@@ -193,3 +193,39 @@ def test_a_hand_over_finds_room_off_a_crowded_border_and_else_puts_the_piece_bac
     assert np.allclose(hand_over.pose_in(green, scene).position, found.position)
     with pytest.raises(PlanningFailed, match="put back 2 times"):
         hand_over.pose_in(green, scene)
+
+
+def test_a_hand_over_goes_further_into_the_other_arms_side_when_the_border_is_taken():
+    from rapidbaxter.manipulation import BoxPlace, HandOver
+    from rapidbaxter.manipulation.place import HANDOVER_REACH, HANDOVER_SPREAD
+    from rapidbaxter.motion import Box, PlanningScene, WorldObject
+    from rapidbaxter.perception import PerceivedObject
+    from rapidbaxter.scenario import TableSpec, reachable_by
+    from rapidbaxter.workpieces import DUPLO_SIZE
+
+    boxes = BoxPlace({"red": (Pose(np.array([0.45, 0.40, -0.19])), (0.09, 0.15))})
+    hand_over = HandOver(boxes, "right", x=0.53)  # red's box is on the left
+    found = Pose.from_rotation(np.array([0.50, -0.20, -0.18]), np.eye(3))
+    red = PerceivedObject(0, "piece_0", "red", DUPLO_SIZE, found, 0.0, "truth")
+    scene = PlanningScene()
+    # Pieces lying along the middle line, and posts standing on it between them: the
+    # band along the border is taken (the "no room on the border").
+    for k, x in enumerate(np.arange(0.43, 0.74, 0.06)):
+        scene.add_box(f"piece_{10 + k}", DUPLO_SIZE, Pose(np.array([x, 0.0, -0.18])))
+        post = Pose(np.array([x + 0.03, -0.04, -0.14]))
+        scene.add(WorldObject(f"post_{k}", Box((0.02, 0.02, 0.10)), post, fixed=True))
+    spot = hand_over.pose_in(red, scene).position
+    assert HANDOVER_SPREAD < spot[1] <= HANDOVER_REACH + 1e-9  # into the left arm's side
+    t = TableSpec()
+    for side in ("left", "right"):  # the giver puts it there, the receiver takes it up
+        assert reachable_by(t, spot[0] - t.center_x, spot[1], 0.0, [side])
+    for name, o in scene.objects().items():
+        assert np.linalg.norm(o.pose.position[:2] - spot[:2]) >= 0.06, name
+    assert hand_over.put_backs == {}
+    # Posts alone along the middle (fixed: not pieces): the piece keeps off them too.
+    posts = PlanningScene()
+    for k, x in enumerate(np.arange(0.43, 0.74, 0.06)):
+        posts.add(WorldObject(f"post_{k}", Box((0.02, 0.02, 0.10)),
+                              Pose(np.array([x, 0.0, -0.14])), fixed=True))  # fmt: skip
+    spot = hand_over.pose_in(red, posts).position
+    assert spot[1] > 0.06  # piece (3.2 cm half-length) + finger room + post off every post

@@ -14,6 +14,7 @@ from rapidbaxter.robot import SimRobot
 from rapidbaxter.scenario import scenario_from_dict
 from rapidbaxter.tasks import (
     ARM,
+    DEFERRED,
     SKIPPED,
     StateMachineBuilder,
     TaskContext,
@@ -115,7 +116,7 @@ def test_false_failure_reports_are_survived_by_checking_the_actual_state():
 
 
 @pytest.mark.slow
-def test_a_piece_that_cannot_be_grasped_fails_with_a_message_and_the_next_is_sorted():
+def test_a_piece_that_cannot_be_grasped_is_left_for_later_with_a_message_and_the_next_is_sorted():
     scenario = scenario_from_dict(
         {
             "name": "walled_in",
@@ -146,10 +147,13 @@ def test_a_piece_that_cannot_be_grasped_fails_with_a_message_and_the_next_is_sor
         i = path.index(("grasp", "failure"))
         assert path[i + 1] == ("skip", "success") and path[i + 2][0] == "search"
         assert path.count(("place", "success")) == 2
-        skip = ctx.log.events("skip")
-        assert len(skip) == 1 and skip[0].data["colour"] == "green"
-        assert "no reachable, collision-free grasp" in skip[0].data["reason"]
-        assert ctx.blackboard.get(SKIPPED) == (skip[0].data["marker"],)
+        # Left for later (tried again only once another piece has been placed since:
+        # here none was, so it is still waiting when the search finds nothing more).
+        defer = ctx.log.events("defer")
+        assert len(defer) == 1 and defer[0].data["colour"] == "green"
+        assert "no reachable, collision-free grasp" in defer[0].data["reason"]
+        assert ctx.blackboard.get(DEFERRED) == ((defer[0].data["marker"], defer[0].data["placed"]),)
+        assert ctx.blackboard.get(SKIPPED, ()) == ()
         assert [robot.sim.layout.piece_colors[n] for n in _in_own_box(robot, boxes.boxes)] == [
             "blue", "blue"
         ]  # fmt: skip

@@ -226,3 +226,78 @@ def test_a_search_stops_at_the_same_robot_time_however_late_its_watcher_looks():
     t_slow, q_slow, found_slow = _search_once(slow_watcher=True)
     assert t_fast == t_slow and np.array_equal(q_fast, q_slow)
     assert found_fast.marker_id == found_slow.marker_id
+
+
+class _Clock:
+    def now(self):
+        return 0.0
+
+
+class _Robot:
+    clock = _Clock()
+
+
+def _piece(marker, colour="red", y=-0.1):
+    return PerceivedObject(
+        marker, f"piece_{marker}", colour, (0.03, 0.06, 0.02),
+        Pose(np.array([0.5, y, -0.18])), 0.0, "c",
+    )  # fmt: skip
+
+
+def test_a_piece_left_for_later_is_tried_again_once_another_is_placed_then_given_up():
+    from rapidbaxter.tasks import DEFERRED, PROBLEM, SKIPPED
+    from rapidbaxter.tasks.states import SkipTargetState
+
+    world = KnownEnvironment()
+    world.replace([_piece(1), _piece(2)])
+    ctx = TaskContext(_Robot(), world=world, attach_face=False)
+    search = SearchState(AREA)
+    skip = SkipTargetState(tries=3)
+    wanted = search.wanted(ctx)
+
+    def cannot_take(marker):
+        ctx.blackboard.set(TARGET, world.get(marker))
+        ctx.blackboard.set(PROBLEM, "a neighbour in the fingers' way")
+        assert skip.handle(ctx) == "success"
+
+    cannot_take(1)
+    assert not wanted(world.get(1)) and wanted(world.get(2))  # the others first
+    assert ctx.log.events("defer")[0].data["reason"] == "a neighbour in the fingers' way"
+    ctx.record("place", marker=2, colour="red", result="success", final=True)  # the scene changed
+    assert wanted(world.get(1))
+    cannot_take(1)
+    assert not wanted(world.get(1))
+    ctx.record("place", marker=3, colour="red", result="success", final=True)
+    assert wanted(world.get(1))
+    cannot_take(1)  # the third time: for good
+    assert ctx.blackboard.get(SKIPPED) == (1,) and len(ctx.blackboard.get(DEFERRED)) == 2
+    ctx.record("place", marker=4, colour="red", result="success", final=True)
+    assert not wanted(world.get(1))
+    assert [e.kind for e in ctx.log.events() if e.kind in ("defer", "skip")] == [
+        "defer", "defer", "skip"
+    ]  # fmt: skip
+
+
+def test_done_is_done_only_when_every_piece_seen_is_placed():
+    from rapidbaxter.tasks import DONE, PROBLEM, Done
+
+    world = KnownEnvironment()
+    world.replace([_piece(1), _piece(20, "yellow"), _piece(30, "green")])
+    ctx = TaskContext(_Robot(), world=world, attach_face=False)
+    ctx.blackboard.set(DONE, (1,))
+    ctx.record("grasp", marker=20, colour="yellow", result="success")
+    ctx.record("place", marker=20, colour="yellow", result="dropped", message="slipped")
+    ctx.record("skip", marker=40, colour="blue", reason="no reachable grasp")  # no longer seen
+    assert Done().handle(ctx) == "failure"
+    left = ctx.log.events("left")[0].data["pieces"]
+    assert [(p["marker"], p["colour"]) for p in left] == [
+        (20, "yellow"),
+        (30, "green"),
+        (40, "blue"),
+    ]
+    assert "slipped out of the gripper" in left[0]["why"]
+    assert left[1]["why"] == "seen, but not taken"
+    assert "no reachable grasp" in left[2]["why"]
+    assert ctx.blackboard.get(PROBLEM).startswith("3 pieces not sorted: the yellow piece 20")
+    ctx.blackboard.set(DONE, (1, 20, 30, 40))
+    assert Done().handle(ctx) == "success"

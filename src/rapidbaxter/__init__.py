@@ -69,6 +69,7 @@ from rapidbaxter.scenario import Scenario as Scenario
 from rapidbaxter.scenario import load_scenario as load_scenario
 from rapidbaxter.tasks import ARM as ARM
 from rapidbaxter.tasks import CANCELLED as CANCELLED
+from rapidbaxter.tasks import DEFERRED as DEFERRED
 from rapidbaxter.tasks import DONE as DONE
 from rapidbaxter.tasks import FAILURE as FAILURE
 from rapidbaxter.tasks import HELD as HELD
@@ -78,6 +79,7 @@ from rapidbaxter.tasks import PROBLEM as PROBLEM
 from rapidbaxter.tasks import SKIPPED as SKIPPED
 from rapidbaxter.tasks import SUCCESS as SUCCESS
 from rapidbaxter.tasks import TARGET as TARGET
+from rapidbaxter.tasks import AimAtPlaced as AimAtPlaced
 from rapidbaxter.tasks import BlackboardKey as BlackboardKey
 from rapidbaxter.tasks import Busy as Busy
 from rapidbaxter.tasks import Cell as Cell
@@ -89,6 +91,7 @@ from rapidbaxter.tasks import FocusState as FocusState
 from rapidbaxter.tasks import GraspState as GraspState
 from rapidbaxter.tasks import HandToTheOtherArm as HandToTheOtherArm
 from rapidbaxter.tasks import LeaveSharedAreaState as LeaveSharedAreaState
+from rapidbaxter.tasks import LostPieces as LostPieces
 from rapidbaxter.tasks import OtherArmState as OtherArmState
 from rapidbaxter.tasks import ParkArm as ParkArm
 from rapidbaxter.tasks import PlaceState as PlaceState
@@ -105,6 +108,7 @@ from rapidbaxter.tasks import TellTheOtherArm as TellTheOtherArm
 from rapidbaxter.tasks import UseArm as UseArm
 from rapidbaxter.tasks import WaitForWork as WaitForWork
 from rapidbaxter.tasks import YieldToTheOtherArm as YieldToTheOtherArm
+from rapidbaxter.tasks import around_the_work_area as around_the_work_area
 from rapidbaxter.tasks import open_cell as open_cell
 from rapidbaxter.tasks import pick_and_place as pick_and_place
 from rapidbaxter.tasks import sorting as sorting
@@ -115,6 +119,7 @@ __version__ = "0.1.0"
 __all__ = [
     "ARM",
     "CANCELLED",
+    "DEFERRED",
     "DONE",
     "FAILURE",
     "HELD",
@@ -127,6 +132,7 @@ __all__ = [
     "ActionCancelled",
     "ActionStatus",
     "ActionTimeout",
+    "AimAtPlaced",
     "ArmCoordinator",
     "ArmsConflict",
     "BlackboardKey",
@@ -155,6 +161,7 @@ __all__ = [
     "JointTrajectory",
     "KnownEnvironment",
     "LeaveSharedAreaState",
+    "LostPieces",
     "MissedGrasp",
     "MoveGroup",
     "NoIKSolution",
@@ -197,6 +204,7 @@ __all__ = [
     "UseArm",
     "WaitForWork",
     "YieldToTheOtherArm",
+    "around_the_work_area",
     "ensure_master",
     "load_scenario",
     "open_cell",

@@ -6,7 +6,14 @@ from __future__ import annotations
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.manipulation import SpectrumPlace
 from rapidbaxter.scenario import Scenario
-from rapidbaxter.tasks import Cell, StateMachine, pick_and_place, sorting, table_area
+from rapidbaxter.tasks import (
+    Cell,
+    StateMachine,
+    around_the_work_area,
+    pick_and_place,
+    sorting,
+    table_area,
+)
 
 ARM = "left"  # the arm on the strip's side
 
@@ -22,4 +29,4 @@ def build(cell: Cell, scenario: Scenario, arm: str = ARM) -> StateMachine:
         s.y, t.center_x + s.x_from, t.center_x + s.x_to, s.colors, t.top_z, s.width
     )
     area = table_area((t.center_x, 0.0, t.top_z), t.work_area)
-    return sorting("rainbow", area, arm, pick_and_place(arm, spectrum))
+    return sorting("rainbow", area, arm, pick_and_place(arm, spectrum), around_the_work_area(t))

@@ -24,6 +24,7 @@ from rapidbaxter.scenario import Scenario, load_scenario
 from rapidbaxter.scenario.fixed import box_body_name
 from rapidbaxter.sim.workcell import WorkcellError
 from rapidbaxter.tasks import (
+    PROBLEM,
     Cell,
     Concurrence,
     Event,
@@ -213,8 +214,10 @@ class DemoResult:
     most its 0.10 m cutoff; -1 without a referee)."""
     backend: str = "sim"
     error: str = ""
+    """Why the run failed, if it did: the robot was lost, or which pieces were left
+    undone and why."""
     interrupted: bool = False
-    """Why the run left through ``failure`` at once (the robot was lost), if it did."""
+    """Whether Ctrl-C stopped the run (the robot was stopped and the files written)."""
     files: dict[str, str] = field(default_factory=dict)
     contacts: list[dict[str, Any]] = field(default_factory=list)
     """The disallowed contacts: robot time, the two bodies, deepest penetration (mm)."""
@@ -321,7 +324,12 @@ def run_demo(
                 round(referee.min_arm_distance, 4) if referee is not None else -1.0
             ),
             backend=options.backend,
-            error=str(lost) if lost is not None else "",
+            # The robot lost, or what the machine said was left undone.
+            error=str(lost)
+            if lost is not None
+            else ctx.blackboard.get(PROBLEM, "")
+            if outcome == "failure"
+            else "",
             interrupted=interrupted,
             files={
                 "events": str(out / "events.jsonl"),

@@ -9,6 +9,7 @@ down, open, let the scene and perception have the piece back, straight up.
 
 from __future__ import annotations
 
+import functools
 import logging
 import re
 from collections.abc import Callable, Iterable, Sequence
@@ -22,11 +23,15 @@ from rapidbaxter.geometry import Pose, rz, yaw_of
 from rapidbaxter.hri import FaceLogger, Faces
 from rapidbaxter.manipulation.grasp import PRE_POSTURES, TABLE, TopGrasp
 from rapidbaxter.manipulation.pick import run_stage
-from rapidbaxter.model.reach import top_down_rotation
-from rapidbaxter.motion import MoveGroup, PlanningScene
+from rapidbaxter.model import load_description
+from rapidbaxter.model.reach import TopDownReach, top_down_rotation
+from rapidbaxter.motion import Box, MoveGroup, PlanningScene
 from rapidbaxter.perception import PerceivedObject, PerceptionService
 from rapidbaxter.robot import FixedObject
+from rapidbaxter.scenario.checks import corners, rects_overlap
+from rapidbaxter.scenario.layout import FINGER_ROOM
 from rapidbaxter.scenario.parts import TABLE_TOP_Z
+from rapidbaxter.workpieces import DUPLO_SIZE
 
 log = logging.getLogger(__name__)
 
@@ -128,6 +133,11 @@ HANDOVER_SPREAD = 0.05
 inside the band where ``DecideArmState`` (threshold 8 cm) gives a piece to the arm
 whose box it is, with 3 cm for the estimate's error."""
 
+HANDOVER_REACH = 0.15
+"""m into the receiving arm's side a hand-over spot may lie when the band along the
+border is taken (pieces lying on and around the middle line take it all: the first
+hand-over then found no room); a spot that far must be reachable by both arms."""
+
 PUT_BACKS = 2
 """Times a piece may be put back where it was found, for want of a hand-over spot,
 before the hand-over fails: the pieces that block the border go first meanwhile."""
@@ -138,10 +148,11 @@ class HandOver(PlaceGenerator):
     the table, else down on the border for the other arm to take on (not final).
 
     The spot on the border is the nearest one clear of the pieces lying there; when the
-    border is taken, the nearest clear spot within :data:`HANDOVER_SPREAD` of it; when
-    that is taken too (pieces waiting all along the middle), the piece goes back where
-    it was found, for later (at most :data:`PUT_BACKS` times): a demo should take the
-    pieces that need no hand-over first, so that the border clears."""
+    border is taken, the nearest clear spot within :data:`HANDOVER_SPREAD` of it, then
+    up to :data:`HANDOVER_REACH` into the receiving arm's side where both arms reach;
+    when that is taken too (pieces waiting all along the middle), the piece goes back
+    where it was found, for later (at most :data:`PUT_BACKS` times): a demo should take
+    the pieces that need no hand-over first, so that the border clears."""
 
     def __init__(self, boxes: BoxPlace, side: str, border: float = 0.0, x: float = 0.53) -> None:
         self.boxes, self.side, self.border, self.x = boxes, side, border, x
@@ -167,23 +178,51 @@ class HandOver(PlaceGenerator):
         # elbow by the head (measured: 14 cm nearer, no way down).
         lo, hi = self.x - 0.05, self.x + 0.15
         x0 = float(np.clip(obj.position[0], lo, hi))
-        others = [
-            o.pose.position[:2]
-            for o in (scene.objects().values() if scene is not None else ())
-            if not o.fixed and o.name != obj.name
-        ]
+        objects = list(scene.objects().values()) if scene is not None else []
+        others = [o.pose.position[:2] for o in objects if not o.fixed and o.name != obj.name]
+        # What stands on the table (posts, fixtures, box walls): footprints to keep the
+        # piece and the open fingers off.
+        standing = [
+            corners(float(o.pose.position[0]), float(o.pose.position[1]), yaw_of(o.pose),
+                    o.shape.size[0], o.shape.size[1])
+            for o in objects
+            if o.fixed and o.name != TABLE and isinstance(o.shape, Box)
+        ]  # fmt: skip
+
+        def clear(x: float, y: float) -> bool:
+            if not all(np.linalg.norm(p - (x, y)) >= HANDOVER_CLEARANCE for p in others):
+                return False
+            rect = corners(x, y, 0.0, *DUPLO_SIZE[:2])  # as it goes down: yaw 0
+            return not any(rects_overlap(rect, f, FINGER_ROOM) for f in standing)
+
+        xs = np.arange(lo, hi + 1e-9, 0.01)
         # The border line first, then ever further off it.
-        spots = sorted(
+        band = sorted(
             (
                 (float(x), self.border + dy)
-                for x in np.arange(lo, hi + 1e-9, 0.01)
+                for x in xs
                 for dy in np.arange(-HANDOVER_SPREAD, HANDOVER_SPREAD + 1e-9, 0.01)
             ),
             key=lambda s: (round(abs(s[1] - self.border), 3), abs(s[0] - x0)),
         )
-        for x, y in spots:
-            if all(np.linalg.norm(p - (x, y)) >= HANDOVER_CLEARANCE for p in others):
-                return Pose.from_rotation(np.array([x, y, float(obj.position[2])]), np.eye(3))
+        # The band taken: further into the other arm's side, where both arms reach.
+        toward = 1.0 if self.side == "right" else -1.0
+        beyond = sorted(
+            (
+                (float(x), self.border + toward * dy)
+                for x in xs
+                for dy in np.arange(HANDOVER_SPREAD + 0.01, HANDOVER_REACH + 1e-9, 0.01)
+            ),
+            key=lambda s: (round(abs(s[1] - self.border), 3), abs(s[0] - x0)),
+        )
+        z = float(obj.position[2])
+        for x, y in band + beyond:
+            if not clear(x, y):
+                continue
+            if abs(y - self.border) > HANDOVER_SPREAD + 1e-9 and not self._both_reach(x, y, z):
+                continue
+            return Pose.from_rotation(np.array([x, y, z]), np.eye(3))
+        # Nowhere: back where it was, for later, while pieces on the border go first.
         backs = self.put_backs.get(obj.marker_id, 0)
         if backs >= PUT_BACKS:
             raise PlanningFailed(
@@ -198,6 +237,17 @@ class HandOver(PlaceGenerator):
             obj.marker_id,
         )
         return obj.pose
+
+    @staticmethod
+    def _both_reach(x: float, y: float, z: float) -> bool:
+        """Whether both arms reach a piece lying at (x, y, z) from above, the gripper
+        closing across the border (as :meth:`pose_in` turns it)."""
+        return all(_reach(s).reachable_from_above(x, y, z, np.pi / 2) for s in ("left", "right"))
+
+
+@functools.cache
+def _reach(side: str) -> TopDownReach:
+    return TopDownReach(load_description(), side)
 
 
 class PutBack(PlaceGenerator):

@@ -13,12 +13,29 @@ from rapidbaxter.tasks.context import (
     TaskLog,
     TaskState,
 )
-from rapidbaxter.tasks.keys import ARM, DONE, HELD, LAST_ARM, PLACED, PROBLEM, SKIPPED, TARGET
+from rapidbaxter.tasks.keys import (
+    ARM,
+    DEFERRED,
+    DONE,
+    HELD,
+    LAST_ARM,
+    PLACED,
+    PROBLEM,
+    SKIPPED,
+    TARGET,
+)
 from rapidbaxter.tasks.machine import StateMachine, TransitionRecord
-from rapidbaxter.tasks.recipes import Where, pick_and_place, sorting, table_area
+from rapidbaxter.tasks.recipes import (
+    Where,
+    around_the_work_area,
+    pick_and_place,
+    sorting,
+    table_area,
+)
 from rapidbaxter.tasks.running import InvalidOutcome
 from rapidbaxter.tasks.state import CANCELLED, FAILURE, SUCCESS, State
 from rapidbaxter.tasks.states import (
+    AimAtPlaced,
     Busy,
     ClearTheWayState,
     DecideArmState,
@@ -27,6 +44,7 @@ from rapidbaxter.tasks.states import (
     GraspState,
     HandToTheOtherArm,
     LeaveSharedAreaState,
+    LostPieces,
     OtherArmState,
     ParkArm,
     PlaceState,
@@ -44,6 +62,7 @@ from rapidbaxter.tasks.states import (
 __all__ = [
     "ARM",
     "CANCELLED",
+    "DEFERRED",
     "DONE",
     "FAILURE",
     "HELD",
@@ -53,6 +72,7 @@ __all__ = [
     "SKIPPED",
     "SUCCESS",
     "TARGET",
+    "AimAtPlaced",
     "Blackboard",
     "BlackboardKey",
     "Busy",
@@ -68,6 +88,7 @@ __all__ = [
     "HandToTheOtherArm",
     "InvalidOutcome",
     "LeaveSharedAreaState",
+    "LostPieces",
     "MachineDefinitionError",
     "OtherArmState",
     "ParkArm",
@@ -88,6 +109,7 @@ __all__ = [
     "WaitForWork",
     "Where",
     "YieldToTheOtherArm",
+    "around_the_work_area",
     "open_cell",
     "pick_and_place",
     "reaches_into",

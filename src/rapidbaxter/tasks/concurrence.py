@@ -22,7 +22,7 @@ from typing import Any
 
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.tasks.context import BlackboardKey, TaskContext
-from rapidbaxter.tasks.keys import DONE, SKIPPED
+from rapidbaxter.tasks.keys import DEFERRED, DONE, SKIPPED
 from rapidbaxter.tasks.running import run_state
 from rapidbaxter.tasks.state import CANCELLED, FAILURE, SUCCESS, State, check_name, check_outcomes
 
@@ -55,7 +55,7 @@ class Concurrence(State):
         outcome_map: Mapping[str, Mapping[str, str]] | None = None,
         default: str = FAILURE,
         cancel_on: Iterable[str] = (FAILURE,),
-        shared: tuple[BlackboardKey[Any], ...] = (DONE, SKIPPED),
+        shared: tuple[BlackboardKey[Any], ...] = (DONE, SKIPPED, DEFERRED),
     ) -> None:
         super().__init__()
         self.name = check_name("concurrence", name)

@@ -20,6 +20,11 @@ PLACED = BlackboardKey("placed", PerceivedObject)
 DONE = BlackboardKey("done", tuple)
 """Marker ids of the pieces placed (a search looks past them)."""
 SKIPPED = BlackboardKey("skipped", tuple)
-"""Marker ids of the pieces given up on (``SkipTargetState``; a search looks past them)."""
+"""Marker ids of the pieces given up on for good (``SkipTargetState``; a search looks
+past them)."""
+DEFERRED = BlackboardKey("deferred", tuple)
+"""(marker id, pieces placed by then) for each time a piece could not be taken and was
+left for later (``SkipTargetState``): a search looks past it until another piece has
+been placed since, and the scene has changed."""
 PROBLEM = BlackboardKey("problem", str)
 """Why the last state that failed did (for the face, the log and the user)."""

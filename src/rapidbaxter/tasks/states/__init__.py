@@ -2,7 +2,17 @@
 shared area. They read and write the blackboard under the keys of
 :mod:`rapidbaxter.tasks.keys`, so that a machine of them needs no glue."""
 
-from rapidbaxter.tasks.keys import ARM, DONE, HELD, LAST_ARM, PLACED, PROBLEM, SKIPPED, TARGET
+from rapidbaxter.tasks.keys import (
+    ARM,
+    DEFERRED,
+    DONE,
+    HELD,
+    LAST_ARM,
+    PLACED,
+    PROBLEM,
+    SKIPPED,
+    TARGET,
+)
 from rapidbaxter.tasks.states.arms import (
     ClearTheWayState,
     DecideArmState,
@@ -12,7 +22,14 @@ from rapidbaxter.tasks.states.arms import (
     UseArm,
     reaches_into,
 )
-from rapidbaxter.tasks.states.handling import Done, GraspState, PlaceState, SkipTargetState
+from rapidbaxter.tasks.states.handling import (
+    AimAtPlaced,
+    Done,
+    GraspState,
+    LostPieces,
+    PlaceState,
+    SkipTargetState,
+)
 from rapidbaxter.tasks.states.looking import FocusState, SearchState
 from rapidbaxter.tasks.states.team import (
     Busy,
@@ -26,6 +43,7 @@ from rapidbaxter.tasks.states.team import (
 
 __all__ = [
     "ARM",
+    "DEFERRED",
     "DONE",
     "HELD",
     "LAST_ARM",
@@ -33,6 +51,7 @@ __all__ = [
     "PROBLEM",
     "SKIPPED",
     "TARGET",
+    "AimAtPlaced",
     "Busy",
     "ClearTheWayState",
     "DecideArmState",
@@ -41,6 +60,7 @@ __all__ = [
     "GraspState",
     "HandToTheOtherArm",
     "LeaveSharedAreaState",
+    "LostPieces",
     "OtherArmState",
     "ParkArm",
     "PlaceState",

@@ -17,15 +17,25 @@ from rapidbaxter.manipulation import (
     pick,
     place,
 )
-from rapidbaxter.perception import PerceivedObject
+from rapidbaxter.perception import KnownEnvironment, PerceivedObject
 from rapidbaxter.tasks.context import TaskContext, TaskState
-from rapidbaxter.tasks.keys import DONE, HELD, LAST_ARM, PLACED, PROBLEM, SKIPPED, TARGET
+from rapidbaxter.tasks.keys import (
+    DEFERRED,
+    DONE,
+    HELD,
+    LAST_ARM,
+    PLACED,
+    PROBLEM,
+    SKIPPED,
+    TARGET,
+)
 from rapidbaxter.tasks.states.support import (
     add_marker,
     arm_of,
     failed,
     misses_in_a_row,
     piece_fields,
+    places_made,
     world_of,
 )
 
@@ -133,22 +143,137 @@ class PlaceState(TaskState):
         return "success"
 
 
+class AimAtPlaced(TaskState):
+    """Makes the piece put down last (``PLACED``) the ``TARGET`` again, where it now
+    lies: after a put-back, for the states that leave it for later or give it to the
+    other arm."""
+
+    def handle(self, ctx: TaskContext) -> str:
+        if PLACED not in ctx.blackboard:
+            return failed(ctx, "No piece was put down to aim at")
+        ctx.blackboard.set(TARGET, ctx.blackboard.get(PLACED))
+        return "success"
+
+
 class SkipTargetState(TaskState):
-    """Gives up on ``TARGET`` (after a grasp ``failure``: out of reach, no plan): it is
-    added to ``SKIPPED``, so the next search looks past it, and the face says why."""
+    """Leaves ``TARGET`` (after a grasp ``failure``: out of reach, no plan, a
+    neighbour in the fingers' way) for later: it goes into ``DEFERRED``, and searches
+    look past it until another piece has been placed (the scene has changed, the
+    neighbour may be gone). The ``tries``-th time it is given up on for good
+    (``SKIPPED``). The face says which; each is logged (``defer``, ``skip``)."""
+
+    def __init__(self, tries: int = 3) -> None:
+        super().__init__()
+        if tries < 1:
+            raise ConfigurationError(f"SkipTargetState tries must be ≥ 1, got {tries}")
+        self.tries = tries
 
     def handle(self, ctx: TaskContext) -> str:
         target = ctx.blackboard.pop(TARGET)
         reason = ctx.blackboard.pop(PROBLEM, "")
-        add_marker(ctx, SKIPPED, target.marker_id)
+        marker = target.marker_id
+        before = sum(m == marker for m, _ in ctx.blackboard.get(DEFERRED, ()))
+        if before + 1 < self.tries:
+            placed = places_made(ctx)
+            ctx.blackboard.update(DEFERRED, lambda old: (*(old or ()), (marker, placed)))
+            ctx.record("defer", **piece_fields(target), reason=reason, placed=placed)
+            ctx.face.show(Faces.CONFUSED, f"I cannot take the {target.colour} piece yet: "
+                          "the others first")  # fmt: skip
+            return "success"
+        add_marker(ctx, SKIPPED, marker)
         ctx.record("skip", **piece_fields(target), reason=reason)
-        ctx.face.show(Faces.SAD, f"Leaving the {target.colour} piece: I cannot take it")
+        why = reason.split(":")[0] if reason else "I cannot take it"
+        ctx.face.show(Faces.SAD, f"Leaving the {target.colour} piece: {why}")
         return "success"
 
 
 class Done(TaskState):
-    """Says on the face that the work is done."""
+    """Ends the work, saying so on the face — when it is done: every piece seen (in the
+    world model, or worked on) is ``DONE``, or, with ``wanted``, every piece seen that
+    the demo wants (a predicate of the perceived piece; a piece worked on and no longer
+    perceived counts as wanted). Otherwise it leaves through ``failure``: ``PROBLEM``,
+    the face and a ``left`` event say which pieces are left and why."""
+
+    def __init__(self, wanted: Callable[[PerceivedObject], bool] | None = None) -> None:
+        super().__init__()
+        self.wanted = wanted
 
     def handle(self, ctx: TaskContext) -> str:
-        ctx.face.show(Faces.HAPPY, "All done!")
-        return "success"
+        left = pieces_left(ctx)
+        if self.wanted is not None and isinstance(ctx.world, KnownEnvironment):
+            seen = ctx.world.snapshot()
+            left = [
+                p for p in left
+                if not isinstance(m := p["marker"], int) or m not in seen or self.wanted(seen[m])
+            ]  # fmt: skip
+        if not left:
+            ctx.face.show(Faces.HAPPY, "All done!")
+            return "success"
+        ctx.record("left", pieces=left)
+        what = "; ".join(f"the {p['colour']} piece {p['marker']}: {p['why']}" for p in left)
+        ctx.blackboard.set(PROBLEM, f"{len(left)} pieces not sorted: {what}")
+        colours = ", ".join(str(p["colour"]) for p in left)
+        ctx.face.show(Faces.SAD, f"Not done: {len(left)} left ({colours})")
+        return "failure"
+
+
+def pieces_left(ctx: TaskContext) -> list[dict[str, object]]:
+    """The pieces seen and not ``DONE``, each with what became of it (``why``, and as a
+    word, ``what``: ``given_up``, ``dropped``, ``missed``, ``unplaceable``,
+    ``handed_over`` or ``seen``), from the last thing that happened to it."""
+    done: tuple[int, ...] = ctx.blackboard.get(DONE, ())
+    colours: dict[int, str] = {}
+    what: dict[int, tuple[str, str]] = {}
+    for e in ctx.log.events():
+        marker = e.data.get("marker")
+        if not isinstance(marker, int) or "colour" not in e.data:
+            continue
+        colours[marker] = str(e.data["colour"])
+        result, message = e.data.get("result"), str(e.data.get("message", ""))
+        if e.kind in ("skip", "defer"):
+            reason = e.data.get("reason") or "no way to take it"
+            what[marker] = ("given_up", f"given up on ({reason})")
+        elif e.kind == "place" and result == "dropped":
+            what[marker] = ("dropped", "it slipped out of the gripper and was not found again")
+        elif e.kind == "place" and result == "failure":
+            what[marker] = ("unplaceable", f"no way to put it down ({message})")
+        elif e.kind == "place" and result == "success" and not e.data.get("final", True):
+            what[marker] = ("handed_over", "put down for the other arm, which did not take it")
+        elif e.kind == "grasp" and result == "missed":
+            what[marker] = ("missed", "missed, and not found again")
+        elif e.kind == "grasp" and result == "success":
+            what.pop(marker, None)
+    if isinstance(ctx.world, KnownEnvironment):
+        for o in ctx.world.objects():
+            colours.setdefault(o.marker_id, o.colour)
+    seen = ("seen", "seen, but not taken")
+    return [
+        {"marker": m, "colour": colours[m], "what": what.get(m, seen)[0],
+         "why": what.get(m, seen)[1]}
+        for m in sorted(colours)
+        if m not in done
+    ]  # fmt: skip
+
+
+class LostPieces(TaskState):
+    """Whether a piece is lost: it slipped out of a gripper, or a grasp closed on
+    nothing, and no search has found it again. Outcomes: ``lost`` (look further for
+    it; at most ``looks`` times a piece), ``none``."""
+
+    outcomes = ("lost", "none")
+
+    def __init__(self, looks: int = 1) -> None:
+        super().__init__()
+        self.looks = looks
+        self._looked: dict[object, int] = {}
+
+    def handle(self, ctx: TaskContext) -> str:
+        lost = [p for p in pieces_left(ctx) if p["what"] in ("dropped", "missed")]
+        fresh = [p for p in lost if self._looked.get(p["marker"], 0) < self.looks]
+        if not fresh:
+            return "none"
+        for p in fresh:
+            self._looked[p["marker"]] = self._looked.get(p["marker"], 0) + 1
+        colours = ", ".join(str(p["colour"]) for p in fresh)
+        ctx.face.show(Faces.SEARCHING, f"Where did it go? Looking further ({colours})")
+        return "lost"

@@ -18,6 +18,7 @@ from rapidbaxter.tasks.keys import DONE, SKIPPED, TARGET
 from rapidbaxter.tasks.states.support import (
     Predicate,
     arm_of,
+    waiting,
     world_of,
 )
 
@@ -28,7 +29,8 @@ class SearchState(TaskState):
     """Sweeps the cameras over ``area`` until the world holds an object inside the area
     matching ``predicate``; it becomes ``TARGET``: the least by ``order`` (a sort key
     of the object; by default the one nearest the table's near edge). Pieces already
-    placed (``DONE``) or given up on (``SKIPPED``) are looked past. The cameras sweep
+    placed (``DONE``) or given up on (``SKIPPED``) are looked past, and so are those left
+    for later (``DEFERRED``) until another piece has been placed. The cameras sweep
     ``sweep`` (default: ``area``; e.g. only an arm's own half of the table, while the
     area takes in the middle too). Outcomes: ``found``, ``not_found`` (the sweep ended
     without one)."""
@@ -58,7 +60,12 @@ class SearchState(TaskState):
         def wanted(o: PerceivedObject) -> bool:
             # Read each time: an arm working at once may place or give up meanwhile.
             past = (*board.get(DONE, ()), *board.get(SKIPPED, ()))
-            return o.marker_id not in past and _inside(self.area, o.position) and extra(o)
+            return (
+                o.marker_id not in past
+                and _inside(self.area, o.position)
+                and extra(o)
+                and not waiting(ctx, o.marker_id)
+            )
 
         return wanted
 

@@ -10,7 +10,7 @@ from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.motion import MoveGroup
 from rapidbaxter.perception import KnownEnvironment, PerceivedObject
 from rapidbaxter.tasks.context import BlackboardKey, TaskContext
-from rapidbaxter.tasks.keys import ARM, PROBLEM
+from rapidbaxter.tasks.keys import ARM, DEFERRED, PROBLEM
 
 log = logging.getLogger(__name__)
 
@@ -62,3 +62,16 @@ def failed(ctx: TaskContext, message: str, exc: Exception | None = None) -> str:
     ctx.blackboard.set(PROBLEM, f"{message}: {exc}" if exc is not None else message)
     ctx.face.failure(message)
     return "failure"
+
+
+def places_made(ctx: TaskContext) -> int:
+    """Pieces put down so far (in their place, or for the other arm): how the scene
+    has changed."""
+    return sum(e.data.get("result") == "success" for e in ctx.log.events("place"))
+
+
+def waiting(ctx: TaskContext, marker: int) -> bool:
+    """Whether a piece left for later (``DEFERRED``) still waits for the scene to
+    change: no piece has been placed since it was last left."""
+    last = [placed for m, placed in ctx.blackboard.get(DEFERRED, ()) if m == marker]
+    return bool(last) and places_made(ctx) <= last[-1]
