@@ -229,3 +229,30 @@ def test_a_hand_over_goes_further_into_the_other_arms_side_when_the_border_is_ta
                               Pose(np.array([x, 0.0, -0.14])), fixed=True))  # fmt: skip
     spot = hand_over.pose_in(red, posts).position
     assert spot[1] > 0.06  # piece (3.2 cm half-length) + finger room + post off every post
+
+
+@pytest.mark.slow
+def test_an_approach_blocked_on_the_way_down_backs_off_so_the_arm_can_plan_again():
+    from rapidbaxter.errors import RobotFailure
+    from tests.helpers import one_piece_scenario
+
+    # A post beside the piece, where a finger comes down, that the robot does not know
+    # of (it is taken out of the planning scene): the approach is blocked on the way.
+    c, s = np.cos(0.3), np.sin(0.3)
+    post = {"x": 0.05 + 0.034 * c, "y": 0.15 + 0.034 * s, "yaw": 0.3, "size": [0.012, 0.012, 0.05]}
+    robot = SimRobot(one_piece_scenario(obstacles=[post]), seed=0, realism="ideal")
+    try:
+        scene, objs = scene_from_truth(robot)
+        unknown = [n for n in scene.objects() if "obstacle" in n]
+        assert len(unknown) == 1
+        scene.remove(unknown[0])
+        group = MoveGroup(robot, "left", scene)
+        with pytest.raises(RobotFailure, match="stage ended"):
+            pick(group, objs[0], TopGrasp())
+        # Backed off straight up: the arm is clear of what it ran into and plans again.
+        q = group.sync()
+        assert scene.is_free("left", q)
+        assert group.end_effector_pose().position[2] > objs[0].position[2] + 0.07
+        assert not robot.left.gripper.is_gripping
+    finally:
+        robot.close()

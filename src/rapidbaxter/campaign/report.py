@@ -132,13 +132,19 @@ def markdown(report: Mapping[str, Any]) -> str:
         if not p["failure_modes"]:
             lines.append("None.")
             continue
-        lines += ["| mode | count | episodes | seeds | replay |", "|---|---:|---:|---|---|"]
+        lines += [
+            "Replay an episode with the command given: it writes its video to "
+            "`runs/replay-…/demo.mp4`.",
+            "",
+            "| mode | count | episodes | seeds | replay (the first) |",
+            "|---|---:|---:|---|---|",
+        ]
         for mode, m in p["failure_modes"].items():
             seeds = ", ".join(map(str, m["seeds"][:SEEDS_LISTED]))
             more = " …" if len(m["seeds"]) > SEEDS_LISTED else ""
             lines.append(
                 f"| {mode}: {FAILURE_MODES.get(mode, '')} | {m['count']} | {m['episodes']} | "
-                f"{seeds}{more} | `MUJOCO_GL=egl {m['replay'][0]} --video replay.mp4` |"
+                f"{seeds}{more} | `{m['replay'][0]}` |"
             )
     return "\n".join(lines) + "\n"
 

@@ -79,17 +79,24 @@ def pick(
     looked = _looked_again(group, obj, grasp, perception) if perception is not None else grasp
     # The last centimetres: the fingers may touch the piece and the table surface.
     with scene.allow(f"{side}_fingers", obj.name), scene.allow(f"{side}_fingers", TABLE):
-        retries += run_stage(
-            group,
-            lambda: group.plan_cartesian([looked.pose], timing=APPROACH_TIMING),
-            # The grasp checked along its approach, if the looked-at one is not reachable
-            # in a straight line (measured: near the reach limit it was 90 % possible).
-            lambda: (
-                group.plan_cartesian([grasp.pose], timing=APPROACH_TIMING)
-                if looked is not grasp
-                else group.plan_cartesian([_raised(grasp.pose, 0.002)], timing=APPROACH_TIMING)
-            ),
-        )
+        try:
+            retries += run_stage(
+                group,
+                lambda: group.plan_cartesian([looked.pose], timing=APPROACH_TIMING),
+                # The grasp checked along its approach, if the looked-at one is not
+                # reachable in a straight line (measured: near the reach limit it was
+                # 90 % possible).
+                lambda: (
+                    group.plan_cartesian([grasp.pose], timing=APPROACH_TIMING)
+                    if looked is not grasp
+                    else group.plan_cartesian([_raised(grasp.pose, 0.002)], timing=APPROACH_TIMING)
+                ),
+            )
+        except RobotFailure as exc:
+            if exc.fatal:
+                raise
+            _back_off(group, grasp)
+            raise
         gripper.close().wait(timeout=3.0)  # its report may be false: check the state
         group.robot.clock.sleep(0.2)
         if not gripper.is_gripping:
@@ -171,6 +178,19 @@ def _looked_again(
     closing = grasp.pose.rotation[:, 1]
     across = 0.5 * float(shift @ closing) * closing
     return replace(grasp, pose=Pose(grasp.pose.position + across, grasp.pose.quaternion))
+
+
+def _back_off(group: MoveGroup, grasp: Grasp) -> None:
+    """After an approach that did not end where it should (the arm blocked on the way
+    down: measured, a finger pressed on the table and every later plan started in
+    contact and failed), straight back up to the pre-grasp, the fingers allowed to
+    touch what they touch now; a failure to is logged, the approach's is what counts."""
+    try:
+        group.execute(group.plan_cartesian([grasp.pregrasp], min_fraction=0.3))
+    except RobotFailure as exc:
+        if exc.fatal:
+            raise
+        log.warning("%s arm: no way back up after the approach failed (%s)", group.side, exc)
 
 
 def _raised(pose: Pose, dz: float) -> Pose:

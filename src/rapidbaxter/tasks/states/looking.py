@@ -18,6 +18,7 @@ from rapidbaxter.tasks.keys import DONE, SKIPPED, TARGET
 from rapidbaxter.tasks.states.support import (
     Predicate,
     arm_of,
+    failed,
     waiting,
     world_of,
 )
@@ -128,12 +129,12 @@ class FocusState(TaskState):
                         raise
                     log.info("focus: %s", exc)
             if not moved:
-                return "failure"
+                return failed(ctx, f"No way to look at the {target.colour} piece closer")
             self.sleep(ctx, 1.0)  # perception refines from still images
             try:
                 target = world.get(target.marker_id)
             except ConfigurationError:
-                return "failure"  # lost sight of it
+                return failed(ctx, f"Lost sight of the {target.colour} piece")
             ctx.blackboard.set(TARGET, target)
             if float(np.linalg.norm(target.position - last)) < self.steady:
                 break
