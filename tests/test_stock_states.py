@@ -263,6 +263,8 @@ def test_a_piece_left_for_later_is_tried_again_once_another_is_placed_then_given
     cannot_take(1)
     assert not wanted(world.get(1)) and wanted(world.get(2))  # the others first
     assert ctx.log.events("defer")[0].data["reason"] == "a neighbour in the fingers' way"
+    ctx.record("place", marker=2, colour="red", result="success", final=False, back=True)
+    assert not wanted(world.get(1))  # a piece put back where it was is no change
     ctx.record("place", marker=2, colour="red", result="success", final=True)  # the scene changed
     assert wanted(world.get(1))
     cannot_take(1)

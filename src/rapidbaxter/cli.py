@@ -208,19 +208,27 @@ def campaign(
     )
 
     from rapidbaxter.campaign import CampaignOptions, run_campaign
+    from rapidbaxter.campaign.runner import check_folder, read_records
 
     options = CampaignOptions(
         demo, episodes, out, tuple(realism or ["realistic"]), tuple(layout or [None]),
         scenario, pieces, seed_base, workers, address, time_limit,
     )  # fmt: skip
-    counts = {"ok": 0, "failed": 0}
+    check_folder(options)  # before the progress bar: a mistake is one line
     with Progress(
         TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
         TextColumn("sorted all {task.fields[ok]} · not {task.fields[failed]} · {task.fields[last]}"),
         TimeRemainingColumn(), console=console,
     ) as progress:  # fmt: skip
-        task = progress.add_task(f"campaign {demo}", total=len(options.specs()), ok=0,
-                                 failed=0, last="")  # fmt: skip
+        specs = options.specs()
+        wanted = {sp.key for sp in specs}
+        have = [r for r in read_records(out) if r["key"] in wanted]  # a resumed campaign's
+        counts = {
+            "ok": sum(r["success"] for r in have),
+            "failed": sum(not r["success"] for r in have),
+        }
+        task = progress.add_task(f"campaign {demo}", total=len(specs), completed=len(have),
+                                 ok=counts["ok"], failed=counts["failed"], last="")  # fmt: skip
 
         def on_record(record: dict[str, Any], done: int, total: int) -> None:
             counts["ok" if record["success"] else "failed"] += 1
@@ -229,11 +237,25 @@ def campaign(
                             last=f"{record['key']}: {record['outcome']} ({modes})")  # fmt: skip
 
         report = run_campaign(options, on_record)
-    rows = [(f"{prof} {name}", a) for prof, p in report["profiles"].items()
-            for name, a in [*p["layouts"].items(), ("all", p)]]  # fmt: skip
-    _table(f"campaign {demo}", rows, ["episodes", "episode_success", "grasps",
-           "grasp_reliability", "disallowed_contacts", "disturbed_pieces",
-           "robot_s_per_grasp_median"])  # fmt: skip
+
+    def pct(x: float | None, iv: list[float]) -> str:
+        return "–" if x is None else f"{100 * x:.1f} % [{100 * iv[0]:.0f}–{100 * iv[1]:.0f}]"
+
+    rows = [
+        (f"{prof} {name}", {
+            "n": a["episodes"],
+            "all sorted": pct(a["episode_success"], a["episode_success_wilson95"]),
+            "grasps": a["grasps"],
+            "reliability": pct(a["grasp_reliability"], a["grasp_reliability_wilson95"]),
+            "contacts": a["disallowed_contacts"],
+            "disturbed": a["disturbed_pieces"],
+            "s/grasp": a["robot_s_per_grasp_median"],
+        })
+        for prof, p in report["profiles"].items()
+        for name, a in [*p["layouts"].items(), ("all", p)]
+    ]  # fmt: skip
+    _table(f"campaign {demo} (Wilson 95 %)", rows,
+           ["n", "all sorted", "grasps", "reliability", "contacts", "disturbed", "s/grasp"])  # fmt: skip
     for prof, p in report["profiles"].items():
         for mode, m in p["failure_modes"].items():
             console.print(f"[yellow]{prof} {mode}[/yellow]: {m['count']} in {m['episodes']} "

@@ -89,6 +89,18 @@ def read_records(out: Path) -> list[dict[str, Any]]:
     return records
 
 
+def check_folder(options: CampaignOptions) -> None:
+    """Raise if ``options.out`` holds another campaign's episodes."""
+    meta_path = options.out / CAMPAIGN
+    if meta_path.exists():
+        before = json.loads(meta_path.read_text())
+        if before != options.identity():
+            raise ConfigurationError(
+                f"{options.out} holds another campaign ({before}); resume it with the same "
+                "demo, scenario, pieces and time limit, or give another --out"
+            )
+
+
 def _commit() -> str:
     """The checkout's commit, when run from one (the report names it)."""
     try:
@@ -108,17 +120,10 @@ def run_campaign(
     ``records.jsonl`` as it finishes (``on_record(record, done, total)``), and write the
     report of all of them. Returns the report."""
     out = options.out
+    check_folder(options)
     out.mkdir(parents=True, exist_ok=True)
     ident = options.identity()
-    meta_path = out / CAMPAIGN
-    if meta_path.exists():
-        before = json.loads(meta_path.read_text())
-        if before != ident:
-            raise ConfigurationError(
-                f"{out} holds another campaign ({before}); resume it with the same demo, "
-                "scenario, pieces and time limit, or give another --out"
-            )
-    meta_path.write_text(json.dumps(ident) + "\n")
+    (out / CAMPAIGN).write_text(json.dumps(ident) + "\n")
     specs = options.specs()
     have = {r["key"] for r in read_records(out)}
     todo = [s for s in specs if s.key not in have]

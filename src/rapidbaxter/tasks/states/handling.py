@@ -5,6 +5,8 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 
+import numpy as np
+
 from rapidbaxter.errors import ConfigurationError, PlanningError, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
@@ -40,6 +42,9 @@ from rapidbaxter.tasks.states.support import (
 )
 
 log = logging.getLogger(__name__)
+
+BACK = 0.01
+"""m: a piece put down this near where it was found was put back (no change)."""
 
 
 class GraspState(TaskState):
@@ -131,8 +136,11 @@ class PlaceState(TaskState):
             )
             return failed(ctx, f"Cannot put the {held.colour} piece down", exc)
         final = not isinstance(self.where, PlaceGenerator) or self.where.final(held)
+        # Put back where it was found (for want of room): the scene has not changed.
+        moved = float(np.linalg.norm(pose.position[:2] - held.position[:2]))
+        back = {"back": True} if not final and moved < BACK else {}
         ctx.record("place", **piece_fields(held), arm=group.side, result="success", final=final,
-                   at=[round(float(v), 4) for v in pose.position])  # fmt: skip
+                   at=[round(float(v), 4) for v in pose.position], **back)  # fmt: skip
         ctx.blackboard.pop(HELD)
         ctx.blackboard.set(PLACED, held)
         if final:
@@ -162,7 +170,7 @@ class SkipTargetState(TaskState):
     neighbour may be gone). The ``tries``-th time it is given up on for good
     (``SKIPPED``). The face says which; each is logged (``defer``, ``skip``)."""
 
-    def __init__(self, tries: int = 3) -> None:
+    def __init__(self, tries: int = 5) -> None:
         super().__init__()
         if tries < 1:
             raise ConfigurationError(f"SkipTargetState tries must be ≥ 1, got {tries}")

@@ -82,8 +82,13 @@ class SearchState(TaskState):
             search = BlindSearch(groups, self.options).start(
                 self.sweep, self.sides, until=lambda: any(wanted(o) for o in world.objects())
             )
-            self.wait(search)
+            result = self.wait(search)
             found = [o for o in world.objects() if wanted(o)]
+            # What the sweep saw (a piece not found may lie where no camera got to).
+            report = search.report
+            ctx.record("search", coverage=round(report.coverage, 3), found=len(found),
+                       unreachable_views=sum(report.skipped.values()),
+                       message=result.message)  # fmt: skip
         if not found:
             return "not_found"
         target = min(found, key=self.order)

@@ -65,9 +65,12 @@ def failed(ctx: TaskContext, message: str, exc: Exception | None = None) -> str:
 
 
 def places_made(ctx: TaskContext) -> int:
-    """Pieces put down so far (in their place, or for the other arm): how the scene
-    has changed."""
-    return sum(e.data.get("result") == "success" for e in ctx.log.events("place"))
+    """Pieces put down so far in their place or for the other arm: how the scene has
+    changed (a piece put back where it was found changes nothing)."""
+    return sum(
+        e.data.get("result") == "success" and not e.data.get("back", False)
+        for e in ctx.log.events("place")
+    )
 
 
 def waiting(ctx: TaskContext, marker: int) -> bool:
