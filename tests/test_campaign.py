@@ -90,6 +90,7 @@ def test_the_report_has_the_issues_figures_per_profile_and_layout():
     assert real["grasp_reliability"] == pytest.approx(48 / 49, abs=1e-4)
     assert real["robot_s_per_grasp_median"] == 20.0
     assert real["failure_modes"]["failed_grasp"]["seeds"] == [8]
+    assert real["failure_modes"]["failed_grasp"]["layouts"] == ["random"]
     assert "--seed 8" in real["failure_modes"]["failed_grasp"]["replay"][0]
     assert set(real["layouts"]) == {"random", "crowded"}
     assert real["layouts"]["crowded"]["episodes"] == 3

@@ -45,10 +45,13 @@ def aggregate(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     modes: dict[str, dict[str, Any]] = {}
     for r in sorted(records, key=lambda r: (r["seed"], r["layout"])):
         for mode, count in r["failure_modes"].items():
-            m = modes.setdefault(mode, {"count": 0, "episodes": 0, "seeds": [], "replay": []})
+            m = modes.setdefault(
+                mode, {"count": 0, "episodes": 0, "seeds": [], "layouts": [], "replay": []}
+            )
             m["count"] += count
             m["episodes"] += 1
             m["seeds"].append(r["seed"])
+            m["layouts"].append(r["layout"])  # the seed's layout, in the same order
             if len(m["replay"]) < 3:
                 m["replay"].append(r["replay"])
     return {
@@ -140,7 +143,8 @@ def markdown(report: Mapping[str, Any]) -> str:
             "|---|---:|---:|---|---|",
         ]
         for mode, m in p["failure_modes"].items():
-            seeds = ", ".join(map(str, m["seeds"][:SEEDS_LISTED]))
+            pairs = zip(m["layouts"], m["seeds"], strict=True)
+            seeds = ", ".join(f"{lay} {seed}" for lay, seed in list(pairs)[:SEEDS_LISTED])
             more = " …" if len(m["seeds"]) > SEEDS_LISTED else ""
             lines.append(
                 f"| {mode}: {FAILURE_MODES.get(mode, '')} | {m['count']} | {m['episodes']} | "

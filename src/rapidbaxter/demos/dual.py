@@ -31,6 +31,7 @@ from rapidbaxter.tasks import (
     StateMachine,
     StateMachineBuilder,
     TaskContext,
+    around_the_work_area,
     pick_and_place,
     table_area,
 )
@@ -39,6 +40,7 @@ from rapidbaxter.tasks.states import (
     DecideArmState,
     HandToTheOtherArm,
     LeaveSharedAreaState,
+    LostPieces,
     OtherArmState,
     Reserving,
     SearchState,
@@ -73,7 +75,12 @@ def build(cell: Cell, scenario: Scenario) -> StateMachine:
 
     b = StateMachineBuilder("dual")
     b.add("search", SearchState(area, sides=ARMS, order=hand_overs_last), found="decide",
-          not_found="done")  # fmt: skip
+          not_found="lost")  # fmt: skip
+    # A piece that slipped out of a gripper and was not found again: once further out.
+    b.add("lost", LostPieces(), lost="look_further", none="done")
+    b.add("look_further", SearchState(around_the_work_area(t), sides=ARMS,
+                                      order=hand_overs_last),
+          found="decide", not_found="done")  # fmt: skip
     b.add("done", Done(), success="success", failure="failure")
     b.add("decide", decide, left="left_arm", right="right_arm", failure="failure")
     for machine in arms.values():  # a piece one arm cannot take goes to the other
