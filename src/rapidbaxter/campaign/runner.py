@@ -141,7 +141,8 @@ def run_campaign(
                          log_to_driver=False, runtime_env=env)  # fmt: skip
         try:
             task = ray.remote(num_cpus=1, max_calls=1)(run_episode)
-            specs_of = {task.remote(spec, str(out)): spec for spec in todo}
+            # Absolute: a worker's working directory need not be the driver's.
+            specs_of = {task.remote(spec, str(out.resolve())): spec for spec in todo}
             pending = list(specs_of)
             with (out / RECORDS).open("a") as f:
                 while pending:
