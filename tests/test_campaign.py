@@ -159,3 +159,17 @@ def test_a_small_campaign_on_a_local_ray_and_each_episode_alone(tmp_path):
     again = []
     run_campaign(options, lambda r, d, t: again.append(r))
     assert again == [] and len((tmp_path / RECORDS).read_text().splitlines()) == 2
+
+
+def test_an_episode_that_raised_is_a_failed_crash_record(tmp_path):
+    from rapidbaxter.campaign.episode import crash_record
+
+    spec = EpisodeSpec("boxes", 3, layout="edge")
+    record = crash_record(spec, tmp_path, ValueError("a bug"), wall=1.5)
+    assert (record["key"], record["outcome"], record["success"]) == (
+        "realistic-edge-00003",
+        "error",
+        False,
+    )
+    assert record["failure_modes"] == {"crash": 1} and record["grasps"] == 0
+    assert "ValueError: a bug" in record["failures"][0]["detail"]

@@ -56,7 +56,6 @@ def run_episode(spec: EpisodeSpec, out: str | Path) -> dict[str, Any]:
 
     folder = Path(out) / "episodes" / spec.key
     wall0 = time.perf_counter()
-    record = _head(spec, folder)
     try:
         options = DemoOptions(
             spec.demo, scenario=spec.scenario, seed=spec.seed, pieces=spec.pieces,
@@ -68,27 +67,33 @@ def run_episode(spec: EpisodeSpec, out: str | Path) -> dict[str, Any]:
         failures = classify(events, summary, options.loaded.table.top_z)
     except Exception as exc:  # a bug: recorded with its traceback, the campaign goes on
         return crash_record(spec, out, exc, time.perf_counter() - wall0)
+    return _record(spec, folder, summary, failures, time.perf_counter() - wall0)
+
+
+def _record(
+    spec: EpisodeSpec,
+    folder: Path,
+    summary: dict[str, Any],
+    failures: list[Failure],
+    wall: float,
+) -> dict[str, Any]:
     modes = Counter(f.mode for f in failures)
     sorted_all = summary["pieces_sorted"] == summary["pieces_total"] and not summary["unsorted"]
-    record.update(
-        outcome=summary["outcome"],
+    return {
+        **_head(spec, folder),
+        "outcome": summary["outcome"],
         # An episode succeeds when the demo says so and every piece is where it belongs.
-        success=summary["outcome"] == "success" and sorted_all and summary["pieces_total"] > 0,
-        pieces_total=summary["pieces_total"],
-        pieces_sorted=summary["pieces_sorted"],
-        grasps=summary["grasps"],
-        missed=summary["missed"],
-        failed=summary["failed"],
-        skipped=summary["skipped"],
-        max_retries=summary["max_retries"],
-        disallowed_contacts=summary["disallowed_contacts"],
-        disturbed_pieces=summary["disturbed_pieces"],
-        robot_s=summary["sim_seconds"],
-        wall_s=round(time.perf_counter() - wall0, 2),
-        failure_modes=dict(sorted(modes.items())),
-        failures=[f.as_dict() for f in failures],
-    )
-    return record
+        "success": summary["outcome"] == "success" and sorted_all and summary["pieces_total"] > 0,
+        **{k: summary[k] for k in _TALLY},
+        "robot_s": summary["sim_seconds"],
+        "wall_s": round(wall, 2),
+        "failure_modes": dict(sorted(modes.items())),
+        "failures": [f.as_dict() for f in failures],
+    }
+
+
+_TALLY = ("pieces_total", "pieces_sorted", "grasps", "missed", "failed", "skipped",
+          "max_retries", "disallowed_contacts", "disturbed_pieces")  # fmt: skip
 
 
 def _head(spec: EpisodeSpec, folder: Path) -> dict[str, Any]:
@@ -107,11 +112,6 @@ def crash_record(
     """The record of an episode that raised ``exc`` instead of ending: a failed
     episode of mode ``crash``, its traceback kept."""
     detail = "".join(traceback.format_exception(exc))[-2000:]
-    return {
-        **_head(spec, Path(out) / "episodes" / spec.key),
-        "outcome": "error", "success": False, "pieces_total": 0, "pieces_sorted": 0,
-        "grasps": 0, "missed": 0, "failed": 0, "skipped": 0, "max_retries": 0,
-        "disallowed_contacts": 0, "disturbed_pieces": 0, "robot_s": 0.0,
-        "wall_s": round(wall, 2), "failure_modes": {"crash": 1},
-        "failures": [Failure("crash", detail=detail).as_dict()],
-    }  # fmt: skip
+    nothing = {**dict.fromkeys(_TALLY, 0), "outcome": "error", "sim_seconds": 0.0, "unsorted": []}
+    return _record(spec, Path(out) / "episodes" / spec.key, nothing,
+                   [Failure("crash", detail=detail)], wall)  # fmt: skip

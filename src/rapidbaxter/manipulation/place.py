@@ -9,7 +9,6 @@ down, open, let the scene and perception have the piece back, straight up.
 
 from __future__ import annotations
 
-import functools
 import logging
 import re
 from collections.abc import Callable, Iterable, Sequence
@@ -23,12 +22,11 @@ from rapidbaxter.geometry import Pose, rz, yaw_of
 from rapidbaxter.hri import FaceLogger, Faces
 from rapidbaxter.manipulation.grasp import PRE_POSTURES, TABLE, TopGrasp
 from rapidbaxter.manipulation.pick import run_stage
-from rapidbaxter.model import load_description
-from rapidbaxter.model.reach import TopDownReach, top_down_rotation
+from rapidbaxter.model.reach import top_down_rotation
 from rapidbaxter.motion import Box, MoveGroup, PlanningScene
 from rapidbaxter.perception import PerceivedObject, PerceptionService
 from rapidbaxter.robot import FixedObject
-from rapidbaxter.scenario.checks import corners, rects_overlap
+from rapidbaxter.scenario.checks import corners, rects_overlap, top_down_reach
 from rapidbaxter.scenario.layout import FINGER_ROOM
 from rapidbaxter.scenario.parts import TABLE_TOP_Z
 from rapidbaxter.workpieces import DUPLO_SIZE
@@ -196,6 +194,10 @@ class HandOver(PlaceGenerator):
             return not any(rects_overlap(rect, f, FINGER_ROOM) for f in standing)
 
         xs = np.arange(lo, hi + 1e-9, 0.01)
+
+        def nearest_first(spot: tuple[float, float]) -> tuple[float, float]:
+            return (round(abs(spot[1] - self.border), 3), abs(spot[0] - x0))
+
         # The border line first, then ever further off it.
         band = sorted(
             (
@@ -203,7 +205,7 @@ class HandOver(PlaceGenerator):
                 for x in xs
                 for dy in np.arange(-HANDOVER_SPREAD, HANDOVER_SPREAD + 1e-9, 0.01)
             ),
-            key=lambda s: (round(abs(s[1] - self.border), 3), abs(s[0] - x0)),
+            key=nearest_first,
         )
         # The band taken: further into the other arm's side, where both arms reach.
         toward = 1.0 if self.side == "right" else -1.0
@@ -213,7 +215,7 @@ class HandOver(PlaceGenerator):
                 for x in xs
                 for dy in np.arange(HANDOVER_SPREAD + 0.01, HANDOVER_REACH + 1e-9, 0.01)
             ),
-            key=lambda s: (round(abs(s[1] - self.border), 3), abs(s[0] - x0)),
+            key=nearest_first,
         )
         z = float(obj.position[2])
         for x, y in band + beyond:
@@ -242,12 +244,9 @@ class HandOver(PlaceGenerator):
     def _both_reach(x: float, y: float, z: float) -> bool:
         """Whether both arms reach a piece lying at (x, y, z) from above, the gripper
         closing across the border (as :meth:`pose_in` turns it)."""
-        return all(_reach(s).reachable_from_above(x, y, z, np.pi / 2) for s in ("left", "right"))
-
-
-@functools.cache
-def _reach(side: str) -> TopDownReach:
-    return TopDownReach(load_description(), side)
+        return all(
+            top_down_reach(s).reachable_from_above(x, y, z, np.pi / 2) for s in ("left", "right")
+        )
 
 
 class PutBack(PlaceGenerator):

@@ -62,7 +62,8 @@ def obstacle_rect(o: ObstacleSpec) -> np.ndarray:
 
 
 @functools.cache
-def _reach(side: str) -> TopDownReach:
+def top_down_reach(side: str) -> TopDownReach:
+    """The arm's top-down reachability (one per side, built once)."""
     return TopDownReach(load_description(), side)
 
 
@@ -72,7 +73,7 @@ def reachable_by(table: TableSpec, x: float, y: float, yaw: float, arms: Sequenc
     # The fingers close across the short side (the piece's x): the gripper's closing
     # axis (its y) must lie along it, which is a gripper yaw of piece yaw + π/2.
     g = yaw + math.pi / 2
-    return any(_reach(a).reachable_from_above(table.center_x + x, y, z, g) for a in arms)
+    return any(top_down_reach(a).reachable_from_above(table.center_x + x, y, z, g) for a in arms)
 
 
 def validate(s: Scenario) -> None:
