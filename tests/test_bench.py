@@ -72,7 +72,14 @@ def test_bench_table3_measures_both_columns_on_the_same_episodes(tmp_path):
         assert keys <= set(result[column])
         assert result[column]["pieces_total"] == 2 and result[column]["episodes"] == 1
         assert result[column]["grasps"] >= 1 and result[column]["sim_s_per_grasp"] > 0
+        # Where the time went: the parts add up to the time per grasp, and the motion
+        # alone is a part of it.
+        parts = result[column]["breakdown"]
+        assert {"search", "pregrasp", "approach", "close", "lift", "transport"} <= set(parts)
+        assert sum(parts.values()) == pytest.approx(result[column]["sim_s_per_grasp"], abs=0.02)
+        assert 0 < result[column]["motion_bound_s_per_grasp"] < result[column]["sim_s_per_grasp"]
     framework = result["framework"]
+    assert {"focus_move", "focus_look", "last_look", "park"} <= set(framework["breakdown"])
     assert framework["pieces_sorted"] == 2 and framework["disallowed_contacts"] == 0
     assert framework["disturbed_pieces"] == 0
     assert framework["reliability"] == 1.0 - framework["missed"] / framework["grasps"]
@@ -103,7 +110,8 @@ def test_bench_with_no_name_writes_one_report_of_every_benchmark(tmp_path, monke
     # The benchmarks themselves are tested above; here each returns a figure at once.
     column = {"grasps": 1, "reliability": 1.0, "sim_s_per_grasp": 9.0}
     column |= {"pieces_sorted": 1, "pieces_total": 1, "disallowed_contacts": 0}
-    column |= {"disturbed_pieces": 0}
+    column |= {"disturbed_pieces": 0, "motion_bound_s_per_grasp": 5.0}
+    column |= {"breakdown": {"search": 2.0, "approach": 3.0, "other": 4.0}}
     for module, result in (
         (sim_rtf, {"physics_rtf": 2.5}),
         (ik, {"arms": {"left": {"success_rate": 1.0}}}),

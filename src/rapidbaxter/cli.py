@@ -151,8 +151,11 @@ def demo(
 
     summary = asdict(result)
     files = summary.pop("files")
-    lists = ("contacts", "disturbances", "unsorted")
+    lists = ("contacts", "disturbances", "unsorted", "breakdown")
     _pairs(f"demo {name}", {k: v for k, v in summary.items() if k not in lists})
+    if result.breakdown:
+        parts = sorted(result.breakdown.items(), key=lambda kv: -kv[1])
+        console.print("robot time by part: " + ", ".join(f"{k} {v:.1f} s" for k, v in parts))
     for c in summary["contacts"]:
         console.print(f"[yellow]contact[/yellow] at {c['t']} s: {' – '.join(c['bodies'])} "
                       f"({c['depth_mm']} mm)")  # fmt: skip
@@ -409,7 +412,12 @@ def bench_table3(
                             out=chart.parent / "table3", backend=backend)  # fmt: skip
     columns = tuple(table3.columns(result))
     _pairs(f"table 3 in simulation ({result['scenario']}, {result['realism']})",
-           {k: [result[c][k] for c in columns] for k in result["framework"]}, columns)  # fmt: skip
+           {k: [result[c][k] for c in columns] for k in result["framework"]
+            if k != "breakdown"}, columns)  # fmt: skip
+    parts = dict.fromkeys(p for c in columns for p in result[c]["breakdown"])
+    _pairs("robot seconds per grasp, by part",
+           {p: [result[c]["breakdown"].get(p, 0.0) for c in columns] for p in parts},
+           columns)  # fmt: skip
     if "start_latency" in result:
         console.print_json(json.dumps({"trajectory start latency": result["start_latency"]}))
     console.print(f"chart: {table3.chart(result, chart)}")

@@ -33,7 +33,8 @@ from __future__ import annotations
 
 import time
 from collections import Counter
-from dataclasses import asdict, dataclass
+from contextlib import AbstractContextManager
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +55,7 @@ from rapidbaxter.perception.service import PerceptionOptions
 from rapidbaxter.robot import SimRobot
 from rapidbaxter.scenario import Scenario, load_scenario
 from rapidbaxter.sim.contacts import disturbed_pieces
+from rapidbaxter.timeline import OTHER, PARTS, Timeline
 
 MAX_TRIES = 4  # the naive script's tries of one piece: 3 retries, as the thesis's script saw
 LOOK = 0.5  # s the naive script waits at each search view for frames
@@ -74,6 +76,12 @@ class Column:
     disallowed_contacts: int = 0
     disturbed_pieces: int = 0
     episodes: int = 0
+    breakdown: dict[str, float] = field(default_factory=dict)
+    """Robot seconds per grasp by part of the cycle; they add up to ``sim_s_per_grasp``."""
+    motion_bound_s_per_grasp: float = 0.0
+    """The trajectories' durations alone, per grasp: the cycle if the arm never stopped."""
+    planning_wall_s_per_grasp: float = 0.0
+    """Wall seconds of planning per grasp (robot time in the simulator: none)."""
 
 
 class _Sum:
@@ -82,10 +90,16 @@ class _Sum:
     def __init__(self) -> None:
         self.grasps = self.missed = self.max_retries = self.sorted = self.total = 0
         self.contacts = self.disturbed = self.episodes = 0
-        self.sim = self.wall = 0.0
+        self.sim = self.wall = self.motion = self.planning_wall = 0.0
+        self.parts: Counter[str] = Counter()
 
     def add(self, grasps: int, missed: int, retries: int, sorted_: int, total: int,
-            contacts: int, disturbed: int, sim: float, wall: float) -> None:  # fmt: skip
+            contacts: int, disturbed: int, sim: float, wall: float,
+            breakdown: dict[str, float], motion: float,
+            planning_wall: float) -> None:  # fmt: skip
+        self.parts.update(breakdown)
+        self.motion += motion
+        self.planning_wall += planning_wall
         self.grasps += grasps
         self.missed += missed
         self.max_retries = max(self.max_retries, retries)
@@ -111,6 +125,9 @@ class _Sum:
             disallowed_contacts=self.contacts,
             disturbed_pieces=self.disturbed,
             episodes=self.episodes,
+            breakdown={k: round(self.parts[k] / n, 3) for k in (*PARTS, OTHER) if self.parts[k]},
+            motion_bound_s_per_grasp=round(self.motion / n, 2),
+            planning_wall_s_per_grasp=round(self.planning_wall / n, 3),
         )
 
 
@@ -145,7 +162,8 @@ def framework(scenario: str, counts: list[int], seed: int, realism: str | None,
         # Attempts that found no way to the piece are failures of the grasp too.
         total.add(r.grasps, r.missed + r.failed, r.max_retries, r.pieces_sorted,
                   r.pieces_total, r.disallowed_contacts, r.disturbed_pieces, r.sim_seconds,
-                  r.wall_seconds)  # fmt: skip
+                  r.wall_seconds, r.breakdown, r.motion_seconds,
+                  r.planning_wall_seconds)  # fmt: skip
     return total.column()
 
 
@@ -158,9 +176,10 @@ class NaivePicker:
         # used for its IK and timing only (no motion is collision-checked).
         self.scene = PlanningScene()
         self.scene.add_workcell(robot.workcell)
-        self.group = MoveGroup(robot, side, self.scene)
+        self.timeline = Timeline(robot.clock.now)
+        self.group = MoveGroup(robot, side, self.scene, timeline=self.timeline)
         other = "right" if side == "left" else "left"
-        self.idle = MoveGroup(robot, other, self.scene)
+        self.idle = MoveGroup(robot, other, self.scene, timeline=self.timeline)
         raw = MarkerFilterOptions(add_after=0, remove_after=1, max_height=10.0,
                                   max_mean_jump=1e9, alpha=1.0)  # fmt: skip
         self.perception = PerceptionService(
@@ -188,10 +207,14 @@ class NaivePicker:
     def close(self) -> None:
         self.perception.stop()
 
+    def part(self, name: str) -> AbstractContextManager[None]:
+        return self.timeline.part(self.side, name)
+
     def move(self, pose: Pose, timing: TimingOptions | None = None) -> None:
         """IK from where the arm is, then straight there in joint space."""
         q0 = self.group.sync()
-        q = self.group.ik.solve(pose, q0)
+        with self.part("planning"):
+            q = self.group.ik.solve(pose, q0)
         self.group.execute(self.group.timed(np.array([q0, q]), timing=timing))
 
     def park_idle_arm(self) -> None:
@@ -199,17 +222,19 @@ class NaivePicker:
         state parks it, there by a planned move)."""
         q0 = self.idle.sync()
         q = np.array(named_pose(self.robot.sim.desc, "parked", self.idle.side))
-        self.idle.execute(self.idle.timed(np.array([q0, q])))
+        with self.timeline.part(self.idle.side, "park"):
+            self.idle.execute(self.idle.timed(np.array([q0, q])))
 
     def look(self) -> list[PerceivedObject]:
         """The pieces seen from the search views (the last frame's markers of each)."""
         seen: dict[int, PerceivedObject] = {}
         for view in self.views:
-            try:
-                self.move(view)
-            except RobotFailure:
-                continue
-            self.robot.clock.sleep(LOOK)
+            with self.part("search"):
+                try:
+                    self.move(view)
+                except RobotFailure:
+                    continue
+                self.robot.clock.sleep(LOOK)
             for o in self.perception.world.objects():
                 seen[o.marker_id] = o
         return [
@@ -223,12 +248,18 @@ class NaivePicker:
         pose, _, _ = self.grasp.poses(self.grasp.resting(obj, self.scene))[0]
         up = np.array([0.0, 0.0, 0.10])
         gripper = self.group.arm.gripper
+        part = self.part
         try:
-            gripper.open().wait(timeout=3.0)
-            self.move(Pose(pose.position + up, pose.quaternion))
-            self.move(pose, APPROACH_TIMING)
-            gripper.close().wait(timeout=3.0)
-            self.move(Pose(pose.position + up, pose.quaternion))
+            with part("open"):
+                gripper.open().wait(timeout=3.0)
+            with part("pregrasp"):
+                self.move(Pose(pose.position + up, pose.quaternion))
+            with part("approach"):
+                self.move(pose, APPROACH_TIMING)
+            with part("close"):
+                gripper.close().wait(timeout=3.0)
+            with part("lift"):
+                self.move(Pose(pose.position + up, pose.quaternion))
         except RobotFailure:
             self.missed += 1
             return
@@ -240,12 +271,17 @@ class NaivePicker:
         R = top_down_rotation(yaw)
         down = target.position + np.array([0.0, 0.0, self.grasp.height + 0.01])
         try:
-            self.move(Pose.from_rotation(down + up, R))
-            self.move(Pose.from_rotation(down, R))
-            gripper.open().wait(timeout=3.0)
-            self.move(Pose.from_rotation(down + up, R))
+            with part("transport"):
+                self.move(Pose.from_rotation(down + up, R))
+            with part("place_descent"):
+                self.move(Pose.from_rotation(down, R))
+            with part("release"):
+                gripper.open().wait(timeout=3.0)
+            with part("retreat"):
+                self.move(Pose.from_rotation(down + up, R))
         except RobotFailure:
-            gripper.open().wait(timeout=3.0)
+            with part("release"):
+                gripper.open().wait(timeout=3.0)
         self.placed.add(obj.marker_id)
 
     def run(self, time_limit: float) -> None:
@@ -268,14 +304,18 @@ def naive(scenario: str, counts: list[int], seed: int, realism: str | None,
         picker = NaivePicker(robot, sc)
         try:
             wall0 = time.perf_counter()
+            t0 = robot.clock.now()
             picker.run(time_limit)
             wall = time.perf_counter() - wall0
+            sim = robot.clock.now() - t0
+            timeline = picker.timeline
             retries = max((n - 1 for m, n in picker.tries.items() if m in picker.placed), default=0)
             total.add(picker.grasps, picker.missed, retries,
                       len(pieces_in_place(robot, sc)), len(sc.pieces),
                       len(robot.sim.audit.disallowed()),
-                      len(disturbed_pieces(robot.sim.audit.disturbances)),
-                      robot.clock.now(), wall)  # fmt: skip
+                      len(disturbed_pieces(robot.sim.audit.disturbances)), sim, wall,
+                      timeline.breakdown(sim), sum(timeline.motion.values()),
+                      timeline.wall().get("planning", 0.0))  # fmt: skip
         finally:
             picker.close()
             robot.close()
@@ -333,7 +373,9 @@ def chart(result: dict[str, Any], path: Path) -> Path:
         ("disallowed_contacts", "disallowed contacts", None),
         ("disturbed_pieces", "disturbed pieces", None),
     ]
-    fig, axes = plt.subplots(1, len(panels), figsize=(15, 3.2))
+    fig = plt.figure(figsize=(15, 6.4))
+    grid = fig.add_gridspec(2, len(panels), height_ratios=[1.0, 0.9])
+    axes = [fig.add_subplot(grid[0, i]) for i in range(len(panels))]
     names = columns(result)
     colours = {"framework": "#2a7ab9", "framework_ros": "#5fa35f", "naive": "#c0504d"}
     for ax, (key, title, top) in zip(axes, panels, strict=True):
@@ -346,6 +388,7 @@ def chart(result: dict[str, Any], path: Path) -> Path:
             ax.axhline(result["framework"]["pieces_total"], color="grey", ls="--", lw=1)
         if top is not None:
             ax.set_ylim(0, top * 1.1)
+    _breakdown_panel(fig.add_subplot(grid[1, :]), result, names)
     fig.suptitle(
         f"table 3 in simulation: {result['framework']['grasps']} framework grasps, "
         f"{result['naive']['grasps']} naive ({result['scenario']}, {result['realism']})"
@@ -355,3 +398,30 @@ def chart(result: dict[str, Any], path: Path) -> Path:
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def _breakdown_panel(ax: Any, result: dict[str, Any], names: list[str]) -> None:
+    """Each column's robot seconds per grasp as a stacked bar of its parts, with the
+    motion-only bound marked."""
+    import matplotlib.pyplot as plt
+
+    parts = [p for p in (*PARTS, OTHER) if any(result[c]["breakdown"].get(p) for c in names)]
+    colours = plt.get_cmap("tab20")(np.linspace(0.0, 1.0, max(len(parts), 2)))
+    labels = [c.replace("framework_ros", "via ROS") for c in names]
+    left = np.zeros(len(names))
+    for part, colour in zip(parts, colours, strict=False):
+        widths = np.array([result[c]["breakdown"].get(part, 0.0) for c in names])
+        ax.barh(labels, widths, left=left, color=colour, label=part, edgecolor="white", lw=0.5)
+        for i, w in enumerate(widths):
+            if w >= 0.6:
+                ax.text(left[i] + w / 2, i, f"{w:.1f}", ha="center", va="center", fontsize=7)
+        left += widths
+    for i, c in enumerate(names):
+        bound = result[c]["motion_bound_s_per_grasp"]
+        ax.plot([bound, bound], [i - 0.4, i + 0.4], color="black", lw=1.5)
+        ax.text(left[i] + 0.1, i, f"{left[i]:.1f} s (motion alone {bound:.1f} s)", va="center",
+                fontsize=8)  # fmt: skip
+    ax.invert_yaxis()
+    ax.set_xlim(0, max(left) * 1.3 if len(left) else 1.0)
+    ax.set_xlabel("robot seconds per grasp, by part (black line: the trajectories alone)")
+    ax.legend(ncol=9, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.28))

@@ -34,6 +34,7 @@ from rapidbaxter.tasks import (
     TransitionRecord,
     open_cell,
 )
+from rapidbaxter.timeline import Span
 
 log = logging.getLogger(__name__)
 
@@ -226,6 +227,14 @@ class DemoResult:
     and the body whose contact moved it."""
     unsorted: list[dict[str, Any]] = field(default_factory=list)
     """The pieces not where their colour belongs: name, colour, where they lie (m)."""
+    breakdown: dict[str, float] = field(default_factory=dict)
+    """Robot seconds by part of the cycle (:data:`rapidbaxter.timeline.PARTS`, and
+    ``other``), summed over the arms: one arm at a time, they add up to ``sim_seconds``."""
+    motion_seconds: float = 0.0
+    """Robot seconds of trajectories sent to the arms (the motion alone)."""
+    planning_wall_seconds: float = 0.0
+    """Wall seconds spent planning (robot time in it is ``breakdown["planning"]``: none
+    in the simulator, whose time stands still meanwhile)."""
 
     @property
     def sim_s_per_grasp(self) -> float:
@@ -270,6 +279,15 @@ def run_demo(
                 on_event(event)
 
         unsubscribe.append(ctx.log.subscribe(write))
+
+        def on_span(span: Span) -> None:
+            if span.duration < 0.001:
+                return  # planning in the simulator: no robot time (its wall time is summed)
+            ctx.log.record(span.end, "part", arm=span.arm, part=span.part,
+                           start=round(span.start - origin, 3),
+                           duration=round(span.duration, 3))  # fmt: skip
+
+        unsubscribe.append(cell.timeline.listeners.subscribe(on_span))
 
         def on_face(shown: Shown) -> None:
             ctx.record("face", face=shown.face, text=shown.text)
@@ -343,6 +361,9 @@ def run_demo(
                 for n, p in poses.items()
                 if n not in in_place
             ],
+            breakdown={k: round(v, 3) for k, v in cell.timeline.breakdown(sim_seconds).items()},
+            motion_seconds=round(sum(cell.timeline.motion.values()), 3),
+            planning_wall_seconds=round(cell.timeline.wall().get("planning", 0.0), 3),
         )
         (out / "summary.json").write_text(json.dumps(asdict(result), indent=2) + "\n")
         if on_end is not None:

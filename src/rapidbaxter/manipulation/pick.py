@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -70,38 +71,56 @@ def pick(
     face.show(Faces.CONCENTRATING, f"Picking the {obj.colour} piece")
     face.look_at(obj.position)
     gripper = group.arm.gripper
-    gripper.open().wait(timeout=3.0)
-    retries = run_stage(
-        group,
-        lambda: group.plan_to_joints(choice.q_pregrasp),
-        lambda: group.plan_to_pose(_raised(grasp.pregrasp, NUDGE)),
-    )
-    looked = _looked_again(group, obj, grasp, perception) if perception is not None else grasp
+
+    def part(name: str) -> AbstractContextManager[None]:
+        return group.timeline.part(side, name)
+
+    with part("open"):
+        gripper.open().wait(timeout=3.0)
+    with part("pregrasp"):
+        retries = run_stage(
+            group,
+            lambda: group.plan_to_joints(choice.q_pregrasp),
+            lambda: group.plan_to_pose(_raised(grasp.pregrasp, NUDGE)),
+        )
+    with part("last_look"):
+        looked = _looked_again(group, obj, grasp, perception) if perception is not None else grasp
     # The last centimetres: the fingers may touch the piece and the table surface.
     with scene.allow(f"{side}_fingers", obj.name), scene.allow(f"{side}_fingers", TABLE):
         try:
-            retries += run_stage(
-                group,
-                lambda: group.plan_cartesian([looked.pose], timing=APPROACH_TIMING),
-                # The grasp checked along its approach, if the looked-at one is not
-                # reachable in a straight line (measured: near the reach limit it was
-                # 90 % possible).
-                lambda: (
-                    group.plan_cartesian([grasp.pose], timing=APPROACH_TIMING)
-                    if looked is not grasp
-                    else group.plan_cartesian([_raised(grasp.pose, 0.002)], timing=APPROACH_TIMING)
-                ),
-            )
+            with part("approach"):
+                retries += run_stage(
+                    group,
+                    lambda: group.plan_cartesian([looked.pose], timing=APPROACH_TIMING),
+                    # The grasp checked along its approach, if the looked-at one is not
+                    # reachable in a straight line (measured: near the reach limit it
+                    # was 90 % possible).
+                    lambda: (
+                        group.plan_cartesian([grasp.pose], timing=APPROACH_TIMING)
+                        if looked is not grasp
+                        else group.plan_cartesian(
+                            [_raised(grasp.pose, 0.002)], timing=APPROACH_TIMING
+                        )
+                    ),
+                )
         except RobotFailure as exc:
             if exc.fatal:
                 raise
-            _back_off(group, grasp)
+            with part("retreat"):
+                _back_off(group, grasp)
             raise
-        gripper.close().wait(timeout=3.0)  # its report may be false: check the state
-        group.robot.clock.sleep(0.2)
-        if not gripper.is_gripping:
-            gripper.open().wait(timeout=3.0)
-            run_stage(group, lambda: group.plan_cartesian([grasp.pregrasp], min_fraction=0.5))
+        with part("close"):
+            gripper.close().wait(timeout=3.0)  # its report may be false: check the state
+            group.robot.clock.sleep(0.2)
+            gripping = gripper.is_gripping
+        if not gripping:
+            with part("retreat"):
+                gripper.open().wait(timeout=3.0)
+                run_stage(
+                    group,
+                    lambda: group.plan_cartesian([grasp.pregrasp], min_fraction=0.5),
+                    settle=True,
+                )
             face.failure(f"Missed the {obj.colour} piece", Faces.CONFUSED)
             raise MissedGrasp(
                 f"{side} arm: the gripper closed on nothing at the {obj.colour} piece "
@@ -112,7 +131,7 @@ def pick(
         if perception is not None:
             perception.exclude(obj.marker_id)
         try:
-            with scene.allow(obj.name, TABLE):  # the held piece leaves the table
+            with scene.allow(obj.name, TABLE), part("lift"):  # the held piece leaves the table
                 # Straight up; failing that, a planned move back to the checked
                 # pre-grasp posture (measured: from where the arm stopped, the straight
                 # line up crossed a wrist flip at 20 %).
@@ -120,13 +139,15 @@ def pick(
                     group,
                     lambda: group.plan_cartesian([grasp.postgrasp]),
                     lambda: group.plan_to_joints(choice.q_pregrasp),
+                    settle=True,
                 )
         except RobotFailure as exc:
             if exc.fatal:
                 raise
             # No way up with it: let go, so that the scene, perception and the gripper
             # agree again (the piece is where it was), and report the failure.
-            gripper.open().wait(timeout=3.0)
+            with part("release"):
+                gripper.open().wait(timeout=3.0)
             if obj.name in scene.attached():
                 scene.detach(obj.name, keep=False)
             if perception is not None:
@@ -201,16 +222,18 @@ def run_stage(
     group: MoveGroup,
     plan: Callable[[], MotionPlan],
     adjusted: Callable[[], MotionPlan] | None = None,
+    settle: bool = True,
 ) -> int:
     """Plan and execute one stage, transactionally (thesis §4.4): a stage that fails is
     retried once (planning draws new samples); if it fails again, ``adjusted`` (the
     stage with its pose changed slightly) is tried once more. Returns the retries used;
-    raises the last failure when every try failed."""
+    raises the last failure when every try failed. ``settle``: whether the arm must
+    come to rest at the stage's end (see :meth:`MoveGroup.execute`)."""
     tries = [plan, plan] + ([adjusted] if adjusted is not None else [])
     error: RobotFailure | None = None
     for attempt, make in enumerate(tries):
         try:
-            report = group.execute(make())
+            report = group.execute(make(), settle=settle)
             assert isinstance(report, ExecutionReport)
             if report.ok:
                 return attempt

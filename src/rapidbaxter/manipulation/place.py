@@ -388,7 +388,9 @@ def place(
             f"({', '.join(f'{v:.3f}' for v in target.position)}) m ({error})"
         )
     _, down, above, q_above = min(ways, key=lambda w: w[0])
-    run_stage(group, partial(group.plan_to_joints, q_above))
+    parts = group.timeline
+    with parts.part(side, "transport"):
+        run_stage(group, partial(group.plan_to_joints, q_above))
     if not group.arm.gripper.is_gripping:  # it slipped out on the way
         if obj.name in scene.attached():
             scene.detach(obj.name, keep=False)
@@ -400,13 +402,16 @@ def place(
             "gripper on the way to its place: locate it again"
         )
     with allowances():
-        run_stage(group, partial(group.plan_cartesian, [down]))
-        group.arm.gripper.open().wait(timeout=3.0)
-        group.robot.clock.sleep(0.3)
+        with parts.part(side, "place_descent"):
+            run_stage(group, partial(group.plan_cartesian, [down]))
+        with parts.part(side, "release"):
+            group.arm.gripper.open().wait(timeout=3.0)
+            group.robot.clock.sleep(0.3)
         if obj.name in scene.attached():
             scene.detach(obj.name, keep=False)  # perception will report where it lies
         if perception is not None:
             perception.include(obj.marker_id)
-        run_stage(group, partial(group.plan_cartesian, [above], min_fraction=0.5))
+        with parts.part(side, "retreat"):
+            run_stage(group, partial(group.plan_cartesian, [above], min_fraction=0.5))
     face.show(Faces.HAPPY, f"The {obj.colour} piece is in place")
     return target

@@ -12,7 +12,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import AbstractContextManager, contextmanager, nullcontext
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -34,6 +34,7 @@ from rapidbaxter.motion.planner_options import PlannerOptions
 from rapidbaxter.motion.scene import PlanningScene
 from rapidbaxter.motion.timing import TimingOptions, time_parameterize
 from rapidbaxter.robot import ActionHandle, ActionResult, ActionStatus, JointTrajectory, Robot
+from rapidbaxter.timeline import Timeline
 
 log = logging.getLogger(__name__)
 
@@ -164,6 +165,7 @@ class MoveGroup:
         options: MoveGroupOptions | None = None,
         rng: np.random.Generator | None = None,
         coordinator: ArmCoordinator | None = None,
+        timeline: Timeline | None = None,
     ) -> None:
         if side not in SIDES:
             raise ConfigurationError(f"a MoveGroup is for one arm, 'left' or 'right', not {side!r}")
@@ -186,6 +188,9 @@ class MoveGroup:
         at once (see :mod:`rapidbaxter.motion.coordination`); None: one at a time."""
         self.records: list[MotionRecord] = []
         """Every planned motion sent to the arm, in order."""
+        self.timeline = timeline or Timeline(robot.clock.now)
+        """Where the arm's robot time goes (shared by the groups of one cell); planning,
+        settling and waiting for the other arm are marked here."""
 
     # ------------------------------------------------------------------ state
 
@@ -245,6 +250,10 @@ class MoveGroup:
         starts per wanted goal it settles for fewer; with none free it keeps going up to
         ``MAX_GOAL_STARTS``: near an obstacle few arm postures fit). Raises
         :class:`NoIKSolution` if there is no solution at all."""
+        with self.timeline.part(self.side, "planning"):
+            return self._ik_goals(pose, seed, ik)
+
+    def _ik_goals(self, pose: Pose, seed: FloatArray, ik: IKOptions | None) -> list[FloatArray]:
         ik = ik or self.options.ik
         free: list[FloatArray] = []
         blocked: list[FloatArray] = []
@@ -319,12 +328,16 @@ class MoveGroup:
         )
         return MotionPlan(self.side, path, traj, planning_time, stage, fraction)
 
-    def _planning(self) -> AbstractContextManager[None]:
-        """Plan with the other arm where its committed motion leaves it (when both
-        arms work at once)."""
-        if self.coordinator is None:
-            return nullcontext()
-        return self.coordinator.planning(self.side)
+    @contextmanager
+    def _planning(self) -> Iterator[None]:
+        """Plan (robot time marked ``planning``) with the other arm where its committed
+        motion leaves it (when both arms work at once)."""
+        with self.timeline.part(self.side, "planning"):
+            if self.coordinator is None:
+                yield
+            else:
+                with self.coordinator.planning(self.side):
+                    yield
 
     # ------------------------------------------------------------------ execution
 
@@ -345,12 +358,15 @@ class MoveGroup:
             raise ActionCancelled(f"{self.side} arm: cancelled")
 
     def execute(
-        self, plan: MotionPlan | JointTrajectory, wait: bool = True
+        self, plan: MotionPlan | JointTrajectory, wait: bool = True, settle: bool = True
     ) -> ExecutionReport | ActionHandle:
         """Send the plan's trajectory to the arm. With ``wait``, follow it to the end and
         report how the real motion compared with the plan; else return the handle.
-        In a cancelled :meth:`scope` it raises :class:`ActionCancelled` (the arm stopped
-        where it was)."""
+        With ``settle`` the arm is let come to rest at the goal before it is judged
+        (what a grasp or a release needs); without, a motion the controller reports
+        done within the goal tolerance is over at once (the next one starts from
+        there). In a cancelled :meth:`scope` it raises :class:`ActionCancelled` (the
+        arm stopped where it was)."""
         self.check_cancelled()
         traj = plan.trajectory if isinstance(plan, MotionPlan) else plan
         checked = 0.0
@@ -361,11 +377,12 @@ class MoveGroup:
             self.records.append(
                 MotionRecord(plan.stage, plan.path, plan.planning_time * 1000.0, checked)
             )
+        self.timeline.moved(self.side, traj.duration or 0.0)
         handle = self.arm.follow(traj)
         self._active = handle
         if not wait:
             return handle
-        return self.monitor(handle, traj)
+        return self.monitor(handle, traj, settle)
 
     def _wait_for_the_other_arm(self, traj: JointTrajectory) -> None:
         """Commit ``traj`` with the coordinator and wait (cancellably) for the start it
@@ -384,7 +401,8 @@ class MoveGroup:
         now = clock.now()
         start = coordinator.schedule(self.side, traj, now)
         if start > now:
-            clock.wait_until(stop, start - now)
+            with self.timeline.part(self.side, "wait"):
+                clock.wait_until(stop, start - now)
             coordinator.stats[self.side].waited += clock.now() - now
         if stop():
             coordinator.settle(self.side, self.joint_positions)  # it stays here
@@ -396,7 +414,9 @@ class MoveGroup:
         if self.coordinator is not None:
             self.coordinator.settle(self.side, self.joint_positions)
 
-    def monitor(self, handle: ActionHandle, traj: JointTrajectory) -> ExecutionReport:
+    def monitor(
+        self, handle: ActionHandle, traj: JointTrajectory, settle: bool = True
+    ) -> ExecutionReport:
         """Wait for ``handle`` while comparing the arm with ``traj`` every 0.1 s (and,
         with a coordinator, checking every 0.05 s that the other arm keeps its promise)."""
         times = np.array([p.time_from_start or 0.0 for p in traj.points])
@@ -432,15 +452,21 @@ class MoveGroup:
         result = handle.result
         assert result is not None
         reported = result.status in (ActionStatus.SUCCEEDED, ActionStatus.FAILED)
-        if reported and self.options.settle_time > 0:
+        there = result.status is ActionStatus.SUCCEEDED and (
+            float(np.max(np.abs(self.joint_positions - pos[-1]))) <= self.options.goal_tolerance
+        )
+        if reported and self.options.settle_time > 0 and (settle or not there):
             # The controller reports the motion over; let the arm come to rest before
             # judging (a grasp needs the last millimetres). A reported failure may be
             # false: the arm's actual state decides.
             goal = pos[-1]
-            clock.wait_until(
-                lambda: stopped() or float(np.max(np.abs(self.joint_positions - goal))) < SETTLED,
-                self.options.settle_time,
-            )
+            with self.timeline.part(self.side, "settle"):
+                clock.wait_until(
+                    lambda: (
+                        stopped() or float(np.max(np.abs(self.joint_positions - goal))) < SETTLED
+                    ),
+                    self.options.settle_time,
+                )
             self.check_cancelled()
         final = float(np.max(np.abs(self.joint_positions - pos[-1])))
         ok = reported and final <= self.options.goal_tolerance

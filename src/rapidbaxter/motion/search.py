@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import Callable, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -310,6 +311,9 @@ class BlindSearch:
             met = met or until()
             return met or handle._cancel.is_set()
 
+        parts = ExitStack()  # each sweeping arm's time is the search's
+        for side in views:
+            parts.enter_context(self.groups[side].timeline.part(side, "search"))
         try:
             for step in range(max(len(v) for v in views.values())):
                 if stop():
@@ -326,6 +330,7 @@ class BlindSearch:
                     group = self.groups[side]
                     if not group.wait_to_start(traj, stop):  # the other arm's turn first
                         break
+                    group.timeline.moved(side, traj.duration or 0.0)
                     h = group.arm.follow(traj)
                     moving[side] = h
                     ends[side] = np.array(traj.points[-1].positions)
@@ -359,6 +364,8 @@ class BlindSearch:
         except Exception as exc:  # the thread must end its handle whatever happens
             log.exception("blind search failed")
             status, message = ActionStatus.ABORTED, f"the search failed: {exc}"
+        finally:
+            parts.close()
         if handle._cancel.is_set():
             status, message = ActionStatus.CANCELLED, "cancelled"
             for g in self.groups.values():

@@ -12,6 +12,7 @@ from rapidbaxter.motion import ArmCoordinator, CoordinationOptions, MoveGroup, P
 from rapidbaxter.perception import PerceptionService
 from rapidbaxter.robot import Robot
 from rapidbaxter.tasks.context import TaskContext
+from rapidbaxter.timeline import Timeline
 
 
 @dataclass
@@ -22,6 +23,8 @@ class Cell:
     scene: PlanningScene
     perception: PerceptionService
     ctx: TaskContext
+    timeline: Timeline
+    """Where the arms' robot time goes (see :mod:`rapidbaxter.timeline`)."""
     coordinator: ArmCoordinator | None = None
     """Keeps the arms apart in time when both work at once (None: one at a time)."""
 
@@ -51,7 +54,10 @@ def open_cell(
     scene.add_workcell(robot.workcell)
     perception = PerceptionService(robot, scene).start()
     coordinator = None if options is None else ArmCoordinator(scene, robot.clock, options)
-    moves = {s: MoveGroup(robot, s, scene, coordinator=coordinator) for s in sides}
+    timeline = Timeline(robot.clock.now)  # one for the cell: both arms' time on one clock
+    moves = {
+        s: MoveGroup(robot, s, scene, coordinator=coordinator, timeline=timeline) for s in sides
+    }
     ctx = TaskContext(
         robot,
         world=perception.world,
@@ -59,4 +65,4 @@ def open_cell(
         perception=perception,
         rng=np.random.default_rng(seed),
     )
-    return Cell(robot, scene, perception, ctx, coordinator)
+    return Cell(robot, scene, perception, ctx, timeline, coordinator)

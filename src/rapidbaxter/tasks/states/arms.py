@@ -38,8 +38,9 @@ class ParkArm(TaskState):
         self.side = side
 
     def handle(self, ctx: TaskContext) -> str:
-        with self.moving(ctx.moves[self.side]):
-            ctx.moves[self.side].move_to_named("parked")
+        group = ctx.moves[self.side]
+        with self.moving(group), group.timeline.part(self.side, "park"):
+            group.move_to_named("parked")
         return "success"
 
 

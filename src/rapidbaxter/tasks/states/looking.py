@@ -124,18 +124,20 @@ class FocusState(TaskState):
                 [target.position[0], target.position[1], area.corner.position[2] + self.height]
             )
             moved = False
-            for ee in search.ee_targets(group.side, cam_at, area):
-                try:
-                    self.wait(group.execute(group.plan_to_pose(ee), wait=False))  # type: ignore[arg-type]
-                    moved = True
-                    break
-                except RobotFailure as exc:
-                    if exc.fatal:
-                        raise
-                    log.info("focus: %s", exc)
+            with group.timeline.part(group.side, "focus_move"):
+                for ee in search.ee_targets(group.side, cam_at, area):
+                    try:
+                        self.wait(group.execute(group.plan_to_pose(ee), wait=False))  # type: ignore[arg-type]
+                        moved = True
+                        break
+                    except RobotFailure as exc:
+                        if exc.fatal:
+                            raise
+                        log.info("focus: %s", exc)
             if not moved:
                 return failed(ctx, f"No way to look at the {target.colour} piece closer")
-            self.sleep(ctx, 1.0)  # perception refines from still images
+            with group.timeline.part(group.side, "focus_look"):
+                self.sleep(ctx, 1.0)  # perception refines from still images
             try:
                 target = world.get(target.marker_id)
             except ConfigurationError:
