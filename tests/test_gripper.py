@@ -68,3 +68,25 @@ def test_a_grasp_far_off_the_piece_does_not_lift_it(offset):
     move(robot, "left", above, 1.0)
     assert robot.sim.piece_poses()[name].position[2] < robot.sim.scenario.table.top_z + 0.03
     robot.close()
+
+
+def test_closing_on_a_piece_is_done_when_it_grips_as_baxters_gripper_reports():
+    # baxter_interface's blocking close ends when the gripper reports gripping (or
+    # the fingers are within the dead zone of closed), not when the motor's set-point
+    # has run to its end: the set-point is still closing when the command is done.
+    robot = SimRobot(one_piece_scenario(), realism="ideal")
+    name = robot.sim.layout.pieces[0]
+    p = robot.sim.piece_poses()[name].position
+    yaw = piece_yaw(robot, name)
+    above = top_down_joints("left", p + [0, 0, 0.12], yaw)
+    assert move(robot, "left", above, 2.5).ok
+    assert move(robot, "left", top_down_joints("left", p + [0, 0, -0.002], yaw), 1.5).ok
+    result = robot.left.gripper.close().wait(timeout=3)
+    assert result.ok and robot.left.gripper.is_gripping
+    ramp = robot.sim.grippers["left"]
+    assert ramp.value > ramp.goal  # still squeezing harder
+    # A gripper just told to close is not gripping yet (the last step's force is stale).
+    robot.left.gripper.open().wait(timeout=3)
+    robot.left.gripper.close()
+    assert not robot.left.gripper.is_gripping
+    robot.close()

@@ -121,3 +121,16 @@ def test_a_blocked_motion_is_reported_as_an_execution_failure(setup):
     finally:
         scene.add(table)
     assert scene.collisions("left") == []
+
+
+def test_a_motion_that_need_not_settle_ends_when_the_controller_reports(setup):
+    _, _, group = setup
+    target = Pose.from_rotation(np.array([0.60, 0.25, -0.05]), top_down_rotation(0.0))
+    back = group.sync()
+    settled_before = group.timeline.totals().get("settle", 0.0)
+    report = group.execute(group.plan_to_pose(target), settle=False)
+    assert report.ok
+    assert group.timeline.totals().get("settle", 0.0) == settled_before  # no wait to rest
+    report = group.execute(group.plan_to_joints(back))  # settle: the default
+    assert report.ok and report.final_error < 0.002  # at rest within ~1 mrad of its goal
+    assert group.timeline.totals()["settle"] > settled_before

@@ -54,9 +54,11 @@ def test_arms_at_once_overlap_and_other_is_the_time_neither_was_busy():
 
 def test_an_unknown_part_is_refused_with_the_list_of_parts():
     timeline = Timeline(FakeClock().now)
-    with pytest.raises(ValueError, match="unknown part 'lunch'.*approach"):
-        with timeline.part("left", "lunch"):
-            pass
+    with (
+        pytest.raises(ValueError, match=r"unknown part 'lunch'.*approach"),
+        timeline.part("left", "lunch"),
+    ):
+        pass
 
 
 def test_motion_is_kept_per_arm():

@@ -20,13 +20,12 @@ from rapidbaxter.errors import (
     PlanningError,
     PlanningFailed,
     RobotFailure,
-    UnknownName,
 )
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger, Faces
 from rapidbaxter.manipulation.grasp import TABLE, Grasp, GraspChoice, GraspGenerator, TopGrasp
 from rapidbaxter.motion import ExecutionReport, MotionPlan, MoveGroup, TimingOptions
-from rapidbaxter.perception import PerceivedObject, PerceptionService
+from rapidbaxter.perception import PerceivedObject, PerceptionService, look_until_steady
 
 log = logging.getLogger(__name__)
 
@@ -110,8 +109,9 @@ def pick(
                 _back_off(group, grasp)
             raise
         with part("close"):
-            gripper.close().wait(timeout=3.0)  # its report may be false: check the state
-            group.robot.clock.sleep(0.2)
+            # Done when gripping or closed (as Baxter's gripper reports); the report
+            # may be false: the state decides.
+            gripper.close().wait(timeout=3.0)
             gripping = gripper.is_gripping
         if not gripping:
             with part("retreat"):
@@ -119,7 +119,7 @@ def pick(
                 run_stage(
                     group,
                     lambda: group.plan_cartesian([grasp.pregrasp], min_fraction=0.5),
-                    settle=True,
+                    settle=False,
                 )
             face.failure(f"Missed the {obj.colour} piece", Faces.CONFUSED)
             raise MissedGrasp(
@@ -139,7 +139,7 @@ def pick(
                     group,
                     lambda: group.plan_cartesian([grasp.postgrasp]),
                     lambda: group.plan_to_joints(choice.q_pregrasp),
-                    settle=True,
+                    settle=False,  # the transport starts from wherever it is
                 )
         except RobotFailure as exc:
             if exc.fatal:
@@ -162,9 +162,10 @@ dipped below the grasp pose as it stopped and a finger touched the table."""
 
 
 LAST_LOOK = 0.8
-"""s the hand camera looks at the piece from the pre-grasp pose before the straight
-approach (8 frames at 10 Hz: the marker filter's moving average then holds under 6 %
-of the earlier views)."""
+"""s at most the hand camera looks at the piece from the pre-grasp pose before the
+straight approach (8 frames at 10 Hz: the marker filter's moving average then holds
+under 6 % of the earlier views); less when the estimate is steady sooner (see
+:func:`~rapidbaxter.perception.look_until_steady`)."""
 LAST_LOOK_MAX_SHIFT = 0.02
 """m: a new estimate further than this from the focused one is not the same reading
 refined (a misread, or the piece moved): the checked grasp stands."""
@@ -183,10 +184,11 @@ def _looked_again(
     focused estimate alone was off by up to 6.8 mm and the last look alone by up to
     6.3 mm (a piece pushed more than 5 mm by the first finger is disturbed); their
     mean by 3.8 mm at most."""
-    group.robot.clock.sleep(LAST_LOOK)
-    try:
-        seen = perception.world.get(obj.marker_id)
-    except UnknownName:
+    seen = look_until_steady(
+        perception.world, obj.marker_id, group.robot.clock, LAST_LOOK, stop=group.cancelled
+    )
+    group.check_cancelled()
+    if seen is None:
         return grasp  # out of sight from here: the focused estimate stands
     shift = np.asarray(seen.position - obj.position, dtype=float)
     if float(np.linalg.norm(shift[:2])) > LAST_LOOK_MAX_SHIFT:

@@ -390,7 +390,8 @@ def place(
     _, down, above, q_above = min(ways, key=lambda w: w[0])
     parts = group.timeline
     with parts.part(side, "transport"):
-        run_stage(group, partial(group.plan_to_joints, q_above))
+        # Not settled above the spot: the descent starts from where the arm is.
+        run_stage(group, partial(group.plan_to_joints, q_above), settle=False)
     if not group.arm.gripper.is_gripping:  # it slipped out on the way
         if obj.name in scene.attached():
             scene.detach(obj.name, keep=False)
@@ -405,13 +406,27 @@ def place(
         with parts.part(side, "place_descent"):
             run_stage(group, partial(group.plan_cartesian, [down]))
         with parts.part(side, "release"):
-            group.arm.gripper.open().wait(timeout=3.0)
-            group.robot.clock.sleep(0.3)
+            _let_go(group)
         if obj.name in scene.attached():
             scene.detach(obj.name, keep=False)  # perception will report where it lies
         if perception is not None:
             perception.include(obj.marker_id)
         with parts.part(side, "retreat"):
-            run_stage(group, partial(group.plan_cartesian, [above], min_fraction=0.5))
+            run_stage(group, partial(group.plan_cartesian, [above], min_fraction=0.5), settle=False)
     face.show(Faces.HAPPY, f"The {obj.colour} piece is in place")
     return target
+
+
+RELEASE_CLEARANCE = 0.01
+"""m the fingers open beyond the piece before the arm leaves: 5 mm each side (the
+gripper goes on opening on the way up)."""
+
+
+def _let_go(group: MoveGroup) -> None:
+    """Open the gripper until the fingers are clear of the piece (or it is open)."""
+    gripper = group.arm.gripper
+    upper = group.scene.desc.arm(group.side).gripper.opening_range[1]
+    holding = gripper.position
+    handle = gripper.open()
+    clear = min(100.0, holding + 100.0 * RELEASE_CLEARANCE / upper)
+    group.robot.clock.wait_until(lambda: handle.done or gripper.position >= clear, 3.0)

@@ -352,6 +352,10 @@ class MoveGroup:
             scope.done = True
             self._scope = outer
 
+    def cancelled(self) -> bool:
+        """Whether the current scope was cancelled."""
+        return self._scope is not None and self._scope.cancelled
+
     def check_cancelled(self) -> None:
         """Raise :class:`ActionCancelled` if the current scope was cancelled."""
         if self._scope is not None and self._scope.cancelled:

@@ -82,13 +82,15 @@ class SearchOptions:
         overlap: share of a footprint that neighbouring views share.
         dwell: s to rest at each view: perception accepts a marker after more than 5
             consecutive frames (thesis §5.5), 0.6 s at 10 Hz; 0.8 s leaves a margin.
-        velocity_scaling: speed of the moves between views.
+        velocity_scaling: speed of the moves between views (the arm at rest at each
+            view, so the images are as sharp at full speed: the transfer moves of a
+            pick and place run at 1.0 too).
     """
 
     height: float = 0.30
     overlap: float = 0.15
     dwell: float = 0.8
-    velocity_scaling: float = 0.6
+    velocity_scaling: float = 1.0
 
     def __post_init__(self) -> None:
         if not (0.1 <= self.height <= 1.0 and 0 <= self.overlap < 0.9 and self.dwell >= 0):

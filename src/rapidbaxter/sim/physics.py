@@ -51,6 +51,9 @@ GRIPPER_SPEED = 0.04
 # "Gripping": commanded closed, fingers stopped short of closed by an object at least
 # this wide (m per finger) and pressing with at least this share of the full force.
 GRIP_MIN_GAP = 0.002
+# The position error within which a gripper move counts as done, a share of the travel:
+# baxter_interface's default dead zone, 5 % (``Gripper.valid_parameters``).
+GRIPPER_DEAD_ZONE = 0.05
 GRIP_MIN_FORCE_SHARE = 0.5
 HEAD_PAN_SPEED_DEFAULT = 1.0  # rad/s
 NOD_DURATION = 1.0  # s, down and back up
@@ -316,16 +319,26 @@ class Simulation:
         return float(-self.data.actuator_force[self._act[self.layout.gripper_actuators[side]]])
 
     def gripper_settled(self, side: str) -> bool:
-        g = self.grippers[side]
-        moving = abs(float(self.data.qvel[self._finger_dadr[side]])) > 0.005
-        return g.value <= g.goal + 1e-9 if self.gripper_closing[side] else g.arrived and not moving
+        """Whether the gripper's command is done, as Baxter's gripper reports it (the
+        blocking test of ``baxter_interface.Gripper.command_position``): the fingers
+        within the dead zone of the commanded position, or, closing, gripping."""
+        lo, hi = self.desc.arms[side].gripper.opening_range
+        band = GRIPPER_DEAD_ZONE * (hi - lo)
+        opening = self.gripper_opening(side)
+        if self.gripper_closing[side]:
+            return self.gripper_gripping(side) or opening <= lo + band
+        return opening >= hi - band
 
     def gripper_gripping(self, side: str) -> bool:
         if not self.gripper_closing[side]:
             return False
         effort = self.desc.joints[self.desc.arms[side].gripper.finger_joints[0]].effort
+        opening = self.gripper_opening(side)
         return (
-            self.gripper_opening(side) > GRIP_MIN_GAP
+            opening > GRIP_MIN_GAP
+            # the motor's set-point past the fingers: something holds them apart (the
+            # force alone is the last step's, stale at the instant of a new command)
+            and self.grippers[side].value < opening
             and self.gripper_force(side) > GRIP_MIN_FORCE_SHARE * effort
             and abs(float(self.data.qvel[self._finger_dadr[side]])) < 0.01
         )

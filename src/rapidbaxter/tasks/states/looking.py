@@ -8,11 +8,11 @@ from typing import Any
 
 import numpy as np
 
-from rapidbaxter.errors import ConfigurationError, RobotFailure
+from rapidbaxter.errors import ActionCancelled, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
 from rapidbaxter.motion import BlindSearch, SearchArea, SearchOptions
-from rapidbaxter.perception import PerceivedObject
+from rapidbaxter.perception import PerceivedObject, look_until_steady
 from rapidbaxter.tasks.context import TaskContext, TaskState
 from rapidbaxter.tasks.keys import DONE, SKIPPED, TARGET
 from rapidbaxter.tasks.states.support import (
@@ -104,12 +104,16 @@ def _inside(area: SearchArea, point: np.ndarray) -> bool:
 
 class FocusState(TaskState):
     """Moves a hand camera above ``TARGET`` at ``height``, offset so the fingers do not
-    hide it (thesis figure 31), and waits until its estimate is steady (moves less than
-    ``steady`` m between looks); ``TARGET`` is updated."""
+    hide it (thesis figure 31), and looks until its estimate is steady (see
+    :func:`~rapidbaxter.perception.look_until_steady`; ``look`` s at most); if the
+    estimate moved more than ``steady`` m from where the camera was aimed, it looks
+    again from above the new estimate, ``looks`` times at most. ``TARGET`` is updated."""
 
-    def __init__(self, height: float = 0.20, steady: float = 0.002, looks: int = 3) -> None:
+    def __init__(
+        self, height: float = 0.20, steady: float = 0.002, looks: int = 3, look: float = 1.0
+    ) -> None:
         super().__init__()
-        self.height, self.steady, self.looks = height, steady, looks
+        self.height, self.steady, self.looks, self.look = height, steady, looks, look
 
     def handle(self, ctx: TaskContext) -> str:
         world = world_of(ctx)
@@ -137,11 +141,13 @@ class FocusState(TaskState):
             if not moved:
                 return failed(ctx, f"No way to look at the {target.colour} piece closer")
             with group.timeline.part(group.side, "focus_look"):
-                self.sleep(ctx, 1.0)  # perception refines from still images
-            try:
-                target = world.get(target.marker_id)
-            except ConfigurationError:
+                seen = look_until_steady(world, target.marker_id, ctx.robot.clock, self.look,
+                                         stop=lambda: self.cancel_requested)  # fmt: skip
+            if self.cancel_requested:
+                raise ActionCancelled(f"{type(self).__name__} was cancelled")
+            if seen is None:
                 return failed(ctx, f"Lost sight of the {target.colour} piece")
+            target = seen
             ctx.blackboard.set(TARGET, target)
             if float(np.linalg.norm(target.position - last)) < self.steady:
                 break
