@@ -92,3 +92,47 @@ def test_the_height_filter_measures_from_the_table_the_robot_works_at():
     from rapidbaxter.perception import CameraCache
 
     assert CameraCache("c")._table_z == TABLE_TOP_Z  # on its own: the scenarios' default
+
+
+@pytest.mark.slow
+def test_a_sweep_that_moves_on_when_a_view_is_looked_at_enough_finds_as_much_sooner(run):
+    _, _, _, full = run
+    robot = SimRobot("dual", seed=4, realism="realistic")
+    scene = PlanningScene()
+    scene.add_workcell(robot.workcell)
+    perception = PerceptionService(robot, scene).start()
+    groups = [MoveGroup(robot, s, scene) for s in ("left", "right")]
+    area = SearchArea(Pose(np.array([0.23, -0.30, -0.19])), 0.60, 0.60)
+    t0 = robot.clock.now()
+    result = BlindSearch(groups).start(area, looked=perception.looked).wait(timeout=120)
+    assert result.ok, result.message
+    markers = robot.sim.layout.piece_markers
+    assert {o.marker_id for o in perception.world.objects()} == set(markers.values())
+    assert result.time - t0 < full.time  # the dwell ended early where nothing was pending
+    # Nothing to look at yet: a camera that has not had its three images has not looked.
+    assert not perception.looked("left", robot.clock.now())
+    robot.clock.sleep(0.5)
+    assert perception.looked("left", robot.clock.now() - 0.45)
+    perception.stop()
+    robot.close()
+
+
+def test_a_frame_taken_while_the_camera_moves_fast_is_not_looked_at():
+    import dataclasses
+
+    robot = SimRobot("rainbow", seed=0, realism="ideal")
+    perception = PerceptionService(robot)  # not subscribed: the frames are fed here
+    frame = robot.left.camera.capture()
+    perception.handle(frame)
+
+    def later(dx: float, dt: float = 0.1):
+        moved = Pose(frame.camera_pose.position + [dx, 0.0, 0.0], frame.camera_pose.quaternion)
+        return dataclasses.replace(frame, stamp=frame.stamp + dt, camera_pose=moved)
+
+    robot.clock.sleep(0.2)
+    perception.handle(later(0.02))  # 0.2 m/s: blurred on a real camera
+    assert perception.stats["dropped_moving"] == 1
+    perception.handle(later(0.021, dt=0.2))  # 1 mm in 0.1 s since the one before: still
+    assert perception.stats["dropped_moving"] == 1
+    assert perception.stats["frames"] == 2
+    robot.close()

@@ -199,8 +199,9 @@ def test_both_arms_sort_in_turn_and_keep_out_of_each_others_way():
             "green", "red", "yellow"
         ]  # fmt: skip
         grasps = [e for e in ctx.log.events("grasp") if e.data["result"] == "success"]
-        assert [(e.data["colour"], e.data["arm"]) for e in grasps] == [
-            ("red", "left"), ("green", "right"), ("yellow", "left")
+        # Each by the arm of its side (the order is the search's: what it saw first).
+        assert sorted((e.data["colour"], e.data["arm"]) for e in grasps) == [
+            ("green", "right"), ("red", "left"), ("yellow", "left")
         ]  # fmt: skip
         # While one arm grasped, the other was out of the shared area.
         assert all(abs(y) >= leave.half_width for _, y in arms_at_grasp), arms_at_grasp

@@ -80,8 +80,10 @@ class SearchOptions:
         height: camera height above the table, m (at 0.3 m a 2.25 cm marker is ~30 px
             wide in a 640 × 400 hand-camera image; ArUco wants ≥ ~20).
         overlap: share of a footprint that neighbouring views share.
-        dwell: s to rest at each view: perception accepts a marker after more than 5
-            consecutive frames (thesis §5.5), 0.6 s at 10 Hz; 0.8 s leaves a margin.
+        dwell: s at most to rest at each view: perception accepts a marker after more
+            than 5 consecutive frames (thesis §5.5), 0.6 s at 10 Hz; 0.8 s leaves a
+            margin. A search told when a view is looked at enough (``looked``) moves on
+            sooner.
         velocity_scaling: speed of the moves between views (the arm at rest at each
             view, so the images are as sharp at full speed: the transfer moves of a
             pick and place run at 1.0 too).
@@ -256,12 +258,16 @@ class BlindSearch:
         area: SearchArea,
         sides: Sequence[str] | None = None,
         until: Callable[[], bool] | None = None,
+        looked: Callable[[str, float], bool] | None = None,
     ) -> SearchHandle:
         """Start the search with ``sides`` (default: every arm given) and return its
         handle at once. ``until``: a condition the search checks at each step of the
         robot's time (from the thread that moves the robot, so it must be quick and
         must not command the robot); once it holds, the arms stop where they are and
-        the search ends ``SUCCEEDED`` ("stopped: …")."""
+        the search ends ``SUCCEEDED`` ("stopped: …"). ``looked(side, since)``: whether
+        that arm's camera, at its view since ``since``, has nothing more to find there
+        (e.g. :meth:`PerceptionService.looked`); the dwell at a view ends when every
+        arm's has, ``dwell`` at most."""
         sides = tuple(sides or self.groups)
         views = self.views(area, sides)
         handle = SearchHandle(self)
@@ -272,7 +278,7 @@ class BlindSearch:
 
         def body() -> None:
             with actor:
-                self._run(handle, area, views, until or (lambda: False))
+                self._run(handle, area, views, until or (lambda: False), looked)
 
         thread = threading.Thread(
             target=body,
@@ -298,6 +304,7 @@ class BlindSearch:
         area: SearchArea,
         views: dict[str, list[FloatArray]],
         until: Callable[[], bool],
+        looked: Callable[[str, float], bool] | None = None,
     ) -> None:
         report = handle.report
         report.visited = dict.fromkeys(views, 0)
@@ -357,7 +364,9 @@ class BlindSearch:
                     self.groups[side].settled()
                 for side in reached:
                     report.visited[side] += 1
-                self.clock.wait_until(stop, self.options.dwell)
+                self.clock.wait_until(
+                    _dwelt(stop, looked, reached, self.clock.now()), self.options.dwell
+                )
                 for side in reached:
                     seen |= self._seen(side, cells)
                 report.coverage = float(seen.mean())
@@ -415,6 +424,17 @@ class BlindSearch:
         inside = (z > 0.05) & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
         hidden = (v < FINGER_ROWS * k.height) & (np.abs(u / k.width - 0.5) < FINGER_HALF_WIDTH)
         return inside & ~hidden
+
+
+def _dwelt(
+    stop: Callable[[], bool],
+    looked: Callable[[str, float], bool] | None,
+    sides: list[str],
+    since: float,
+) -> Callable[[], bool]:
+    """Whether the dwell at a view is over: stopped, or every arm there has looked
+    enough since ``since``."""
+    return lambda: stop() or (looked is not None and all(looked(s, since) for s in sides))
 
 
 def _all_done(handles: list[ActionHandle], stop: Callable[[], bool]) -> Callable[[], bool]:

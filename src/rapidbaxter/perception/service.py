@@ -15,6 +15,7 @@ import dataclasses
 import logging
 import threading
 import time
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -46,16 +47,26 @@ class PerceptionOptions:
     detector: marker size and detection.
     max_age: s; a frame older than this when it is handled is dropped (stale pose).
     publish_rate: Hz at most of planning-scene updates (each locks the scene).
+    still_speed: m/s and rad/s; a frame whose camera moved faster than this since the
+        camera's frame before (by their poses) is not looked at: a real hand camera's
+        image blurs in motion (at 0.05 m/s and a 10–30 ms exposure, 0.5–1.5 mm at the
+        table), and the pose of a moving camera is as uncertain as the joint states'
+        timing. ``None``: every frame is used.
     """
 
     filters: MarkerFilterOptions = field(default_factory=MarkerFilterOptions)
     detector: DetectorOptions = field(default_factory=DetectorOptions)
     max_age: float = 0.5
     publish_rate: float = 10.0
+    still_speed: tuple[float, float] | None = (0.05, 0.15)
 
     def __post_init__(self) -> None:
         if self.max_age <= 0 or self.publish_rate <= 0:
             raise ConfigurationError("max_age and publish_rate must be > 0")
+        if self.still_speed is not None and min(self.still_speed) <= 0:
+            raise ConfigurationError(
+                f"still_speed must be > 0 m/s and rad/s, got {self.still_speed}"
+            )
 
 
 def _table_top(robot: Robot) -> float | None:
@@ -100,7 +111,9 @@ class PerceptionService:
         self._lock = threading.Lock()
         self._last_publish = -np.inf
         self._published: set[str] = set()
-        self.stats = {"frames": 0, "dropped_stale": 0, "handle_ms": 0.0}
+        self.stats = {"frames": 0, "dropped_stale": 0, "dropped_moving": 0, "handle_ms": 0.0}
+        self._last_pose: dict[str, tuple[float, Pose]] = {}
+        self._stamps: dict[str, deque[float]] = {n: deque(maxlen=64) for n in self.caches}
 
     # ------------------------------------------------------------------ control
 
@@ -152,14 +165,46 @@ class PerceptionService:
             if self.robot.clock.now() - frame.stamp > self.options.max_age:
                 self.stats["dropped_stale"] += 1
                 return
+            if self._moving(frame):
+                self.stats["dropped_moving"] += 1
+                return
             observations = self._detectors[frame.camera].detect(frame)
             self.caches[frame.camera].update(
                 self._known(observations), self._excluded, in_view(frame)
             )
+            self._stamps[frame.camera].append(frame.stamp)
             self.stats["frames"] += 1
         self._refresh()
         with self._lock:  # both camera threads count here
             self.stats["handle_ms"] += (time.perf_counter() - t0) * 1000
+
+    def _moving(self, frame: CameraFrame) -> bool:
+        """Whether the camera moved faster than ``still_speed`` since its last frame
+        (compared within half a second; the first frame after a gap counts as still)."""
+        previous = self._last_pose.get(frame.camera)
+        self._last_pose[frame.camera] = (frame.stamp, frame.camera_pose)
+        limit = self.options.still_speed
+        if limit is None or previous is None:
+            return False
+        dt = frame.stamp - previous[0]
+        if not 0.0 < dt < 0.5:
+            return False
+        moved = previous[1].inverse() @ frame.camera_pose
+        turned = float(np.arccos(np.clip((np.trace(moved.rotation) - 1) / 2, -1.0, 1.0)))
+        return float(np.linalg.norm(moved.position)) / dt > limit[0] or turned / dt > limit[1]
+
+    def looked(self, camera: str, since: float, frames: int = 3) -> bool:
+        """Whether looking longer from where ``camera`` (a name or arm side) has been
+        since ``since`` (robot time) would find nothing more: it has handled ``frames``
+        images taken since then, and no marker they showed is waiting to be accepted
+        (seen, but in fewer consecutive images than the filter wants)."""
+        name = self._camera(camera)
+        with self._lock:
+            images = sum(1 for stamp in self._stamps[name] if stamp >= since)
+            waiting = any(
+                not t.accepted and t.stamp >= since for t in self.caches[name].tracks.values()
+            )
+        return images >= frames and not waiting
 
     def _known(self, observations: list[MarkerObservation]) -> list[MarkerObservation]:
         return [o for o in observations if self.registry.lookup(o.marker_id) is not None]
