@@ -34,6 +34,7 @@ PARTS = (
     "close",
     "lift",
     "transport",
+    "place_look",
     "place_descent",
     "release",
     "retreat",
@@ -41,9 +42,10 @@ PARTS = (
     "planning",
     "wait",
 )
-"""The parts of a pick-and-place cycle, in the order they come (``settle``: waiting for
-the arm to come to rest after a motion the controller reports over; ``wait``: for the
-other arm to leave room)."""
+"""The parts of a pick-and-place cycle, in the order they come (``place_look``: a look
+at the pieces beside the spot, when their estimates block the way down; ``settle``:
+waiting for the arm to come to rest after a motion the controller reports over;
+``wait``: for the other arm to leave room)."""
 
 OTHER = "other"
 """The run's time in no part (deciding, the face, states that mark no part)."""

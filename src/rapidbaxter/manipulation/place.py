@@ -24,7 +24,7 @@ from rapidbaxter.manipulation.grasp import PRE_POSTURES, TABLE, TopGrasp
 from rapidbaxter.manipulation.pick import run_stage
 from rapidbaxter.model.reach import top_down_rotation
 from rapidbaxter.motion import Box, MoveGroup, PlanningScene
-from rapidbaxter.perception import PerceivedObject, PerceptionService
+from rapidbaxter.perception import PerceivedObject, PerceptionService, look_until_steady
 from rapidbaxter.robot import FixedObject
 from rapidbaxter.scenario.checks import corners, rects_overlap, top_down_reach
 from rapidbaxter.scenario.layout import FINGER_ROOM
@@ -341,12 +341,12 @@ def place(
         and float(np.linalg.norm(o.pose.position[:2] - target.position[:2])) < max(obj.size[:2])
     ]
 
-    def allowances() -> ExitStack:
+    def allowances(also: Sequence[str] = ()) -> ExitStack:
         """What may touch in the last centimetres: the fingers and the piece, the
-        piece and what it goes on or beside, the fingers and those."""
+        piece and what it goes on or beside (and ``also``), the fingers and those."""
         stack = ExitStack()
         stack.enter_context(scene.allow(f"{side}_fingers", obj.name))
-        for name in touch:
+        for name in (*touch, *also):
             stack.enter_context(scene.allow(obj.name, name))
             stack.enter_context(scene.allow(f"{side}_fingers", name))
         return stack
@@ -356,32 +356,46 @@ def place(
     # way is possible when a collision-free posture above has a straight way down.
     q_now = group.sync()
     error: RobotFailure | None = None
-    ways: list[tuple[float, Pose, Pose, np.ndarray]] = []
-    for gripper_yaw in (yaw, yaw + np.pi):
-        down = release_pose(gripper_yaw)
-        above = Pose(down.position + np.array([0.0, 0.0, approach]), down.quaternion)
-        try:
-            postures = group.ik_goals(above, q_now)[:PRE_POSTURES]
-        except RobotFailure as exc:
-            if exc.fatal:
-                raise
-            error = exc
-            continue
-        for q_above in postures:
-            if not scene.is_free(side, q_above):
-                break  # the free ones come first
-            with allowances():
-                try:
-                    group.plan_cartesian([down], start=q_above)
-                except RobotFailure as exc:
-                    if exc.fatal:
-                        raise
-                    error = exc
-                    continue
-            # The smallest swing of the arm first: a wrist turned round at speed
-            # flings the piece out of the fingers.
-            ways.append((float(np.max(np.abs(q_above - q_now))), down, above, q_above))
-            break
+
+    def ways_down(also: Sequence[str] = ()) -> list[tuple[float, Pose, Pose, np.ndarray]]:
+        nonlocal error
+        ways = []
+        for gripper_yaw in (yaw, yaw + np.pi):
+            down = release_pose(gripper_yaw)
+            above = Pose(down.position + np.array([0.0, 0.0, approach]), down.quaternion)
+            try:
+                postures = group.ik_goals(above, q_now)[:PRE_POSTURES]
+            except RobotFailure as exc:
+                if exc.fatal:
+                    raise
+                error = exc
+                continue
+            for q_above in postures:
+                if not scene.is_free(side, q_above):
+                    break  # the free ones come first
+                with allowances(also):
+                    try:
+                        group.plan_cartesian([down], start=q_above)
+                    except RobotFailure as exc:
+                        if exc.fatal:
+                            raise
+                        error = exc
+                        continue
+                # The smallest swing of the arm first: a wrist turned round at speed
+                # flings the piece out of the fingers.
+                ways.append((float(np.max(np.abs(q_above - q_now))), down, above, q_above))
+                break
+        return ways
+
+    ways = ways_down()
+    # Blocked by a piece beside the spot (one placed before, its estimate from far
+    # views: measured, a neighbour in the colour strip ~1 cm off made the way down
+    # collide): go above the spot anyway, look at the neighbours from there, and check
+    # the way down again with what the camera sees.
+    beside = _beside(scene, obj, target, touch) if perception is not None else []
+    look_first = not ways and bool(beside)
+    if look_first:
+        ways = ways_down(also=beside)
     if not ways:
         raise PlanningFailed(
             f"{side} arm: no way to put the {obj.colour} piece down at "
@@ -390,8 +404,29 @@ def place(
     _, down, above, q_above = min(ways, key=lambda w: w[0])
     parts = group.timeline
     with parts.part(side, "transport"):
-        # Not settled above the spot: the descent starts from where the arm is.
-        run_stage(group, partial(group.plan_to_joints, q_above), settle=False)
+        # Not settled above the spot (unless it looks): the descent starts from there.
+        run_stage(group, partial(group.plan_to_joints, q_above), settle=look_first)
+    if look_first:
+        assert perception is not None
+        with parts.part(side, "place_look"):
+            for name in beside:
+                marker = _marker_of(name, perception)
+                if marker is not None:
+                    look_until_steady(perception.world, marker, group.robot.clock,
+                                      PLACE_LOOK, stop=group.cancelled)  # fmt: skip
+            group.check_cancelled()
+            group.robot.clock.sleep(0.1)  # the scene takes the estimates (10 Hz)
+        with allowances():
+            try:
+                group.plan_cartesian([down])
+            except RobotFailure as exc:
+                if exc.fatal:
+                    raise
+                raise PlanningFailed(
+                    f"{side} arm: no way to put the {obj.colour} piece down at "
+                    f"({', '.join(f'{v:.3f}' for v in target.position)}) m, looked at from "
+                    f"above ({exc})"
+                ) from exc
     if not group.arm.gripper.is_gripping:  # it slipped out on the way
         if obj.name in scene.attached():
             scene.detach(obj.name, keep=False)
@@ -430,3 +465,32 @@ def _let_go(group: MoveGroup) -> None:
     handle = gripper.open()
     clear = min(100.0, holding + 100.0 * RELEASE_CLEARANCE / upper)
     group.robot.clock.wait_until(lambda: handle.done or gripper.position >= clear, 3.0)
+
+
+PLACE_LOOK = 0.8
+"""s at most the hand camera looks at the pieces beside the spot from above it, when
+their estimates block the way down (see :func:`place`)."""
+
+
+def _beside(
+    scene: PlanningScene, obj: PerceivedObject, target: Pose, touch: list[str]
+) -> list[str]:
+    """The loose pieces near enough the spot to block the way down (within the held
+    piece's length and a finger's room of it) that it may not already touch."""
+    reach = max(obj.size[:2]) + FINGER_ROOM + 0.01
+    return [
+        name
+        for name, o in scene.objects().items()
+        if not o.fixed
+        and name != obj.name
+        and name not in touch
+        and float(np.linalg.norm(o.pose.position[:2] - target.position[:2])) < reach
+    ]
+
+
+def _marker_of(name: str, perception: PerceptionService) -> int | None:
+    """The marker of the perceived piece ``name`` (None: not one perception has)."""
+    for o in perception.world.objects():
+        if o.name == name:
+            return o.marker_id
+    return None
