@@ -90,3 +90,16 @@ def test_closing_on_a_piece_is_done_when_it_grips_as_baxters_gripper_reports():
     robot.left.gripper.close()
     assert not robot.left.gripper.is_gripping
     robot.close()
+
+
+def test_opening_after_a_squeeze_moves_the_fingers_at_once():
+    # The squeeze's set-point lies past the fingers; opening starts from the fingers.
+    robot = SimRobot(one_piece_scenario(), realism="ideal")
+    _pick(robot)
+    g = robot.left.gripper
+    assert g.is_gripping
+    held = g.position
+    g.open()
+    robot.clock.sleep(0.05)
+    assert g.position > held + 5.0  # % of the travel: a millimetre or more each side
+    robot.close()

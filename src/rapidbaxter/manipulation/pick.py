@@ -77,10 +77,13 @@ def pick(
     with part("open"):
         gripper.open().wait(timeout=3.0)
     with part("pregrasp"):
+        # Not settled: the last look waits for still images, and the approach is
+        # planned from wherever the arm is.
         retries = run_stage(
             group,
             lambda: group.plan_to_joints(choice.q_pregrasp),
             lambda: group.plan_to_pose(_raised(grasp.pregrasp, NUDGE)),
+            settle=False,
         )
     with part("last_look"):
         looked = _looked_again(group, obj, grasp, perception) if perception is not None else grasp

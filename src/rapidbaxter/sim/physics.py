@@ -304,8 +304,14 @@ class Simulation:
 
     def command_gripper(self, side: str, closed: bool) -> None:
         lo, hi = self.desc.arms[side].gripper.opening_range
+        g = self.grippers[side]
         # Closing aims past the stop so that the full force presses on what is held.
-        self.grippers[side].goal = lo - 0.01 if closed else hi
+        g.goal = lo - 0.01 if closed else hi
+        # A new command moves the fingers from where they are: the set-point of a
+        # squeeze lies past the fingers, and the motor's position loop starts from its
+        # measured position, not from there.
+        opening = self.gripper_opening(side)
+        g.value = min(g.value, opening) if closed else max(g.value, opening)
         self.gripper_closing[side] = closed
 
     def gripper_opening(self, side: str) -> float:
