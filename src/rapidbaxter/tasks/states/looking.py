@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from rapidbaxter.errors import ActionCancelled, RobotFailure
-from rapidbaxter.geometry import Pose, rz, yaw_of
+from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
 from rapidbaxter.motion import BlindSearch, SearchArea, SearchOptions
 from rapidbaxter.perception import PerceivedObject, look_until_steady
@@ -101,12 +101,6 @@ class SearchState(TaskState):
         return "found"
 
 
-def top_grasp_wrist(piece: PerceivedObject) -> float:
-    """The end effector's yaw of a top grasp of ``piece`` (``TopGrasp``: the fingers
-    closing across the piece's x axis)."""
-    return yaw_of(piece.pose) + np.pi / 2
-
-
 def _inside(area: SearchArea, point: np.ndarray) -> bool:
     local = area.corner.inverse().transform_point(point)
     return bool(0.0 <= local[0] <= area.width and 0.0 <= local[1] <= area.height)
@@ -117,24 +111,13 @@ class FocusState(TaskState):
     hide it (thesis figure 31), and looks until its estimate is steady (see
     :func:`~rapidbaxter.perception.look_until_steady`; ``look`` s at most); if the
     estimate moved more than ``steady`` m from where the camera was aimed, it looks
-    again from above the new estimate, ``looks`` times at most. ``TARGET`` is updated.
-
-    The camera looks with the hand turned as the grasp will want it, ``wrist(piece)``
-    (the end effector's yaw; by default a top grasp's, or that turned by π), so that
-    the move to the pre-grasp need not turn the wrist: the long move here does it
-    meanwhile. ``wrist=None``: the image's x along the table's."""
+    again from above the new estimate, ``looks`` times at most. ``TARGET`` is updated."""
 
     def __init__(
-        self,
-        height: float = 0.20,
-        steady: float = 0.002,
-        looks: int = 3,
-        look: float = 1.0,
-        wrist: Callable[[PerceivedObject], float] | None = top_grasp_wrist,
+        self, height: float = 0.20, steady: float = 0.002, looks: int = 3, look: float = 1.0
     ) -> None:
         super().__init__()
         self.height, self.steady, self.looks, self.look = height, steady, looks, look
-        self.wrist = wrist
 
     def handle(self, ctx: TaskContext) -> str:
         world = world_of(ctx)
@@ -143,19 +126,13 @@ class FocusState(TaskState):
         ctx.face.show(Faces.CONCENTRATING, f"Taking a closer look at the {target.colour} piece")
         search = BlindSearch([group], SearchOptions(height=self.height))
         table = np.array([0.0, 0.0, target.position[2] - 0.0096])
-        areas = [SearchArea(Pose(table), 1.0, 1.0)]
-        if self.wrist is not None:
-            # The image's x turned so that the hand's yaw is the grasp's (ee_targets
-            # puts the hand at a fixed yaw from the image's x); unturned as a fallback.
-            offset = yaw_of(search.ee_targets(group.side, table, areas[0])[0])
-            turn = self.wrist(target) - offset
-            areas.insert(0, SearchArea(Pose.from_rotation(table, rz(turn)), 1.0, 1.0))
+        area = SearchArea(Pose(table), 1.0, 1.0)
         last = target.position
         for _ in range(self.looks):
             cam_at = np.array([target.position[0], target.position[1], table[2] + self.height])
             moved = False
             with group.timeline.part(group.side, "focus_move"):
-                for ee in (e for a in areas for e in search.ee_targets(group.side, cam_at, a)):
+                for ee in search.ee_targets(group.side, cam_at, area):
                     try:
                         self.wait(group.execute(group.plan_to_pose(ee), wait=False))  # type: ignore[arg-type]
                         moved = True
