@@ -9,15 +9,22 @@ from rapidbaxter.perception import PerceptionService, piece_name
 from rapidbaxter.robot import SimRobot
 
 
-@pytest.fixture(scope="module")
-def run():
+def _sweep(looked: bool = False):
+    """Both hand cameras swept over the dual cell's table (``looked``: a view is left
+    once its camera has looked enough)."""
     robot = SimRobot("dual", seed=4, realism="realistic")
     scene = PlanningScene()
     scene.add_workcell(robot.workcell)
     perception = PerceptionService(robot, scene).start()
     groups = [MoveGroup(robot, s, scene) for s in ("left", "right")]
     area = SearchArea(Pose(np.array([0.23, -0.30, -0.19])), 0.60, 0.60)
-    result = BlindSearch(groups).start(area).wait(timeout=120)
+    search = BlindSearch(groups).start(area, looked=perception.looked if looked else None)
+    return robot, scene, perception, search.wait(timeout=120)
+
+
+@pytest.fixture(scope="module")
+def run():
+    robot, scene, perception, result = _sweep()
     yield robot, scene, perception, result
     perception.stop()
     robot.close()
@@ -97,18 +104,11 @@ def test_the_height_filter_measures_from_the_table_the_robot_works_at():
 @pytest.mark.slow
 def test_a_sweep_that_moves_on_when_a_view_is_looked_at_enough_finds_as_much_sooner(run):
     _, _, _, full = run
-    robot = SimRobot("dual", seed=4, realism="realistic")
-    scene = PlanningScene()
-    scene.add_workcell(robot.workcell)
-    perception = PerceptionService(robot, scene).start()
-    groups = [MoveGroup(robot, s, scene) for s in ("left", "right")]
-    area = SearchArea(Pose(np.array([0.23, -0.30, -0.19])), 0.60, 0.60)
-    t0 = robot.clock.now()
-    result = BlindSearch(groups).start(area, looked=perception.looked).wait(timeout=120)
+    robot, _, perception, result = _sweep(looked=True)  # both start at robot time 0
     assert result.ok, result.message
     markers = robot.sim.layout.piece_markers
     assert {o.marker_id for o in perception.world.objects()} == set(markers.values())
-    assert result.time - t0 < full.time  # the dwell ended early where nothing was pending
+    assert result.time < full.time  # the dwell ended early where nothing was pending
     # Nothing to look at yet: a camera that has not had its three images has not looked.
     assert not perception.looked("left", robot.clock.now())
     robot.clock.sleep(0.5)
