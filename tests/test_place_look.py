@@ -56,6 +56,31 @@ def test_a_neighbour_estimated_in_the_way_is_looked_at_before_the_piece_goes_dow
         assert np.linalg.norm(lies[:2] - spot[:2]) < 0.01
         assert [r for r in robot.sim.audit.records if not r.allowed] == []
         assert robot.sim.audit.disturbances == []
+
+        # Checked clear, but blocked on arrival (a neighbour's estimate moved meanwhile,
+        # from frames seen on the way): it looks from there, once, and goes down.
+        robot.clock.sleep(1.0)  # the hand, still above it, sees where it lies
+        yellow = perception.world.get(yellow.marker_id)
+        pick(group, yellow, perception=perception)
+        spot2 = red.position - np.array([0.088, 0.0, 0.0])
+        spot2[2] = spot[2]
+        looked = cell.timeline.totals()["place_look"]
+        plan_cartesian = group.plan_cartesian
+
+        def blocked_until_looked(waypoints, start=None, **kwargs):
+            descent = start is None and "min_fraction" not in kwargs
+            if descent and cell.timeline.totals()["place_look"] == looked:
+                raise PlanningFailed("left arm: the straight line down is blocked (test)")
+            return plan_cartesian(waypoints, start=start, **kwargs)
+
+        group.plan_cartesian = blocked_until_looked
+        place(group, yellow, lambda _: Pose.from_rotation(spot2, rz(-np.pi / 2)), perception)
+        assert cell.timeline.totals()["place_look"] > looked
+        lies = robot.sim.piece_poses()[names[yellow.marker_id]].position
+        # Grasped from a glance (no focus), so held less exactly than the first time.
+        assert np.linalg.norm(lies[:2] - spot2[:2]) < 0.02
+        assert lies[2] < t.top_z + DUPLO_SIZE[2]  # on the table, not on the red piece
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
     finally:
         cell.close()
         robot.close()

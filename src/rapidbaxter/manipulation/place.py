@@ -406,27 +406,22 @@ def place(
     with parts.part(side, "transport"):
         # Not settled above the spot (unless it looks): the descent starts from there.
         run_stage(group, partial(group.plan_to_joints, q_above), settle=look_first)
-    if look_first:
+
+    def look_beside() -> None:
+        """Look at the pieces beside the spot from above it, still, until their
+        estimates are steady, and let the scene take them."""
         assert perception is not None
         with parts.part(side, "place_look"):
-            for name in beside:
+            for name in _beside(scene, obj, target, touch):
                 marker = _marker_of(name, perception)
                 if marker is not None:
                     look_until_steady(perception.world, marker, group.robot.clock,
                                       PLACE_LOOK, stop=group.cancelled)  # fmt: skip
             group.check_cancelled()
             group.robot.clock.sleep(0.1)  # the scene takes the estimates (10 Hz)
-        with allowances():
-            try:
-                group.plan_cartesian([down])
-            except RobotFailure as exc:
-                if exc.fatal:
-                    raise
-                raise PlanningFailed(
-                    f"{side} arm: no way to put the {obj.colour} piece down at "
-                    f"({', '.join(f'{v:.3f}' for v in target.position)}) m, looked at from "
-                    f"above ({exc})"
-                ) from exc
+
+    if look_first:
+        look_beside()
     if not group.arm.gripper.is_gripping:  # it slipped out on the way
         if obj.name in scene.attached():
             scene.detach(obj.name, keep=False)
@@ -439,7 +434,16 @@ def place(
         )
     with allowances():
         with parts.part(side, "place_descent"):
-            run_stage(group, partial(group.plan_cartesian, [down]))
+            try:
+                run_stage(group, partial(group.plan_cartesian, [down]))
+            except PlanningFailed:
+                # Blocked now by a neighbour's estimate, new since the check (frames
+                # seen on the way): look at it from here, once, and try again.
+                if look_first or perception is None or not _beside(scene, obj, target, touch):
+                    raise
+                log.info("%s arm: the way down is blocked by a piece beside it: looking", side)
+                look_beside()
+                run_stage(group, partial(group.plan_cartesian, [down]))
         with parts.part(side, "release"):
             _let_go(group)
         if obj.name in scene.attached():
