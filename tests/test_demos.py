@@ -58,32 +58,27 @@ def test_a_demo_sorts_every_piece_and_writes_its_files(tmp_path, name, pieces, s
 @pytest.mark.slow
 def test_both_arms_at_once_sort_every_piece_and_repeat(tmp_path):
     """The parallel dual demo on a short seeded episode (a piece handed over): both
-    arms move at the same time, never meet, and the run repeats event for event —
-    as a program: run again by the command line, without a video. (Within one
-    process a second run differs once OMPL samples: its generator is process-wide.)"""
+    arms move at the same time, never meet, and the run repeats event for event — in
+    one process too (OMPL's generators are reseeded for each plan), with a video or
+    without."""
     seen: dict = {}
 
     def on_end(cell, robot):
         seen["both_moving"] = robot.sim.motion_time["both"]
         seen["stats"] = cell.coordinator.stats
 
-    out = tmp_path / "0"
-    options = DemoOptions("dual", seed=DUAL_SEED, pieces=DUAL_PIECES, out=out, parallel=True,
-                          video=out / "demo.mp4")  # fmt: skip
-    result = run_demo(options, on_end=on_end)
-    assert result.outcome == "success"
-    assert result.pieces_sorted == result.pieces_total == DUAL_PIECES, result.unsorted
-    assert result.disallowed_contacts == 0 and result.disturbed_pieces == 0
-    assert result.min_arm_distance_m >= 0.02
-    assert seen["both_moving"] > 2.0  # seconds with both arms moving at once
-    again = subprocess.run(
-        [sys.executable, "-m", "rapidbaxter.cli", "demo", "dual", "--parallel",
-         "--seed", str(DUAL_SEED), "--pieces", str(DUAL_PIECES), "--no-video",
-         "--out", str(tmp_path / "1")],
-        capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
-    assert again.returncode == 0, again.stderr[-2000:]
-    runs = [(tmp_path / k / "events.jsonl").read_text() for k in ("0", "1")]
+    runs = []
+    for k in range(2):
+        out = tmp_path / str(k)
+        options = DemoOptions("dual", seed=DUAL_SEED, pieces=DUAL_PIECES, out=out, parallel=True,
+                              video=out / "demo.mp4" if k == 0 else None)  # fmt: skip
+        result = run_demo(options, on_end=on_end)
+        assert result.outcome == "success"
+        assert result.pieces_sorted == result.pieces_total == DUAL_PIECES, result.unsorted
+        assert result.disallowed_contacts == 0 and result.disturbed_pieces == 0
+        assert result.min_arm_distance_m >= 0.02
+        assert seen["both_moving"] > 2.0  # seconds with both arms moving at once
+        runs.append((out / "events.jsonl").read_text())
     events = [json.loads(line) for line in runs[0].splitlines()]
     assert {e.get("actor") for e in events if e["kind"] == "grasp"} == {"left", "right"}
     assert any(e["kind"] == "place" and e.get("final") is False for e in events)  # a hand-over

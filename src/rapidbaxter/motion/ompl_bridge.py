@@ -14,10 +14,24 @@ from ompl import geometric as og
 from ompl import util as ou
 
 ou.setLogLevel(ou.LOG_ERROR)  # OMPL prints every planner run at INFO
-# OMPL seeds each planner's generator from one process-wide seed, which can only be set
-# before the first generator exists: set it here, so runs of a program repeat exactly.
+# OMPL seeds each new generator (a planner's sampler, a path simplifier's) from one
+# process-wide sequence. Set here, so a program's first run repeats; reseeded before
+# each plan (:func:`reseed`), so that every run does, whatever ran before it in the
+# process (another run, other tests).
 PROCESS_SEED = 20260
 ou.RNG.setSeed(PROCESS_SEED)
+
+
+def reseed(seed: int) -> None:
+    """Restart OMPL's process-wide seed sequence at ``seed`` (> 0): the generators it
+    makes from now on draw the same numbers for the same seed. (OMPL warns that
+    generators already exist; the new ones are what this is for.)"""
+    ou.setLogLevel(ou.LOG_NONE)
+    try:
+        ou.RNG.setSeed(seed)
+    finally:
+        ou.setLogLevel(ou.LOG_ERROR)
+
 
 PLANNERS: dict[str, Callable[[ob.SpaceInformation], ob.Planner]] = {
     "RRTConnect": og.RRTConnect,

@@ -42,8 +42,10 @@ from rapidbaxter.motion.ik import ArmIK, IKOptions
 from rapidbaxter.motion.ompl_bridge import (
     OWN_MOTION_VALIDATOR,
     PLANNERS,
+    PROCESS_SEED,
     MotionCheck,
     Validity,
+    reseed,
     work_budget,
 )
 from rapidbaxter.motion.planner_options import PlannerOptions, PlanResult
@@ -92,6 +94,7 @@ class JointPlanner:
         self._si.setup()
         self._full: np.ndarray | None = None
         self._index = scene._q_index[side]
+        self._ompl_plans = 0  # OMPL plans made (each seeds its own samples)
         self._checker = scene.checker(side)
 
     # ------------------------------------------------------------------ queries
@@ -307,6 +310,10 @@ class JointPlanner:
     ) -> tuple[np.ndarray | None, int]:
         o = self.options
         si = self._si
+        # The samples of this plan depend on this planner's plans before it, not on
+        # what else the process planned (see ompl_bridge.reseed).
+        self._ompl_plans += 1
+        reseed(PROCESS_SEED + 2 * self._ompl_plans + (self.side == "right"))
         pdef = ob.ProblemDefinition(si)
         pdef.addStartState(self._state(start))
         goal = ob.GoalStates(si)
