@@ -79,12 +79,10 @@ class SearchState(TaskState):
             groups = [ctx.moves[s] for s in (self.sides or ctx.moves)]
             # The search's own thread moves the robot (and the clock), and stops it at
             # the step of robot time when perception has one.
-            perception = ctx.perception
+            # The whole dwell at each view (not moving on once nothing waits to be
+            # accepted, ``looked``): through ROS that missed a piece — 1 of 6 at 2a5da91.
             search = BlindSearch(groups, self.options).start(
-                self.sweep,
-                self.sides,
-                until=lambda: any(wanted(o) for o in world.objects()),
-                looked=perception.looked if perception is not None else None,
+                self.sweep, self.sides, until=lambda: any(wanted(o) for o in world.objects())
             )
             result = self.wait(search)
             found = [o for o in world.objects() if wanted(o)]
