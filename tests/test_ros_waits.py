@@ -5,8 +5,11 @@ import threading
 import time
 import types
 
+import pytest
+
+from rapidbaxter.errors import RobotConnectionLost
 from rapidbaxter.robot.ros.backend import RosRobot
-from rapidbaxter.robot.ros.node import LIVENESS_TIMEOUT, RosClock
+from rapidbaxter.robot.ros.node import LIVENESS_GRACE, LIVENESS_TIMEOUT, RosClock
 
 
 def _robot_without_ros() -> RosRobot:
@@ -46,3 +49,37 @@ def test_a_wait_with_no_report_ends_at_its_timeout():
     t0 = time.monotonic()
     assert not robot.wait_wall(lambda: False, 0.2, alive=False)
     assert 0.15 < time.monotonic() - t0 < 1.0
+
+
+def _state_arrives(robot: RosRobot, after: float) -> threading.Thread:
+    def arrive() -> None:  # what ``_on_joints`` does once the subscriber runs
+        time.sleep(after)
+        robot._last_state_wall = time.monotonic()
+        robot.notify()
+
+    thread = threading.Thread(target=arrive)
+    thread.start()
+    return thread
+
+
+def test_states_this_process_was_too_busy_to_read_do_not_lose_the_robot():
+    # The CI failure this guards against: a plan held the interpreter for over the
+    # liveness timeout, the states queued unread, and the robot was declared lost.
+    robot = _robot_without_ros()
+    robot._last_state_wall = time.monotonic() - LIVENESS_TIMEOUT - 0.1
+    thread = _state_arrives(robot, 0.05)  # read as soon as this process waits
+    robot.check_alive()
+    thread.join()
+
+
+def test_a_robot_silent_past_the_grace_is_lost():
+    robot = _robot_without_ros()
+    robot._last_state_wall = time.monotonic() - LIVENESS_TIMEOUT - 0.1
+    with pytest.raises(RobotConnectionLost, match="no joint states"):
+        robot.check_alive()
+    # and a state that comes only after the grace does not save it
+    robot._last_state_wall = time.monotonic() - LIVENESS_TIMEOUT - 0.1
+    thread = _state_arrives(robot, LIVENESS_GRACE * LIVENESS_TIMEOUT + 0.3)
+    with pytest.raises(RobotConnectionLost):
+        robot.check_alive()
+    thread.join()

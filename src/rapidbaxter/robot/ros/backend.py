@@ -44,6 +44,7 @@ from rapidbaxter.robot.ros.arm import RosArm
 from rapidbaxter.robot.ros.env import import_ros
 from rapidbaxter.robot.ros.head import RosHead
 from rapidbaxter.robot.ros.node import (
+    LIVENESS_GRACE,
     LIVENESS_TIMEOUT,
     STAMP_TOLERANCE,
     RosClock,
@@ -212,7 +213,20 @@ class RosRobot:
         return self.ground_truth if self._truth_count != n else None
 
     def check_alive(self) -> None:
-        """Raise :class:`RobotConnectionLost` when joint states have stopped."""
+        """Raise :class:`RobotConnectionLost` when joint states have stopped.
+
+        A stale last state may be this process's silence, not the robot's: a long
+        computation holding the interpreter (a plan, an IK solve) keeps the subscriber
+        from reading states that did arrive. So before declaring the robot lost, wait
+        up to :data:`LIVENESS_GRACE` of the timeout, the interpreter free, for the
+        subscriber to take in what is waiting."""
+        last = self._last_state_wall
+        if last is None or time.monotonic() - last <= self.liveness_timeout:
+            return
+        deadline = time.monotonic() + LIVENESS_GRACE * self.liveness_timeout
+        seen = self._changes
+        while self._last_state_wall == last and (left := deadline - time.monotonic()) > 0:
+            seen = self.wait_for_change(seen, left)
         last = self._last_state_wall
         if last is not None and time.monotonic() - last > self.liveness_timeout:
             raise RobotConnectionLost(

@@ -23,6 +23,9 @@ STAMP_TOLERANCE = 0.5
 LIVENESS_TIMEOUT = 2.0
 """Wall seconds without a joint state after which the robot is taken as lost (Baxter
 publishes them at 100 Hz; a busy workstation may miss a second of them)."""
+LIVENESS_GRACE = 0.25
+"""Share of :data:`LIVENESS_TIMEOUT` that a stale robot is given, this process idle,
+before it counts as lost: states that arrived while this process was busy are read."""
 ACCEPT_TIMEOUT = 2.0
 """Wall seconds a trajectory action server has to accept or reject a goal."""
 
