@@ -105,6 +105,14 @@ def demo(
             help="how the random pieces lie: random, crowded, cross, centre, edge, rotated"
         ),
     ] = None,
+    view: Annotated[
+        bool, typer.Option("--view", help="watch it live in a browser (paced to real time)")
+    ] = False,
+    port: Annotated[int, typer.Option(help="the live view's port")] = 8080,
+    host: Annotated[
+        str,
+        typer.Option(help="the live view's address; beyond loopback its commands need a token"),
+    ] = "127.0.0.1",
 ) -> None:
     """Run a demo on the simulated Baxter (or through ROS): progress while it runs, a
     summary at the end, and summary.json, events.jsonl, snapshot.png and a video in the
@@ -114,12 +122,14 @@ def demo(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from rapidbaxter.demos import DemoOptions, run_demo
+    from rapidbaxter.view import ViewOptions
 
     out = out or Path("runs") / f"{name}-{_time.strftime('%Y%m%d-%H%M%S')}"
     options = DemoOptions(
         name, scenario, seed, pieces, arm, realism, realtime,
         None if no_video or (backend == "ros" and video is None) else (video or out / "demo.mp4"),
         out, backend=backend, parallel=parallel, layout=layout,
+        view=ViewOptions(port=port, host=host) if view else None,
     )  # fmt: skip
     if backend == "ros":  # before the progress bar: no master is one line
         from rapidbaxter.robot.ros.backend import check_master
@@ -146,7 +156,15 @@ def demo(
                 task, completed=counts["placed"], grasps=counts["grasps"], missed=counts["missed"]
             )
 
-        result = run_demo(options, on_event=on_event)
+        def on_view(live: Any) -> None:
+            progress.console.print(f"live view: [bold]{live.url}[/bold]")
+            if live.options.guarded:
+                progress.console.print(
+                    f"the view is reachable beyond this computer: its commands need the "
+                    f"token [bold]{live.options.token}[/bold]"
+                )
+
+        result = run_demo(options, on_event=on_event, on_view=on_view)
     from dataclasses import asdict
 
     summary = asdict(result)

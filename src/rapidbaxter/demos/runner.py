@@ -35,6 +35,7 @@ from rapidbaxter.tasks import (
     open_cell,
 )
 from rapidbaxter.timeline import Span
+from rapidbaxter.view import LiveView, ViewOptions
 
 log = logging.getLogger(__name__)
 
@@ -112,6 +113,25 @@ def open_robot(options: DemoOptions) -> tuple[Robot, Callable[[], Referee | None
     return sim, lambda: _SimReferee(sim)
 
 
+def _pieces_truth(robot: Robot) -> Callable[[], dict[str, tuple[Pose, str]]] | None:
+    """Where the pieces truly are, as the live view shows them: the simulator's, or
+    the sim-server's latest ground truth through ROS (None on a real robot)."""
+    if isinstance(robot, SimRobot):
+        referee: Any = _SimReferee(robot)
+        return lambda: _with_colours(referee)
+
+    def latest() -> dict[str, tuple[Pose, str]]:
+        truth = getattr(robot, "ground_truth", None)
+        return _with_colours(truth) if truth is not None else {}
+
+    return latest
+
+
+def _with_colours(referee: Any) -> dict[str, tuple[Pose, str]]:
+    colours = referee.piece_colours()
+    return {n: (p, colours.get(n, "")) for n, p in referee.piece_poses().items()}
+
+
 @dataclass(frozen=True)
 class DemoOptions:
     """How to run a demo (the ``rapidbaxter demo`` options).
@@ -133,6 +153,9 @@ class DemoOptions:
         parallel: the dual demo with both arms at once (``dual_parallel`` is the same).
         layout: the family the random pieces are placed by (``scenario.LAYOUTS``;
             None: the scenario's).
+        view: serve the live view in a browser while it runs (None: no view). In the
+            simulator it paces the run to real time (the page's speed control changes
+            it; the results do not).
     """
 
     demo: str = "rainbow"
@@ -148,6 +171,7 @@ class DemoOptions:
     backend: str = "sim"
     parallel: bool = False
     layout: str | None = None
+    view: ViewOptions | None = None
 
     def __post_init__(self) -> None:
         if self.demo == "dual_parallel":
@@ -245,10 +269,12 @@ def run_demo(
     options: DemoOptions,
     on_event: Callable[[Event], None] | None = None,
     on_end: Callable[[Cell, Robot], None] | None = None,
+    on_view: Callable[[LiveView], None] | None = None,
 ) -> DemoResult:
     """Run a demo to the end and write its files into ``options.out``. ``on_end`` is
     called with the cell and robot when the machine has ended, before they close (for
-    benchmarks that read more than the summary)."""
+    benchmarks that read more than the summary); ``on_view`` with the live view once it
+    serves, before the machine starts."""
     module = DEMOS[options.demo]
     scenario = options.loaded
     arms = list(dual.ARMS) if options.demo == "dual" else [options.arm or module.ARM]
@@ -257,6 +283,7 @@ def run_demo(
     out.mkdir(parents=True, exist_ok=True)
     face = FaceLogger.get()
     recorder: Recorder | None = None
+    view: LiveView | None = None
     unsubscribe: list[Callable[[], None]] = []
     cell: Cell | None = None
     try:
@@ -298,6 +325,13 @@ def run_demo(
         if options.video is not None:
             assert isinstance(robot, SimRobot)  # DemoOptions refuses a video on ros
             recorder = Recorder(robot, options.video, ctx, arms)
+        if options.view is not None:
+            view = LiveView(robot, options.view, truth=_pieces_truth(robot))
+            view.watch(cell, machine)
+            if isinstance(robot, SimRobot) and robot.speed is None:
+                robot.set_speed(1.0)
+            if on_view is not None:
+                on_view(view)
         wall0 = time.perf_counter()
         t0 = robot.clock.now()
         machine.start(ctx)
@@ -374,6 +408,8 @@ def run_demo(
             u()
         if recorder is not None:
             recorder.close()
+        if view is not None:
+            view.close()
         if cell is not None:
             cell.close()
         face.detach()

@@ -17,7 +17,7 @@ import logging
 import threading
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -38,11 +38,13 @@ class Shown:
         face: the face's name (``"image"`` for a user's own image).
         text: the status text.
         time: robot time when it was shown, s (None without a robot).
+        image: the screen's picture (RGB), as the head displayed it.
     """
 
     face: str
     text: str
     time: float | None
+    image: np.ndarray | None = field(default=None, repr=False, compare=False)
 
 
 class _NoHead:
@@ -146,12 +148,12 @@ class FaceLogger:
             )
         with self._lock:
             robot = self._robot
-            shown = Shown(name, text, robot.clock.now() if robot is not None else None)
+            shown = Shown(name, text, robot.clock.now() if robot is not None else None, image)
             if robot is not None:
                 robot.head.display(image)
             self._current = shown
             self._last = face
-            self.history.append(shown)
+            self.history.append(replace(shown, image=None))  # one picture kept: the current
         self._listeners.notify(shown)
         log.info("[%s] %s", name, text)
 

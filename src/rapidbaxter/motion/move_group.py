@@ -25,6 +25,7 @@ from rapidbaxter.errors import (
     PlanningFailed,
 )
 from rapidbaxter.geometry import FloatArray, Pose
+from rapidbaxter.listeners import Listeners
 from rapidbaxter.model import SIDES, named_pose
 from rapidbaxter.motion.cartesian import CartesianOptions, cartesian_path
 from rapidbaxter.motion.coordination import ArmCoordinator, OtherArmInTheWay
@@ -191,6 +192,8 @@ class MoveGroup:
         self.timeline = timeline or Timeline(robot.clock.now)
         """Where the arm's robot time goes (shared by the groups of one cell); planning,
         settling and waiting for the other arm are marked here."""
+        self.sending: Listeners[JointTrajectory] = Listeners()
+        """Hear each trajectory just before it goes to the arm (a live view draws it)."""
 
     # ------------------------------------------------------------------ state
 
@@ -382,6 +385,7 @@ class MoveGroup:
                 MotionRecord(plan.stage, plan.path, plan.planning_time * 1000.0, checked)
             )
         self.timeline.moved(self.side, traj.duration or 0.0)
+        self.sending.notify(traj)
         handle = self.arm.follow(traj)
         self._active = handle
         if not wait:

@@ -340,6 +340,7 @@ class BlindSearch:
                     if not group.wait_to_start(traj, stop):  # the other arm's turn first
                         break
                     group.timeline.moved(side, traj.duration or 0.0)
+                    group.sending.notify(traj)
                     h = group.arm.follow(traj)
                     moving[side] = h
                     ends[side] = np.array(traj.points[-1].positions)

@@ -384,7 +384,8 @@ class SimRobot:
         self._pending_lock = threading.Lock()
         self._turns = Turns(self._lock, self._turn)
         self._kinematics = Kinematics(self.sim.desc)
-        self.realtime = realtime
+        self._speed: float | None = 1.0 if realtime else None
+        self._paused = False
         self._wall_anchor: tuple[float, float] | None = None
         self._clock = SimClock(self)
         self.cameras = {
@@ -427,6 +428,37 @@ class SimRobot:
 
     def close(self) -> None:
         self.sim.close()
+
+    # Pacing (the simulator's alone: a real robot's time does not stop)
+    @property
+    def speed(self) -> float | None:
+        """Robot seconds per wall second the simulation is paced to (None: as fast as
+        it computes)."""
+        return self._speed
+
+    def set_speed(self, speed: float | None) -> None:
+        """Pace the simulation to ``speed`` robot seconds per wall second (1.0: real
+        time; None: as fast as it computes). The run's results do not change."""
+        if speed is not None and not (np.isfinite(speed) and speed > 0):
+            raise ConfigurationError(f"speed must be a finite number > 0 (or None), got {speed}")
+        with self._locked():
+            self._speed = speed
+            self._wall_anchor = None
+
+    @property
+    def paused(self) -> bool:
+        return self._paused
+
+    def pause(self) -> None:
+        """Stop the robot's clock: nothing moves, every wait waits, until :meth:`resume`
+        (commands and queries still answer)."""
+        with self._locked():
+            self._paused = True
+
+    def resume(self) -> None:
+        with self._locked():
+            self._paused = False
+            self._wall_anchor = None
 
     # Internals
     def _camera_pose(self, camera: str) -> Pose:
@@ -483,7 +515,7 @@ class SimRobot:
                     return True
                 elif deadline is not None and sim.time >= deadline:
                     return False
-                if self._pending or not turns.may_step():
+                if self._pending or self._paused or not turns.may_step():
                     # Another thread's command goes in, or an actor runs: let it.
                     self._turn.wait(0.001 if self._pending else 0.05)
                     continue
@@ -493,17 +525,17 @@ class SimRobot:
                 for cam in self.cameras.values():
                     cam._tick(now)
                 turns.wake(now)
-                if self.realtime:
-                    self._pace(now)
+                if self._speed is not None:
+                    self._pace(now, self._speed)
 
-    def _pace(self, now: float) -> None:
+    def _pace(self, now: float, speed: float) -> None:
         wall = time.perf_counter()
         if (
             self._wall_anchor is None
-            or wall - self._wall_anchor[1] - (now - self._wall_anchor[0]) > 0.2
+            or wall - self._wall_anchor[1] - (now - self._wall_anchor[0]) / speed > 0.2
         ):
             self._wall_anchor = (now, wall)  # (re)anchor after a stall: do not race to catch up
             return
-        ahead = (now - self._wall_anchor[0]) - (wall - self._wall_anchor[1])
+        ahead = (now - self._wall_anchor[0]) / speed - (wall - self._wall_anchor[1])
         if ahead > 0.002:
             time.sleep(ahead)
