@@ -1,16 +1,14 @@
 """The live view's parts without a browser: the robot's visual parts where the robot is,
 the machine's diagram and its active states, the options' guard, the simulator's pause
-and pacing, and a run watched that is the run unwatched."""
+and pacing, a recording's errors. (A run watched in a browser: test_view_browser.)"""
 
 import shutil
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from rapidbaxter.demos import DemoOptions, run_demo
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.model import Kinematics, load_description, named_pose
 from rapidbaxter.model.visuals import RobotVisuals
@@ -18,6 +16,7 @@ from rapidbaxter.robot import SimRobot
 from rapidbaxter.tasks import State, StateMachineBuilder
 from rapidbaxter.view import ViewOptions
 from rapidbaxter.view.diagram import Diagram, active_nodes, to_dot
+from rapidbaxter.view.frames import load_recording
 
 
 def test_the_visual_parts_follow_the_joints():
@@ -77,7 +76,7 @@ def test_the_diagram_draws_every_state_and_colours_the_running_ones():
     dot = to_dot(machine)
     for node in ('"first"', '"arm__wait"', '"end_success"', 'cluster_arm"'):
         assert node in dot
-    diagram = Diagram(machine)
+    diagram = Diagram(to_dot(machine))
     assert active_nodes(machine) == []
     machine.start()
     try:
@@ -85,15 +84,15 @@ def test_the_diagram_draws_every_state_and_colours_the_running_ones():
         while active_nodes(machine) != ["arm", "arm__wait"] and time.monotonic() < deadline:
             time.sleep(0.01)
         assert active_nodes(machine) == ["arm", "arm__wait"]
-        page = diagram.html()
+        page = diagram.html(active_nodes(machine))
         if shutil.which("dot"):
             assert "<svg" in page and "#n_arm__wait" in page and "#n_first" not in page
         else:
-            assert "<b>arm: wait</b>" in page
+            assert "<b>arm, wait</b>" in page
     finally:
         gate.set()
         assert machine.join(5) == "success"
-    assert "fill" not in Diagram(machine).html().split("</style>")[0].split("<style>")[-1]
+    assert "fill" not in diagram.html([]).split("</style>")[0].split("<style>")[-1]
 
 
 def test_a_view_beyond_loopback_guards_its_commands_with_a_token():
@@ -129,21 +128,11 @@ def test_a_paused_simulation_stops_its_clock_until_resumed():
         robot.close()
 
 
-@pytest.mark.slow
-def test_a_watched_run_is_the_run_unwatched(tmp_path: Path):
-    def fast(view):  # the view paces to real time; as fast as it computes here
-        view.robot.set_speed(None)
-
-    options = DemoOptions("rainbow", pieces=1, seed=3, out=tmp_path / "plain")
-    plain = run_demo(options)
-    views = []
-    watched = run_demo(
-        DemoOptions("rainbow", pieces=1, seed=3, out=tmp_path / "watched",
-                    view=ViewOptions(port=8181)),
-        on_view=lambda v: (views.append(v), fast(v)),
-    )  # fmt: skip
-    assert watched.outcome == plain.outcome == "success"
-    assert watched.sim_seconds == plain.sim_seconds and watched.grasps == plain.grasps
-    events = [(tmp_path / d / "events.jsonl").read_text() for d in ("plain", "watched")]
-    assert events[0] == events[1]
-    assert views[0].ticks > 0
+def test_a_folder_without_a_recording_says_what_to_give(tmp_path):
+    with pytest.raises(ConfigurationError, match=r"no view\.jsonl"):
+        load_recording(tmp_path)
+    (tmp_path / "view.jsonl").write_text(
+        '{"kind": "header", "dot": "", "workcell": []}\nnot json\n'
+    )
+    with pytest.raises(ConfigurationError, match=r"view\.jsonl:2 is not JSON"):
+        load_recording(tmp_path)

@@ -1,8 +1,8 @@
 """The live view in a real browser: Debian's Chromium, headless, driven by Playwright
 (WebGL in software through SwiftShader). The page loads and draws the robot where it
 is, the active state changes as the machine runs, pause stops the robot's clock,
-browsers that come late or leave change nothing, and cancel ends the run — from an
-exposed page only with the token."""
+browsers that come late or leave, the recording and the video change nothing, the
+recording replays, and cancel ends the run — from an exposed page only with the token."""
 
 import os
 import shutil
@@ -17,6 +17,8 @@ from scipy.spatial.transform import Rotation
 
 from rapidbaxter.demos import DemoOptions, run_demo
 from rapidbaxter.view import ViewOptions
+from rapidbaxter.view.frames import load_recording
+from rapidbaxter.view.replay import Replay
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 ARGS = ["--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--no-sandbox"]
@@ -86,11 +88,11 @@ def _status(page) -> str:
 def _projected_box(view, client_camera) -> tuple[float, float, float, float]:
     """Where the robot's parts should be on the canvas: the client camera's pinhole
     projection (viser's convention is OpenCV's: +z looks ahead, +y down)."""
-    joints = view._joints()
-    poses = view._visuals.poses(joints)
+    visuals = view.page.visuals
+    poses = visuals.poses(view.source.frame().joints)
     points = np.concatenate([
         Rotation.from_quat(p.quaternion, scalar_first=True).apply(part.mesh.vertices[::7])
-        + p.position for p, part in zip(poses, view._visuals.parts, strict=True)
+        + p.position for p, part in zip(poses, visuals.parts, strict=True)
     ])  # fmt: skip
     R = Rotation.from_quat(client_camera.wxyz, scalar_first=True).as_matrix()
     cam = (points - client_camera.position) @ R
@@ -117,10 +119,13 @@ def _still(page, left_of: float) -> np.ndarray:
     raise AssertionError("the page never stood still")
 
 
-def test_the_page_draws_the_run_and_pausing_or_watching_changes_nothing(browser, tmp_path):
-    plain = run_demo(DemoOptions("rainbow", pieces=2, seed=5, out=tmp_path / "plain"))
-    options = DemoOptions("rainbow", pieces=2, seed=5, out=tmp_path / "watched",
-                          view=ViewOptions(port=_free_port()))  # fmt: skip
+def test_the_page_draws_the_run_and_pausing_watching_or_filming_changes_nothing(browser, tmp_path):
+    # Each draws on the camera frames it shows; in place, they changed what perception
+    # saw (this run watched diverged from the same run alone at 14.7 s, 2 pieces).
+    plain = run_demo(DemoOptions("rainbow", pieces=1, seed=5, out=tmp_path / "plain"))
+    options = DemoOptions("rainbow", pieces=1, seed=5, out=tmp_path / "watched",
+                          view=ViewOptions(port=_free_port()), record=True,
+                          video=tmp_path / "watched.mp4")  # fmt: skip
     run = _Run(options, speed=1.0)
     view = run.view
     page = _open(browser, view.url)
@@ -184,6 +189,35 @@ def test_the_page_draws_the_run_and_pausing_or_watching_changes_nothing(browser,
     assert watched.sim_seconds == plain.sim_seconds
     events = [(tmp_path / d / "events.jsonl").read_text() for d in ("plain", "watched")]
     assert events[0] == events[1]
+
+    # The video plays at the run's own pace, 15 frames a robot second.
+    import imageio_ffmpeg
+
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "watched.mp4"))
+    assert frames / seconds == pytest.approx(15.0, abs=0.1)
+    assert seconds == pytest.approx(watched.sim_seconds, abs=0.5)
+
+    # What it recorded replays: frames through the run, the gripper paths, the states —
+    # in the page, where the time slider takes the run back.
+    recording = load_recording(tmp_path / "watched")
+    times = [f.t for f in recording.frames]
+    assert times == sorted(times) and times[-1] == pytest.approx(watched.sim_seconds, abs=0.2)
+    assert len(times) > 5 * watched.sim_seconds  # about ten a robot second, at least five
+    assert len(recording.paths) >= 4 and {s for _, s, _ in recording.paths} <= {"left", "right"}
+    assert any("focus" in a for f in recording.frames for a in f.active)
+    seen = [f for f in recording.frames if f.perceived]
+    assert seen and seen[0].truth and seen[0].perceived[0].colour == "red"
+    replay = Replay(tmp_path / "watched", ViewOptions(port=_free_port()))
+    try:
+        page = _open(browser, replay.url)
+        assert "replay" in _status(page) and "t = 0.0 s" in _status(page)
+        middle = times[len(times) // 2]
+        replay.slider.value = middle
+        page.get_by_text(f"t = {middle:.1f} s").wait_for(timeout=10_000)
+        assert "active:" in _status(page)
+        page.close()
+    finally:
+        replay.close()
 
 
 def test_an_exposed_page_cancels_the_run_only_with_the_token(browser, tmp_path: Path):

@@ -129,7 +129,7 @@ def demo(
         name, scenario, seed, pieces, arm, realism, realtime,
         None if no_video or (backend == "ros" and video is None) else (video or out / "demo.mp4"),
         out, backend=backend, parallel=parallel, layout=layout,
-        view=ViewOptions(port=port, host=host) if view else None,
+        view=ViewOptions(port=port, host=host) if view else None, record=True,
     )  # fmt: skip
     if backend == "ros":  # before the progress bar: no master is one line
         from rapidbaxter.robot.ros.backend import check_master
@@ -301,6 +301,10 @@ def sim_server(
     duration: Annotated[
         float | None, typer.Option(help="stop after this many seconds (default: until Ctrl-C)")
     ] = None,
+    view: Annotated[
+        bool, typer.Option("--view", help="watch the served robot live in a browser")
+    ] = False,
+    view_port: Annotated[int, typer.Option(help="the live view's port")] = 8080,
 ) -> None:
     """Serve the simulated workcell as a ROS Baxter (Rethink's SDK topics and actions) on
     ROS_MASTER_URI, in real time, for `demo --backend ros`."""
@@ -308,15 +312,46 @@ def sim_server(
     from rapidbaxter.scenario import load_scenario
 
     loaded = load_scenario(scenario, seed=seed, pieces=pieces)
+    views: list[Any] = []
 
     def ready(s: Any) -> None:
         uri = os.environ.get("ROS_MASTER_URI", "http://localhost:11311")
+        if view:  # watching only: the served robot's clock must not stop
+            from rapidbaxter.demos.runner import pieces_truth
+            from rapidbaxter.view import LiveView, ViewOptions
+
+            live = LiveView(s.robot, ViewOptions(port=view_port, host=host),
+                            truth=pieces_truth(s.robot), controls=False)  # fmt: skip
+            views.append(live)
+            print(f"live view: {live.url}", file=sys.stderr, flush=True)
         print(f"{launch.READY}: {loaded.name} on ROS_MASTER_URI={uri}", file=sys.stderr,
               flush=True)  # fmt: skip
 
-    with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C: a clean stop
-        server.serve(loaded, seed=seed, realism=realism, host=host,
-                     stamp_offset=stamp_offset, duration=duration, ready=ready)  # fmt: skip
+    try:
+        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C: a clean stop
+            server.serve(loaded, seed=seed, realism=realism, host=host,
+                         stamp_offset=stamp_offset, duration=duration, ready=ready)  # fmt: skip
+    finally:
+        for live in views:
+            live.close()
+
+
+@app.command("view")
+def view_run(
+    run: Annotated[Path, typer.Argument(help="a run's folder (runs/<run>/), as demo wrote it")],
+    port: Annotated[int, typer.Option(help="the page's port")] = 8080,
+    host: Annotated[str, typer.Option(help="the page's address")] = "127.0.0.1",
+) -> None:
+    """Replay a finished run in the browser from what it recorded (view.jsonl): scrub
+    through its robot time, play it."""
+    from rapidbaxter.view import ViewOptions
+    from rapidbaxter.view.replay import Replay
+
+    replay = Replay(run, ViewOptions(port=port, host=host))
+    rec = replay.recording
+    console.print(f"replaying {run} ({rec.frames[-1].t:.1f} s of robot time, "
+                  f"{len(rec.frames)} frames): [bold]{replay.url}[/bold] — Ctrl-C to stop")  # fmt: skip
+    replay.serve_forever()
 
 
 @bench_app.command("sim")
@@ -326,12 +361,16 @@ def bench_sim(
     ] = None,
     seconds: Annotated[float, typer.Option(help="simulated seconds per run")] = 10.0,
     scenario: Annotated[str, typer.Option(help="scenario to simulate")] = "rainbow",
+    view: Annotated[
+        bool, typer.Option("--view", help="also with the live view serving (and a browser)")
+    ] = False,
 ) -> None:
-    """Real-time factor with physics only, and with both hand cameras at 10 Hz."""
+    """Real-time factor with physics only, and with both hand cameras at 10 Hz (and
+    with the live view serving them, and a headless browser drawing it)."""
     from rapidbaxter.bench import sim_rtf
 
     with console.status("measuring the simulation's real-time factor…"):
-        result = sim_rtf.run(seconds=seconds, scenario=scenario)
+        result = sim_rtf.run(seconds=seconds, scenario=scenario, view=view)
     _emit(result, json_file)
 
 

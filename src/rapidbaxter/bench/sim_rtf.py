@@ -50,7 +50,9 @@ def _timed(robot: SimRobot, seconds: float) -> tuple[float, float]:
     return simulated / (time.perf_counter() - t0), simulated
 
 
-def run(seconds: float = 10.0, scenario: str = "rainbow", seed: int = 0) -> dict[str, Any]:
+def run(
+    seconds: float = 10.0, scenario: str = "rainbow", seed: int = 0, view: bool = False
+) -> dict[str, Any]:
     robot = SimRobot(scenario, seed=seed)
     _sweep(robot, 1.0)  # warm-up (mesh cache, first steps)
     physics, physics_seconds = _timed(robot, seconds)
@@ -80,6 +82,7 @@ def run(seconds: float = 10.0, scenario: str = "rainbow", seed: int = 0) -> dict
     for _ in range(n):
         mujoco.mj_step(model, data)
     bare = seconds / (time.perf_counter() - t0)
+    watched = _with_view(scenario, seed, seconds) if view else {}
     return {
         "physics_rtf": round(physics, 3),
         "rtf_with_cameras": round(with_cameras, 3),
@@ -92,4 +95,68 @@ def run(seconds: float = 10.0, scenario: str = "rainbow", seed: int = 0) -> dict
         },
         "timestep": model.opt.timestep,
         "scenario": scenario,
+        **watched,
     }
+
+
+PAGE_COUNTER = """() => {
+  window.__updates = 0;
+  let last = null;
+  setInterval(() => {
+    const p = [...document.querySelectorAll('p')].find(e => e.innerText.includes('active:'));
+    const text = p ? p.innerText : '';
+    if (text !== last) { window.__updates += 1; last = text; }
+  }, 10);
+}"""
+"""Counts the changes of the status line the page shows (its robot time changes at
+each update), read every 10 ms."""
+
+
+def _with_view(scenario: str, seed: int, seconds: float) -> dict[str, Any]:
+    """The cameras' run again, with the live view serving it — and, when Chromium is
+    installed, a headless browser drawing it: the simulation's real-time factor, the
+    view's updates per wall second and the page's, counted in the page."""
+    import shutil
+    import socket
+
+    from rapidbaxter.view import LiveView, ViewOptions
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    robot = SimRobot(scenario, seed=seed)
+    subs = [robot.arm(s).camera.subscribe(lambda _: None) for s in SIDES]
+    view = LiveView(robot, ViewOptions(port=port))
+    chromium = shutil.which("chromium")
+    out: dict[str, Any] = {}
+    try:
+        _sweep(robot, 1.0)
+        ticks, t0 = view.ticks, time.perf_counter()
+        out["rtf_with_cameras_and_view"] = round(_timed(robot, seconds)[0], 3)
+        out["view_rate_hz"] = round((view.ticks - ticks) / (time.perf_counter() - t0), 2)
+        if chromium is None:
+            out["page"] = "no browser: apt-get install chromium to measure the page"
+            return out
+        from playwright.sync_api import sync_playwright
+
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=chromium, args=[
+                "--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--no-sandbox"])  # fmt: skip
+            page = browser.new_page(viewport={"width": 1280, "height": 800})
+            page.goto(view.url)
+            page.get_by_text("active:").wait_for(timeout=60_000)
+            page.wait_for_timeout(2000)  # loaded and drawn
+            page.evaluate(PAGE_COUNTER)
+            t0 = time.perf_counter()
+            rtf = _timed(robot, seconds)[0]
+            updates = page.evaluate("window.__updates")
+            out["rtf_with_cameras_view_and_browser"] = round(rtf, 3)
+            out["page_rate_hz"] = round(updates / (time.perf_counter() - t0), 2)
+            out["page"] = "headless Chromium, WebGL in software (SwiftShader), same 2 cores"
+            browser.close()
+        return out
+    finally:
+        view.close()
+        for sub in subs:
+            sub.cancel()
+        robot.close()

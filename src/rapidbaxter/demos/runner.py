@@ -36,6 +36,9 @@ from rapidbaxter.tasks import (
 )
 from rapidbaxter.timeline import Span
 from rapidbaxter.view import LiveView, ViewOptions
+from rapidbaxter.view.diagram import to_dot
+from rapidbaxter.view.frames import RECORDING, FrameSource
+from rapidbaxter.view.frames import Recorder as ViewRecorder
 
 log = logging.getLogger(__name__)
 
@@ -113,7 +116,7 @@ def open_robot(options: DemoOptions) -> tuple[Robot, Callable[[], Referee | None
     return sim, lambda: _SimReferee(sim)
 
 
-def _pieces_truth(robot: Robot) -> Callable[[], dict[str, tuple[Pose, str]]] | None:
+def pieces_truth(robot: Robot) -> Callable[[], dict[str, tuple[Pose, str]]] | None:
     """Where the pieces truly are, as the live view shows them: the simulator's, or
     the sim-server's latest ground truth through ROS (None on a real robot)."""
     if isinstance(robot, SimRobot):
@@ -156,6 +159,8 @@ class DemoOptions:
         view: serve the live view in a browser while it runs (None: no view). In the
             simulator it paces the run to real time (the page's speed control changes
             it; the results do not).
+        record: write ``view.jsonl`` (the robot, pieces, paths and running states
+            about ten times a robot second), for ``rapidbaxter view`` to replay.
     """
 
     demo: str = "rainbow"
@@ -172,6 +177,7 @@ class DemoOptions:
     parallel: bool = False
     layout: str | None = None
     view: ViewOptions | None = None
+    record: bool = False
 
     def __post_init__(self) -> None:
         if self.demo == "dual_parallel":
@@ -284,6 +290,8 @@ def run_demo(
     face = FaceLogger.get()
     recorder: Recorder | None = None
     view: LiveView | None = None
+    recording: ViewRecorder | None = None
+    source: FrameSource | None = None
     unsubscribe: list[Callable[[], None]] = []
     cell: Cell | None = None
     try:
@@ -325,8 +333,14 @@ def run_demo(
         if options.video is not None:
             assert isinstance(robot, SimRobot)  # DemoOptions refuses a video on ros
             recorder = Recorder(robot, options.video, ctx, arms)
+        if options.view is not None or options.record:
+            source = FrameSource(robot, pieces_truth(robot), origin)
+            source.watch(cell, machine)
+        if options.record:
+            assert source is not None
+            recording = ViewRecorder(source, out, robot.workcell, to_dot(machine))
         if options.view is not None:
-            view = LiveView(robot, options.view, truth=_pieces_truth(robot))
+            view = LiveView(robot, options.view, source=source)
             view.watch(cell, machine)
             if isinstance(robot, SimRobot) and robot.speed is None:
                 robot.set_speed(1.0)
@@ -387,6 +401,7 @@ def run_demo(
                 "events": str(out / "events.jsonl"),
                 **({"snapshot": str(out / "snapshot.png")} if isinstance(robot, SimRobot) else {}),
                 **({"video": str(options.video)} if options.video is not None else {}),
+                **({"replay": str(out / RECORDING)} if options.record else {}),
             },
             contacts=bad,
             disturbances=knocked,
@@ -408,8 +423,12 @@ def run_demo(
             u()
         if recorder is not None:
             recorder.close()
+        if recording is not None:
+            recording.close()
         if view is not None:
             view.close()
+        if source is not None:
+            source.close()
         if cell is not None:
             cell.close()
         face.detach()

@@ -17,11 +17,12 @@ from rapidbaxter.robot import CameraFrame, SimRobot
 from rapidbaxter.tasks import ARM, Event, TaskContext
 
 SIZE = (960, 544)  # frame (width, height): macro-block aligned for H.264
-FPS = 5.0  # frames per robot second (the video plays at this rate: real time)
+FPS = 15.0  # frames per robot second: the video plays at the run's own speed
 
 
 class Recorder:
-    """Writes a frame every 1/``FPS`` robot seconds, from the hand camera stream."""
+    """Writes a frame every 1/``FPS`` robot seconds (the scene camera, the active arm's
+    newest hand-camera frame with its markers, the head screen, the state)."""
 
     def __init__(self, robot: SimRobot, path: Path, ctx: TaskContext, arms: list[str]) -> None:
         self.robot, self.ctx, self.arms = robot, ctx, arms
@@ -31,25 +32,26 @@ class Recorder:
         )
         self._detector = MarkerDetector()
         self._state = "starting"
-        self._next = 0.0
         self._lock = threading.Lock()
         self._closed = False
         self.frames = 0
         self._unsub = [ctx.log.subscribe(self._on_event)]
-        self._subs = [robot.arm(s).camera.subscribe(self._on_frame) for s in arms]
+        # The hand cameras stream while someone listens: keep the active one streaming.
+        self._subs = [robot.arm(s).camera.subscribe(lambda _: None) for s in arms]
+        self._timer = robot.every(1.0 / FPS, self._on_tick)
 
     def _on_event(self, event: Event) -> None:
         if event.kind == "transition":
             self._state = f"{event.data['machine']}: {event.data['target']}"
 
-    def _on_frame(self, frame: CameraFrame) -> None:
-        if frame.camera != f"{active_arm(self.ctx, self.arms)}_hand_camera":
+    def _on_tick(self, now: float) -> None:
+        hand = self.robot.arm(active_arm(self.ctx, self.arms)).camera.latest()
+        if hand is None:
             return
         with self._lock:
-            if self._closed or frame.stamp < self._next:
+            if self._closed:
                 return
-            self._next = frame.stamp + 1.0 / FPS
-            image = compose_frame(self.robot, self.ctx, frame, self._detector, self._state)
+            image = compose_frame(self.robot, self.ctx, hand, self._detector, self._state)
             self._writer.append_data(image)
             self.frames += 1
 
@@ -58,6 +60,7 @@ class Recorder:
             if self._closed:
                 return
             self._closed = True
+        self._timer.cancel()
         for s in self._subs:
             s.cancel()
         for u in self._unsub:
@@ -77,7 +80,7 @@ def compose_frame(
     canvas = np.zeros((H, W, 3), np.uint8)
     scene = robot.sim.render_view(robot.sim.layout.scene_camera, 640, 480)
     canvas[:480, :640] = scene
-    image = np.ascontiguousarray(hand.image)
+    image = hand.image.copy()  # the robot's frame is read-only: draw on a copy
     for obs in detector.detect(hand):
         pts = obs.corners.astype(np.int32).reshape(-1, 1, 2)
         cv2.polylines(image, [pts], True, (0, 255, 0), 2)

@@ -67,6 +67,24 @@ class _Subscription:
                 self._camera._subscribers.remove(self._callback)
 
 
+class _Timer:
+    """A callback every ``period`` robot seconds, from the stepping thread."""
+
+    def __init__(self, robot: SimRobot, period: float, callback: Callable[[float], None]) -> None:
+        self._robot, self._period, self._callback = robot, period, callback
+        self._next = robot.sim.time
+
+    def _tick(self, now: float) -> None:
+        if now + 1e-9 >= self._next:
+            self._next = max(self._next + self._period, now)
+            self._callback(now)
+
+    def cancel(self) -> None:
+        with self._robot._locked():
+            if self in self._robot._timers:
+                self._robot._timers.remove(self)
+
+
 class SimCamera:
     """A camera streaming at its rate, as the realism profile says a real one does:
     each frame arrives ``frame_latency`` s after it was captured (its stamp is the
@@ -384,6 +402,7 @@ class SimRobot:
         self._pending_lock = threading.Lock()
         self._turns = Turns(self._lock, self._turn)
         self._kinematics = Kinematics(self.sim.desc)
+        self._timers: list[_Timer] = []
         self._speed: float | None = 1.0 if realtime else None
         self._paused = False
         self._wall_anchor: tuple[float, float] | None = None
@@ -428,6 +447,16 @@ class SimRobot:
 
     def close(self) -> None:
         self.sim.close()
+
+    def every(self, period: float, callback: Callable[[float], None]) -> _Timer:
+        """Call ``callback(now)`` every ``period`` robot seconds from the stepping thread
+        (for recording: a video's frames at the run's own pace); ``cancel()`` it."""
+        if not (np.isfinite(period) and period > 0):
+            raise ConfigurationError(f"period must be a finite number > 0 s, got {period}")
+        with self._locked():
+            timer = _Timer(self, period, callback)
+            self._timers.append(timer)
+        return timer
 
     # Pacing (the simulator's alone: a real robot's time does not stop)
     @property
@@ -524,6 +553,8 @@ class SimRobot:
                 self._head._tick()
                 for cam in self.cameras.values():
                     cam._tick(now)
+                for timer in list(self._timers):
+                    timer._tick(now)
                 turns.wake(now)
                 if self._speed is not None:
                     self._pace(now, self._speed)

@@ -135,3 +135,8 @@ class CameraFrame:
     camera_pose: Pose
     intrinsics: CameraIntrinsics
     sequence: int
+
+    def __post_init__(self) -> None:
+        # One frame goes to every subscriber (perception, a video, the live view): one
+        # that drew on it in place would change what the others see. Copy to draw.
+        self.image.setflags(write=False)

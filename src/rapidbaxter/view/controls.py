@@ -13,7 +13,6 @@ import hmac
 import ipaddress
 import logging
 import secrets
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -71,12 +70,9 @@ class ViewOptions:
 class Controls:
     """The control panel of each connected browser."""
 
-    def __init__(
-        self, server: Any, robot: Robot, options: ViewOptions, status: Callable[[], str]
-    ) -> None:
+    def __init__(self, server: Any, robot: Robot, options: ViewOptions) -> None:
         self.server, self.robot, self.options = server, robot, options
         self.machine: StateMachine | None = None
-        self._status = status
         self.commands: list[str] = []
         """Commands obeyed, in order (``pause``, ``resume``, ``speed 2.0``, ``cancel``)."""
         server.on_client_connect(self._panel)

@@ -79,17 +79,12 @@ def _body(machine: StateMachine, prefix: str, indent: str) -> list[str]:
         out.append(f"{indent}{_quote(node)} [id={_quote('n_' + node)}, label={_quote(outcome)},"
                    ' shape=doublecircle, fillcolor="#dee2e6", fontsize=9];')  # fmt: skip
     for name, table in machine.transitions.items():
-        source = _exit(machine.states[name], f"{prefix}{name}")
+        source = _entry(machine.states[name], f"{prefix}{name}")  # a cluster: its first node
         for outcome, target in table.items():
             dest = (f"{prefix}end_{target}" if target in machine.outcomes
                     else _entry(machine.states[target], f"{prefix}{target}"))  # fmt: skip
             out.append(f"{indent}{_quote(source)} -> {_quote(dest)} [label={_quote(outcome)}];")
     return out
-
-
-def _exit(state: State, node: str) -> str:
-    """The node an edge out of ``state`` starts from (a cluster's first node)."""
-    return _entry(state, node)
 
 
 def _state(name: str, state: State, node: str, indent: str) -> list[str]:
@@ -109,27 +104,22 @@ def _state(name: str, state: State, node: str, indent: str) -> list[str]:
 
 
 class Diagram:
-    """The machine drawn once as SVG; :meth:`html` adds the colours of what runs now."""
+    """A machine's diagram (its DOT, from :func:`to_dot`) drawn once as SVG; :meth:`html`
+    colours the states given as running."""
 
-    def __init__(self, machine: StateMachine) -> None:
-        self.machine = machine
-        self.dot = to_dot(machine)
-        self.svg = _render(self.dot)
+    def __init__(self, dot: str) -> None:
+        self.dot = dot
+        self.svg = _render(dot)
+        self._labels = dict(re.findall(r'"([^"]+)" \[id="n_[^"]+", label="([^"]*)"', dot))
 
-    def html(self) -> str:
-        """The diagram with the active states coloured (or, without Graphviz, the
-        states as a list with the active ones in bold)."""
-        active = active_nodes(self.machine)
+    def html(self, active: list[str]) -> str:
+        """The diagram with the states ``active`` (node ids) coloured (or, without
+        Graphviz, the running states listed)."""
         if self.svg is None:
-            rows = "".join(
-                f"<li>{'<b>' if f'{p}{n}' in active else ''}{html.escape(m.name)}: "
-                f"{html.escape(n)}{'</b>' if f'{p}{n}' in active else ''}</li>"
-                for m, p in machines(self.machine)
-                for n in m.states
-            )
+            running = ", ".join(html.escape(self._labels.get(a, a)) for a in active) or "—"
             return (
                 "<p><i>Install Graphviz (<code>dot</code>) to see the diagram.</i></p>"
-                f"<ul style='font-size:12px'>{rows}</ul>"
+                f"<p>running: <b>{running}</b></p>"
             )
         css = "".join(
             f"#{_css_id('n_' + node)} > path, #{_css_id('n_' + node)} > polygon {{fill: {ACTIVE};}}"
