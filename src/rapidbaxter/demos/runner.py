@@ -118,7 +118,7 @@ def open_robot(options: DemoOptions) -> tuple[Robot, Callable[[], Referee | None
 
 def pieces_truth(robot: Robot) -> Callable[[], dict[str, tuple[Pose, str]]] | None:
     """Where the pieces truly are, as the live view shows them: the simulator's, or
-    the sim-server's latest ground truth through ROS (None on a real robot)."""
+    the sim-server's latest ground truth through ROS (none on a real robot)."""
     if isinstance(robot, SimRobot):
         referee: Any = _SimReferee(robot)
         return lambda: _with_colours(referee)

@@ -10,6 +10,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+import trimesh
 
 from rapidbaxter.model import SIDES, load_description
 from rapidbaxter.model.visuals import RobotVisuals
@@ -29,6 +30,19 @@ def _rgb255(rgb: Sequence[float]) -> tuple[int, int, int]:
 
 def _rgb(colour: str) -> tuple[int, int, int]:
     return _rgb255(COLOURS.get(colour, (0.6, 0.6, 0.6)))
+
+
+PAGE_FACES = 1500
+"""Triangles a robot part keeps on the page (35 000 in all instead of the simulator's
+137 000): a browser without a GPU draws in software. Measured in headless Chromium
+(SwiftShader) beside a moving simulation on this 2-core machine, 1280 × 800: the page
+showed 0.8 updates a second with the simulator's meshes, 1.4 with these."""
+
+
+def _lighter(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    if len(mesh.faces) <= PAGE_FACES:
+        return mesh
+    return mesh.simplify_quadric_decimation(face_count=PAGE_FACES)
 
 
 class Page:
@@ -58,6 +72,8 @@ class Page:
     def _build_scene(self, workcell: Sequence[FixedObject]) -> None:
         scene = self.server.scene
         scene.set_up_direction("+z")
+        # No shadow pass: the page must keep up (at 15 Hz) in a browser without a GPU.
+        scene.configure_default_lights(enabled=True, cast_shadow=False)
         camera = self.server.initial_camera
         camera.position, camera.look_at = (2.3, -1.5, 0.9), (0.5, 0.0, -0.2)
         scene.add_grid("/grid", width=3.0, height=3.0, position=(0.5, 0.0, -0.93))
@@ -65,17 +81,18 @@ class Page:
             tone = (181, 136, 99) if obj.name.startswith("table") else (150, 160, 170)
             scene.add_box(f"/workcell/{obj.name}", color=tone, dimensions=obj.size,
                           position=obj.pose.position, wxyz=obj.pose.quaternion)  # fmt: skip
+        meshes = [_lighter(p.mesh) for p in self.visuals.parts]
         self.parts = [
             scene.add_mesh_simple(
                 f"/robot/{p.name}",
-                p.mesh.vertices,
-                p.mesh.faces,
+                mesh.vertices,
+                mesh.faces,
                 color=_rgb255(p.rgba),
                 opacity=p.rgba[3] if p.rgba[3] < 1.0 else None,
                 cast_shadow=False,  # drawn at 15 Hz, in software where there is no GPU
                 receive_shadow=False,
             )
-            for p in self.visuals.parts
+            for p, mesh in zip(self.visuals.parts, meshes, strict=True)
         ]
 
     def _build_panels(self, truth: bool) -> None:
