@@ -76,7 +76,9 @@ class _Timer:
 
     def _tick(self, now: float) -> None:
         if now + 1e-9 >= self._next:
-            self._next = max(self._next + self._period, now)
+            self._next += self._period
+            if self._next <= now:  # fell behind: no burst of calls
+                self._next = now + self._period
             self._callback(now)
 
     def cancel(self) -> None:

@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import logging
 import threading
-import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -271,7 +270,3 @@ def _lines(path: Path) -> Iterator[dict[str, Any]]:
             yield json.loads(text)
         except json.JSONDecodeError as exc:
             raise ConfigurationError(f"{path}:{n} is not JSON ({exc.msg})") from None
-
-
-def wall_rate(ticks: int, since: float) -> float:
-    return ticks / max(time.perf_counter() - since, 1e-9)

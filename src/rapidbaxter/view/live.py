@@ -28,7 +28,7 @@ from rapidbaxter.robot import Robot
 from rapidbaxter.tasks import Cell, Event, StateMachine
 from rapidbaxter.view.controls import Controls, ViewOptions
 from rapidbaxter.view.diagram import Diagram, to_dot
-from rapidbaxter.view.frames import FrameSource, Truth, wall_rate
+from rapidbaxter.view.frames import FrameSource, Truth
 from rapidbaxter.view.page import Page
 
 log = logging.getLogger(__name__)
@@ -65,7 +65,6 @@ class LiveView:
         self.ticks = 0
         """Page updates so far."""
         self._diagram: Diagram | None = None
-        self._machine: StateMachine | None = None
         self._events: collections.deque[str] = collections.deque(maxlen=EVENTS_SHOWN)
         self._events_changed = False
         self._screen: Shown | None = None
@@ -89,7 +88,6 @@ class LiveView:
         """Follow ``cell`` (its perception, move groups and event log) and ``machine``."""
         if self.source.cell is None:
             self.source.watch(cell, machine)
-        self._machine = machine
         self._diagram = Diagram(to_dot(machine))
         if self.controls is not None:
             self.controls.machine = machine
@@ -106,7 +104,7 @@ class LiveView:
     @property
     def rate(self) -> float:
         """Page updates per wall second so far."""
-        return wall_rate(self.ticks, self.started)
+        return self.ticks / max(time.perf_counter() - self.started, 1e-9)
 
     def _on_event(self, event: Event) -> None:
         with self._lock:
