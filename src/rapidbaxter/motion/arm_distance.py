@@ -18,7 +18,8 @@ from scipy.spatial.distance import cdist
 
 from rapidbaxter.geometry import FloatArray
 from rapidbaxter.model import SIDES
-from rapidbaxter.motion.scene import PlanningScene, _se3
+from rapidbaxter.motion.scene import PlanningScene
+from rapidbaxter.motion.scene_compile import se3
 
 
 @dataclass(frozen=True)
@@ -84,7 +85,7 @@ class ArmGeometry:
             bodies.append(
                 Body(
                     frame.parentJoint,
-                    frame.placement * _se3(att.in_hand),
+                    frame.placement * se3(att.in_hand),
                     geometry,
                     *spheres(geometry),
                 )

@@ -93,7 +93,7 @@ class JointPlanner:
             self._si.setMotionValidator(self._motion)
         self._si.setup()
         self._full: np.ndarray | None = None
-        self._index = scene._q_index[side]
+        self._index = scene.state.arm_index[side]
         self._ompl_plans = 0  # OMPL plans made (each seeds its own samples)
         self._checker = scene.checker(side)
 

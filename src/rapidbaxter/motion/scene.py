@@ -19,29 +19,26 @@ thread checks on its own collision data, rebuilt when the scene changed.
 from __future__ import annotations
 
 import itertools
-import threading
 from collections.abc import Iterable, Iterator, Mapping
-from contextlib import contextmanager
-from dataclasses import dataclass, field, replace
+from contextlib import AbstractContextManager, contextmanager
+from dataclasses import replace
 
-import coal
 import numpy as np
-import pinocchio as pin
-import trimesh
 from readerwriterlock import rwlock
 
 from rapidbaxter.errors import ConfigurationError, UnknownName
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import SIDES, BaxterDescription, load_description
-from rapidbaxter.model.kinematics import HEAD_LINKS, HEAD_PADDING, convex_hull
 from rapidbaxter.motion.collision import (
     Box,
     CollisionChecker,
-    Cylinder,
     RobotGeometry,
-    Shape,
     robot_geometry,
 )
+from rapidbaxter.motion.scene_compile import GROUPS, CheckerCache, CompiledScene, SceneCompiler
+from rapidbaxter.motion.scene_state import RobotConfiguration, checked_side
+from rapidbaxter.motion.world_objects import AttachedObject as AttachedObject
+from rapidbaxter.motion.world_objects import WorldObject as WorldObject
 from rapidbaxter.robot import FixedObject
 
 DEFAULT_PADDING = 0.01
@@ -53,51 +50,6 @@ HELD_PADDING = 0.005
 apart in a colour strip) along a straight, finely checked line, where the path
 resolution that :data:`DEFAULT_PADDING` covers does not matter; what is left is the
 few millimetres by which the piece's pose in the hand is uncertain."""
-
-GROUPS = (*SIDES, "both")
-
-
-@dataclass(frozen=True)
-class WorldObject:
-    """An object in the world.
-
-    Attributes:
-        name: unique name (perception uses the piece's name, e.g. ``piece_12``).
-        shape: a :class:`Box`, :class:`Cylinder` or :class:`Sphere`.
-        pose: the shape's centre in the base frame.
-        fixed: part of the workcell (table, boxes), as opposed to a movable piece.
-        padding: m around the shape (None: the scene's default).
-    """
-
-    name: str
-    shape: Shape
-    pose: Pose
-    fixed: bool = False
-    padding: float | None = None
-
-    @property
-    def top(self) -> float:
-        """m: the height of the object's highest point (base frame)."""
-        return float(self.pose.position[2] + _half_height(self))
-
-
-@dataclass(frozen=True)
-class AttachedObject:
-    """An object held by a gripper.
-
-    Attributes:
-        name: the object's name.
-        shape: its shape.
-        side: the arm holding it.
-        in_hand: its pose in the end-effector frame.
-        padding: m around the shape.
-    """
-
-    name: str
-    shape: Shape
-    side: str
-    in_hand: Pose
-    padding: float
 
 
 class Allowance:
@@ -114,19 +66,6 @@ class Allowance:
 
     def __exit__(self, *exc: object) -> None:
         self.revoke()
-
-
-@dataclass
-class _Compiled:
-    version: int
-    geom_models: dict[str, pin.GeometryModel]
-    owners: tuple[str, ...]
-
-
-@dataclass
-class _Local(threading.local):
-    checkers: dict[str, CollisionChecker] = field(default_factory=dict)
-    assumed: dict[str, FloatArray] = field(default_factory=dict)
 
 
 class PlanningScene:
@@ -155,32 +94,14 @@ class PlanningScene:
         self.model = self.robot.model
         self.padding = padding
         self._lock = rwlock.RWLockFair()
-        self._compile_lock = threading.Lock()
         self._version = 0
-        self._compiled: _Compiled | None = None
-        self._local = _Local()
+        self._checkers = CheckerCache(self.model)
         self._world: dict[str, WorldObject] = {}
         self._attached: dict[str, AttachedObject] = {}
         self._allowed: dict[int, tuple[str, str]] = {}
         self._keys = itertools.count()
-        self._q = pin.neutral(self.model)
-        self._state_lock = threading.Lock()
-        self._q_index = {
-            side: np.array([self.model.joints[self.model.getJointId(j)].idx_q for j in arm.joints])
-            for side, arm in self.desc.arms.items()
-        }
-        self._finger_index = {
-            side: np.array(
-                [
-                    self.model.joints[self.model.getJointId(j)].idx_q
-                    for j in arm.gripper.finger_joints
-                ]
-            )
-            for side, arm in self.desc.arms.items()
-        }
-        self._ee_frame = {
-            side: self.model.getFrameId(arm.ee_link) for side, arm in self.desc.arms.items()
-        }
+        self.state = RobotConfiguration(self.model, self.desc)
+        """The robot's joint values as this scene knows them."""
 
     # ------------------------------------------------------------------ locking
 
@@ -206,59 +127,29 @@ class PlanningScene:
     def set_joints(self, joints: Mapping[str, float]) -> None:
         """Set the robot's joint values (those not given keep theirs). The robot's state
         is not a change of the scene: checkers stay valid."""
-        with self._state_lock:
-            for name, value in joints.items():
-                if not self.model.existJointName(name):
-                    raise UnknownName("joint", name, list(self.model.names)[1:])
-                self._q[self.model.joints[self.model.getJointId(name)].idx_q] = float(value)
+        self.state.set_joints(joints)
 
     def set_arm(self, side: str, q: FloatArray, gripper_opening: float | None = None) -> None:
         """Set one arm's 7 joint values and, optionally, its finger opening (m per finger)."""
-        q = self._arm_values(side, q)
-        with self._state_lock:
-            self._q[self._q_index[side]] = q
-            if gripper_opening is not None:
-                self._q[self._finger_index[side]] = [gripper_opening, -gripper_opening]
+        self.state.set_arm(side, q, gripper_opening)
 
     def arm_joints(self, side: str) -> FloatArray:
-        return np.array(self._q[self._q_index[self._side(side)]])
+        return self.state.arm_joints(side)
 
-    @contextmanager
-    def assume(self, side: str, q: FloatArray) -> Iterator[None]:
+    def assume(self, side: str, q: FloatArray) -> AbstractContextManager[None]:
         """In this block, on this thread only, take ``side``'s arm to be at ``q`` rather
         than as set: where the other arm will be when its committed motion ends, for
         planning while it still moves."""
-        side = self._side(side)
-        q = self._arm_values(side, q)
-        assumed = self._local.assumed
-        before = assumed.get(side)
-        assumed[side] = q
-        try:
-            yield
-        finally:
-            if before is None:
-                del assumed[side]
-            else:
-                assumed[side] = before
+        return self.state.assume(side, q)
 
     def configuration(self, side: str | None = None, q: FloatArray | None = None) -> FloatArray:
         """The full robot configuration with ``side``'s arm at ``q`` (others as set, or
         as assumed on this thread)."""
-        with self._state_lock:
-            full = np.array(self._q)
-        for other, q_other in self._local.assumed.items():
-            full[self._q_index[other]] = q_other
-        if side is not None and q is not None:
-            full[self._q_index[side]] = q
-        return full
+        return self.state.configuration(side, q)
 
     def ee_pose(self, side: str, q: FloatArray | None = None) -> Pose:
         """World pose of ``side``'s end effector at ``q`` (default: as set)."""
-        full = self.configuration(side, q)
-        data = self.model.createData()
-        pin.framesForwardKinematics(self.model, data, full)
-        m = data.oMf[self._ee_frame[self._side(side)]]
-        return Pose.from_rotation(np.array(m.translation), np.array(m.rotation))
+        return self.state.ee_pose(side, q)
 
     # ------------------------------------------------------------------ world objects
 
@@ -327,7 +218,7 @@ class PlanningScene:
     def attach(self, name: str, side: str) -> AttachedObject:
         """Take world object ``name`` into ``side``'s gripper where it is now relative to
         the gripper: from now on it moves with the hand."""
-        side = self._side(side)
+        side = checked_side(side)
         ee = self.ee_pose(side)
         with self._writing():
             obj = self._world_object(name)
@@ -390,20 +281,7 @@ class PlanningScene:
         pairs that can change when that group moves are checked."""
         if group not in GROUPS:
             raise UnknownName("planning group", group, GROUPS)
-        compiled = self._compiled
-        if compiled is None or compiled.version != self._version:
-            with self._compile_lock:
-                compiled = self._compiled
-                if compiled is None or compiled.version != self._version:
-                    compiled = self._compile()
-                    self._compiled = compiled
-        checker = self._local.checkers.get(group)
-        if checker is None or checker.version != compiled.version:
-            checker = CollisionChecker(
-                self.model, compiled.geom_models[group], compiled.owners, compiled.version
-            )
-            self._local.checkers[group] = checker
-        return checker
+        return self._checkers.checker(group, lambda: self._version, self._compile)
 
     def is_free(self, side: str, q: FloatArray) -> bool:
         """Whether ``side``'s arm at ``q`` (the rest as set) is collision-free."""
@@ -416,182 +294,20 @@ class PlanningScene:
 
     # ------------------------------------------------------------------ internals
 
-    def _compile(self) -> _Compiled:
+    def _compile(self) -> CompiledScene:
         # Snapshots first (each dict copy is atomic under the GIL), so that a writer
-        # changing the scene meanwhile cannot break the loops; the version read before
-        # them makes the next checker() compile again if it did.
+        # changing the scene meanwhile cannot break the compilation; the version read
+        # before them makes the next checker() compile again if it did.
         version = self._version
-        world_objs, attached = dict(self._world), dict(self._attached)
-        allowances = dict(self._allowed)
-        rg = self.robot
-        objects: list[pin.GeometryObject] = list(rg.objects)
-        owners: list[str] = list(rg.links)
-        world_idx: dict[str, int] = {}
-        for obj in world_objs.values():
-            pad = self.padding if obj.padding is None else obj.padding
-            world_idx[obj.name] = len(objects)
-            objects.append(
-                pin.GeometryObject(
-                    obj.name, 0, 0, _se3(obj.pose), obj.shape.collision_geometry(pad)
-                )
-            )
-            owners.append(obj.name)
-        attached_idx: dict[str, tuple[int, str]] = {}
-        for att in attached.values():
-            fid = self._ee_frame[att.side]
-            frame = self.model.frames[fid]
-            placement = frame.placement * _se3(att.in_hand)  # in the parent joint's frame
-            attached_idx[att.name] = (len(objects), att.side)
-            objects.append(
-                pin.GeometryObject(
-                    att.name,
-                    frame.parentJoint,
-                    fid,
-                    placement,
-                    att.shape.collision_geometry(att.padding),
-                )
-            )
-            owners.append(att.name)
-
-        allowed = self._allowed_index_pairs(allowances, owners, world_idx, attached_idx)
-        world = list(world_idx.values())
-        models: dict[str, pin.GeometryModel] = {}
-        for group in GROUPS:
-            sides = SIDES if group == "both" else (group,)
-            moving: set[int] = set()
-            for s in sides:
-                moving |= rg.moving[s]
-                moving |= {i for i, side in attached_idx.values() if side == s}
-            pairs: set[tuple[int, int]] = set()
-            for a, b in rg.self_pairs:
-                if a in moving or b in moving:
-                    pairs.add((a, b))
-            robot_moving = [i for i in moving if i < len(rg.objects)]
-            for w in world:
-                for r in robot_moving:
-                    pairs.add((r, w))
-            for i, side in attached_idx.values():
-                if side not in sides:
-                    continue
-                for w in world:
-                    pairs.add((i, w))
-                for r in range(len(rg.objects)):
-                    if r not in rg.gripper[side]:
-                        pairs.add((r, i))
-                for j, other in attached_idx.values():
-                    if j != i and (other != side or j > i):
-                        pairs.add((min(i, j), max(i, j)))
-            if group != "both":
-                pairs = {self._near_at_rest(a, b, moving, objects, owners) for a, b in pairs}
-            gm = pin.GeometryModel()
-            for i, o in enumerate(objects):
-                if group != "both" and i < len(rg.objects) and i not in moving:
-                    # What the planned arm must avoid is padded, the rest of the robot
-                    # (the other arm, the torso) as much as the world's objects, the
-                    # head's generous spheres less.
-                    o = _padded(o, self._robot_padding(i))
-                gm.addGeometryObject(o)
-            for a, b in sorted(pairs):
-                if frozenset((a, b)) not in allowed:
-                    gm.addCollisionPair(pin.CollisionPair(min(a, b), max(a, b)))
-            models[group] = gm
-        return _Compiled(version, models, tuple(owners))
-
-    def _robot_padding(self, i: int) -> float:
-        """The padding of robot object ``i`` when it is not what moves."""
-        rg = self.robot
-        if rg.links[i] in HEAD_LINKS:
-            return HEAD_PADDING
-        if any(i in rg.moving[s] for s in SIDES):
-            return self.arm_padding  # the other arm's
-        return self.padding
-
-    def _near_at_rest(
-        self,
-        a: int,
-        b: int,
-        moving: set[int],
-        objects: list[pin.GeometryObject],
-        owners: list[str],
-    ) -> tuple[int, int]:
-        """The pair to check for robot pair ``(a, b)`` when one of them moves: a link
-        of the robot's body that is nearer the moving link at a rest pose than its
-        padding is checked as a copy padded by half that distance instead (appended
-        to ``objects``; the "both" group never pads the robot)."""
-        rg = self.robot
-        clearance = rg.rest_clearance.get((a, b))
-        still = b if a in moving else a
-        if clearance is None or (a in moving) == (b in moving):
-            return (a, b)
-        pad = self._robot_padding(still)
-        if clearance >= pad:
-            return (a, b)
-        copy = _padded(rg.objects[still], max(clearance, 0.0) / 2)
-        objects.append(copy)
-        owners.append(owners[still])
-        other = a if still == b else b
-        return (min(other, len(objects) - 1), max(other, len(objects) - 1))
-
-    def _allowed_index_pairs(
-        self,
-        allowances: Mapping[int, tuple[str, str]],
-        owners: list[str],
-        world_idx: Mapping[str, int],
-        attached_idx: Mapping[str, tuple[int, str]],
-    ) -> set[frozenset[int]]:
-        out: set[frozenset[int]] = set()
-        for a, b in allowances.values():
-            ia, ib = (
-                self._resolve(a, owners, world_idx, attached_idx),
-                self._resolve(b, owners, world_idx, attached_idx),
-            )
-            for i in ia:
-                for j in ib:
-                    if i != j:
-                        out.add(frozenset((i, j)))
-        return out
-
-    def _resolve(
-        self,
-        name: str,
-        owners: list[str],
-        world_idx: Mapping[str, int],
-        attached_idx: Mapping[str, tuple[int, str]],
-    ) -> set[int]:
-        rg = self.robot
-        if name in world_idx:
-            return {world_idx[name]}
-        if name in attached_idx:
-            return {attached_idx[name][0]}
-        for side in SIDES:
-            if name == f"{side}_fingers":
-                return set(rg.fingers[side])
-            if name == f"{side}_gripper":
-                return set(rg.gripper[side])
-            if name == f"{side}_arm":
-                return set(rg.moving[side])
-        if name == "robot":
-            return set(range(len(rg.objects)))
-        links = {i for i, link in enumerate(rg.links) if link == name}
-        return links  # an object not (yet) in the scene resolves to nothing
+        world, attached, allowances = dict(self._world), dict(self._attached), dict(self._allowed)
+        compiler = SceneCompiler(self.robot, self.state.ee_frames, self.padding, self.arm_padding)
+        return compiler.compile(version, world, attached, allowances)
 
     def _world_object(self, name: str) -> WorldObject:
         obj = self._world.get(name)
         if obj is None:
             raise UnknownName("world object", name, sorted(self._world))
         return obj
-
-    def _side(self, side: str) -> str:
-        if side not in SIDES:
-            raise UnknownName("arm", side, SIDES)
-        return side
-
-    def _arm_values(self, side: str, q: FloatArray) -> FloatArray:
-        self._side(side)
-        q = np.asarray(q, dtype=float).reshape(-1)
-        if q.shape != (7,) or not np.all(np.isfinite(q)):
-            raise ConfigurationError(f"{side} arm: expected 7 finite joint values, got {q!r}")
-        return q
 
     def _check_object(self, obj: WorldObject) -> None:
         if not obj.name or obj.name in self.robot.links:
@@ -600,48 +316,3 @@ class PlanningScene:
             )
         if not np.all(np.isfinite(obj.pose.position)):
             raise ConfigurationError(f"world object {obj.name!r}: its pose is not finite")
-
-
-def _half_height(obj: WorldObject) -> float:
-    """Half the vertical extent of ``obj`` (a box's along its pose's z), m."""
-    shape = obj.shape
-    if isinstance(shape, Box):
-        return float(np.abs(obj.pose.rotation[2, :]) @ np.array(shape.size)) / 2
-    if isinstance(shape, Cylinder):
-        return float(shape.height / 2 + shape.radius)
-    return float(shape.radius)
-
-
-def _padded(obj: pin.GeometryObject, pad: float) -> pin.GeometryObject:
-    """A copy of a robot geometry object grown by ``pad`` m."""
-    g = obj.geometry
-    if isinstance(g, coal.Cylinder):
-        grown: coal.CollisionGeometry = coal.Cylinder(g.radius + pad, 2 * g.halfLength + 2 * pad)
-    elif isinstance(g, coal.Sphere):
-        grown = coal.Sphere(g.radius + pad)
-    elif isinstance(g, coal.Box):
-        grown = coal.Box(*(2 * np.asarray(g.halfSide) + 2 * pad))
-    elif isinstance(g, coal.ConvexBase):
-        grown = _grown_convex(g, pad)
-    else:
-        return obj
-    return pin.GeometryObject(obj.name, obj.parentJoint, obj.parentFrame, obj.placement, grown)
-
-
-_GROWN_CONVEX: dict[tuple[int, float], coal.ConvexBase] = {}
-
-
-def _grown_convex(convex: coal.ConvexBase, pad: float) -> coal.ConvexBase:
-    """A convex hull (the torso's, the pedestal's) grown by ``pad`` m: the hull of its
-    faces each moved ``pad`` out along its normal (exact on the faces, the edges
-    bevelled). Built once."""
-    key = (id(convex), round(pad, 6))
-    if key not in _GROWN_CONVEX:
-        hull = trimesh.convex.convex_hull(np.asarray(convex.points()))
-        moved = hull.triangles + pad * hull.face_normals[:, None, :]
-        _GROWN_CONVEX[key] = convex_hull(trimesh.convex.convex_hull(moved.reshape(-1, 3)))
-    return _GROWN_CONVEX[key]
-
-
-def _se3(pose: Pose) -> pin.SE3:
-    return pin.SE3(np.array(pose.rotation), np.array(pose.position))
