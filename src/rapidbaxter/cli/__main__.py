@@ -1,0 +1,3 @@
+from rapidbaxter.cli import main
+
+main()
