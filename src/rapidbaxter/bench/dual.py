@@ -28,7 +28,7 @@ from rapidbaxter.demos.runner import DemoOptions, DemoResult, run_demo
 from rapidbaxter.errors import RobotFailure
 from rapidbaxter.model import named_pose
 from rapidbaxter.motion import MoveGroup, PlanningScene
-from rapidbaxter.motion.move_group import MotionRecord
+from rapidbaxter.motion.plans import MotionRecord
 from rapidbaxter.robot import Robot, SimRobot
 from rapidbaxter.scenario import load_scenario
 from rapidbaxter.tasks import Cell

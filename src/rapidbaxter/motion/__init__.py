@@ -9,19 +9,15 @@ from rapidbaxter.motion.coordination import (
     CoordinationOptions,
     OtherArmInTheWay,
 )
+from rapidbaxter.motion.dual_move_group import DualMoveGroup
+from rapidbaxter.motion.execution import MotionScope
 from rapidbaxter.motion.ik import ArmIK, IKOptions
-from rapidbaxter.motion.move_group import (
-    DualMoveGroup,
-    ExecutionReport,
-    MotionPlan,
-    MotionScope,
-    MoveGroup,
-    MoveGroupOptions,
-)
+from rapidbaxter.motion.move_group import MoveGroup
 from rapidbaxter.motion.ompl_bridge import PLANNERS
 from rapidbaxter.motion.planner import JointPlanner
 from rapidbaxter.motion.planner_options import PlannerOptions, PlanResult
-from rapidbaxter.motion.scene import AttachedObject, PlanningScene, WorldObject
+from rapidbaxter.motion.plans import ExecutionReport, MotionPlan, MoveGroupOptions
+from rapidbaxter.motion.scene import PlanningScene
 from rapidbaxter.motion.search import (
     BlindSearch,
     SearchArea,
@@ -30,6 +26,7 @@ from rapidbaxter.motion.search import (
     SearchReport,
 )
 from rapidbaxter.motion.timing import TimingOptions, time_parameterize
+from rapidbaxter.motion.world_objects import AttachedObject, WorldObject
 
 __all__ = [
     "PLANNERS",

@@ -9,11 +9,9 @@ actually made against the plan.
 from __future__ import annotations
 
 import logging
-import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -21,138 +19,24 @@ from rapidbaxter.errors import (
     ActionCancelled,
     ConfigurationError,
     ExecutionFailed,
-    NoIKSolution,
     PlanningFailed,
 )
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.listeners import Listeners
 from rapidbaxter.model import SIDES, named_pose
 from rapidbaxter.motion.cartesian import CartesianOptions, cartesian_path
-from rapidbaxter.motion.coordination import ArmCoordinator, OtherArmInTheWay
+from rapidbaxter.motion.coordination import ArmCoordinator
+from rapidbaxter.motion.execution import MotionScope, monitor
 from rapidbaxter.motion.ik import ArmIK, IKOptions
+from rapidbaxter.motion.ik_goals import ik_goals
 from rapidbaxter.motion.planner import JointPlanner
-from rapidbaxter.motion.planner_options import PlannerOptions
+from rapidbaxter.motion.plans import ExecutionReport, MotionPlan, MotionRecord, MoveGroupOptions
 from rapidbaxter.motion.scene import PlanningScene
 from rapidbaxter.motion.timing import TimingOptions, time_parameterize
-from rapidbaxter.robot import ActionHandle, ActionResult, ActionStatus, JointTrajectory, Robot
+from rapidbaxter.robot import ActionHandle, JointTrajectory, Robot
 from rapidbaxter.timeline import Timeline
 
 log = logging.getLogger(__name__)
-
-MAX_GOAL_STARTS = 150  # random IK starts at most when looking for a free goal posture
-SETTLED = 0.001  # rad (≈ 1 mm at the gripper): close enough to its goal for a grasp
-
-
-@dataclass(frozen=True)
-class MotionPlan:
-    """A planned, timed motion of one arm.
-
-    Attributes:
-        side: the arm.
-        path: (N, 7) the collision-checked joint waypoints.
-        trajectory: the timed trajectory (positions, velocities, accelerations).
-        planning_time: s of planning (IK and simplification included).
-        stage: how it was found (``direct``, an OMPL planner's name, ``cartesian``).
-        fraction: share of a Cartesian path achieved (1 for other plans).
-    """
-
-    side: str
-    path: FloatArray
-    trajectory: JointTrajectory
-    planning_time: float
-    stage: str
-    fraction: float = 1.0
-
-    @property
-    def goal(self) -> FloatArray:
-        return self.path[-1]
-
-
-@dataclass(frozen=True)
-class MotionRecord:
-    """One planned motion sent to the arm (for benchmarks: :attr:`MoveGroup.records`).
-
-    Attributes:
-        stage: how it was planned (``direct``, an OMPL planner, ``cartesian``).
-        path: (N, 7) its joint waypoints.
-        planning_ms: wall ms of planning.
-        coordination_ms: wall ms of checking it against the other arm (0 alone).
-    """
-
-    stage: str
-    path: FloatArray
-    planning_ms: float
-    coordination_ms: float
-
-    @property
-    def length(self) -> float:
-        """Joint-space path length, rad."""
-        return float(np.linalg.norm(np.diff(self.path, axis=0), axis=1).sum())
-
-
-@dataclass(frozen=True)
-class ExecutionReport:
-    """What the arm did with a plan.
-
-    Attributes:
-        result: the controller's result.
-        final_error: largest joint error at the end, rad.
-        max_deviation: largest joint deviation from the plan seen while moving, rad.
-        ok: the arm ended within the goal tolerance and the motion was not stopped.
-        false_report: the controller reported a failure, but the arm is at the goal
-            (Baxter's controllers do this, thesis §4.4; the actual state decides).
-    """
-
-    result: ActionResult
-    final_error: float
-    max_deviation: float
-    ok: bool
-    false_report: bool = False
-
-
-@dataclass(frozen=True)
-class MoveGroupOptions:
-    """Options of a move group (each part has its own options object).
-
-    Attributes:
-        planner: joint-space planning.
-        timing: velocity and acceleration scaling, sampling.
-        ik: IK for pose goals.
-        cartesian: straight-line paths.
-        goal_tolerance: rad; the arm must end this close to the plan's goal.
-        settle_time: s to wait at most, after the controller reports success, for the
-            arm to come within ``SETTLED`` of the goal.
-        ik_goals: distinct IK solutions tried as goals of a pose goal.
-    """
-
-    planner: PlannerOptions = field(default_factory=PlannerOptions)
-    timing: TimingOptions = field(default_factory=TimingOptions)
-    ik: IKOptions = field(default_factory=lambda: IKOptions(tool_axis="fixed"))
-    cartesian: CartesianOptions = field(default_factory=CartesianOptions)
-    goal_tolerance: float = 0.02
-    settle_time: float = 0.75
-    ik_goals: int = 4
-
-
-class MotionScope:
-    """A hold on a move group's motions (:meth:`MoveGroup.scope`): :meth:`cancel`, from
-    any thread, stops the motion running now, and every later plan or motion in the
-    scope raises :class:`ActionCancelled`. Tracked by a state like an action handle,
-    so that cancelling a machine stops a pick or a place in the middle."""
-
-    def __init__(self, group: MoveGroup) -> None:
-        self._group = group
-        self._cancelled = threading.Event()
-        self.done = False
-
-    @property
-    def cancelled(self) -> bool:
-        return self._cancelled.is_set()
-
-    def cancel(self) -> None:
-        self._cancelled.set()
-        if not self.done:
-            self._group.stop()
 
 
 class MoveGroup:
@@ -254,34 +138,15 @@ class MoveGroup:
         ``MAX_GOAL_STARTS``: near an obstacle few arm postures fit). Raises
         :class:`NoIKSolution` if there is no solution at all."""
         with self.timeline.part(self.side, "planning"):
-            return self._ik_goals(pose, seed, ik)
-
-    def _ik_goals(self, pose: Pose, seed: FloatArray, ik: IKOptions | None) -> list[FloatArray]:
-        ik = ik or self.options.ik
-        free: list[FloatArray] = []
-        blocked: list[FloatArray] = []
-        wanted = self.options.ik_goals
-        lo, hi = self.ik.lower, self.ik.upper
-        error: NoIKSolution | None = None
-        # After the first solve, one attempt from each random start and no restarts:
-        # restarts from the IK's seed library would find the same solution every time.
-        single = replace(ik, max_attempts=1)
-        for k in range(1 + MAX_GOAL_STARTS):
-            if len(free) >= wanted or (free and k > 12 * wanted):
-                break
-            start = seed if k == 0 else self.rng.uniform(lo, hi)
-            try:
-                q = self.ik.solve(pose, start, ik if k == 0 else single, self.rng)
-            except NoIKSolution as exc:
-                if k == 0:
-                    error = exc
-                continue
-            if any(float(np.max(np.abs(q - g))) < 0.1 for g in (*free, *blocked)):
-                continue
-            (free if self.scene.is_free(self.side, q) else blocked).append(q)
-        if not free and not blocked:
-            raise error or NoIKSolution(f"{self.side} arm: no IK solution for {pose}")
-        return [*free, *blocked]
+            return ik_goals(
+                self.ik,
+                lambda q: self.scene.is_free(self.side, q),
+                pose,
+                seed,
+                ik or self.options.ik,
+                self.options.ik_goals,
+                self.rng,
+            )
 
     def plan_cartesian(
         self,
@@ -355,6 +220,11 @@ class MoveGroup:
             scope.done = True
             self._scope = outer
 
+    @property
+    def current_scope(self) -> MotionScope | None:
+        """The innermost :meth:`scope` open now (None: none)."""
+        return self._scope
+
     def cancelled(self) -> bool:
         """Whether the current scope was cancelled."""
         return self._scope is not None and self._scope.cancelled
@@ -426,73 +296,9 @@ class MoveGroup:
         self, handle: ActionHandle, traj: JointTrajectory, settle: bool = True
     ) -> ExecutionReport:
         """Wait for ``handle`` while comparing the arm with ``traj`` every 0.1 s (and,
-        with a coordinator, checking every 0.05 s that the other arm keeps its promise)."""
-        times = np.array([p.time_from_start or 0.0 for p in traj.points])
-        pos = np.array([p.positions for p in traj.points])
-        clock = self.robot.clock
-        t_start = clock.now()
-        deviation = 0.0
-        duration = float(times[-1])
-        scope = self._scope
-        stopped = (lambda: scope.cancelled) if scope is not None else (lambda: False)
-        coordinator = self.coordinator
-        period = 0.1 if coordinator is None else coordinator.options.step
-        while not handle.done and not stopped():
-            clock.wait_until(lambda: handle.done or stopped(), period)
-            t = min(clock.now() - t_start, duration)
-            ref = np.array([np.interp(t, times, pos[:, j]) for j in range(pos.shape[1])])
-            deviation = max(deviation, float(np.max(np.abs(self.joint_positions - ref))))
-            if coordinator is not None and not handle.done:
-                other = self.robot.arm("right" if self.side == "left" else "left")
-                why = coordinator.check(self.side, self.joint_positions, other.joint_positions)
-                if why is not None:
-                    self.stop()
-                    self.sync()
-                    coordinator.settle(self.side, self.joint_positions)
-                    log.warning("%s", why)
-                    raise OtherArmInTheWay(why)
-        if stopped():
-            self.stop()
-            self.sync()
-            if coordinator is not None:
-                coordinator.settle(self.side, self.joint_positions)
-            raise ActionCancelled(f"{self.side} arm: cancelled mid-motion")
-        result = handle.result
-        assert result is not None
-        reported = result.status in (ActionStatus.SUCCEEDED, ActionStatus.FAILED)
-        there = result.status is ActionStatus.SUCCEEDED and (
-            float(np.max(np.abs(self.joint_positions - pos[-1]))) <= self.options.goal_tolerance
-        )
-        if reported and self.options.settle_time > 0 and (settle or not there):
-            # The controller reports the motion over; let the arm come to rest before
-            # judging (a grasp needs the last millimetres). A reported failure may be
-            # false: the arm's actual state decides.
-            goal = pos[-1]
-            with self.timeline.part(self.side, "settle"):
-                clock.wait_until(
-                    lambda: (
-                        stopped() or float(np.max(np.abs(self.joint_positions - goal))) < SETTLED
-                    ),
-                    self.options.settle_time,
-                )
-            self.check_cancelled()
-        final = float(np.max(np.abs(self.joint_positions - pos[-1])))
-        ok = reported and final <= self.options.goal_tolerance
-        false_report = ok and result.status is ActionStatus.FAILED
-        if false_report:
-            log.info(
-                "%s arm: %r, but the arm is at the goal (error %.4f rad): carrying on",
-                self.side, result.message, final,
-            )  # fmt: skip
-        if not ok:
-            log.warning(
-                "%s arm: execution %s (%s), final error %.3f rad, max deviation %.3f rad",
-                self.side, result.status.name, result.message, final, deviation,
-            )  # fmt: skip
-        self.sync()
-        if coordinator is not None:
-            coordinator.settle(self.side, self.joint_positions)
-        return ExecutionReport(result, final, deviation, ok, false_report)
+        with a coordinator, checking every 0.05 s that the other arm keeps its promise);
+        see :func:`rapidbaxter.motion.execution.monitor`."""
+        return monitor(self, handle, traj, settle)
 
     def move_to_joints(self, goal: FloatArray) -> ExecutionReport:
         """Plan and move to joint values; raises a :class:`PlanningError` when there is
@@ -523,33 +329,3 @@ class MoveGroup:
                 f"plan {report.max_deviation:.3f} rad"
             )
         return report
-
-
-class DualMoveGroup:
-    """Both arms, moved one after the other (thesis §4.4: dual-arm demos)."""
-
-    def __init__(
-        self, robot: Robot, scene: PlanningScene, options: MoveGroupOptions | None = None
-    ) -> None:
-        self.groups = {side: MoveGroup(robot, side, scene, options) for side in SIDES}
-
-    def __getitem__(self, side: str) -> MoveGroup:
-        if side not in self.groups:
-            raise ConfigurationError(f"no arm {side!r}: use 'left' or 'right'")
-        return self.groups[side]
-
-    @property
-    def left(self) -> MoveGroup:
-        return self.groups["left"]
-
-    @property
-    def right(self) -> MoveGroup:
-        return self.groups["right"]
-
-    def move_to_named(self, name: str, order: Sequence[str] = SIDES) -> dict[str, ExecutionReport]:
-        """Move each arm in ``order`` to the named pose, one after the other."""
-        return {side: self[side].move_to_named(name) for side in order}
-
-    def stop(self) -> None:
-        for g in self.groups.values():
-            g.stop()
