@@ -22,7 +22,7 @@ from rapidbaxter.hri.face_logger import Shown
 from rapidbaxter.robot import Robot, SimRobot
 from rapidbaxter.scenario import Scenario, load_scenario
 from rapidbaxter.scenario.fixed import box_body_name
-from rapidbaxter.sim.workcell import WorkcellError
+from rapidbaxter.sim.workcell_error import WorkcellError
 from rapidbaxter.tasks import (
     PROBLEM,
     Cell,

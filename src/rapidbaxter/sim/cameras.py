@@ -15,7 +15,7 @@ import numpy as np
 
 from rapidbaxter.camera_model import CameraIntrinsics
 from rapidbaxter.scenario.realism import RealismProfile
-from rapidbaxter.sim.workcell import HEAD_SHELL_GROUP
+from rapidbaxter.sim.workcell_robot import HEAD_SHELL_GROUP
 
 
 def intrinsics(model: mujoco.MjModel, camera: str, width: int, height: int) -> CameraIntrinsics:

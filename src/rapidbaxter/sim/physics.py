@@ -23,7 +23,7 @@ from rapidbaxter.model import SIDES, BaxterDescription, Kinematics, load_descrip
 from rapidbaxter.model.reach import TopDownReach, top_down_rotation
 from rapidbaxter.scenario import Scenario
 from rapidbaxter.scenario.realism import RealismProfile, realism_profile
-from rapidbaxter.screen import fit_to_screen
+from rapidbaxter.screen import SCREEN_SIZE, fit_to_screen
 from rapidbaxter.sim.cameras import CameraRenderer, intrinsics
 from rapidbaxter.sim.clearance import ArmClearance
 from rapidbaxter.sim.contacts import ContactAudit
@@ -34,14 +34,9 @@ from rapidbaxter.sim.controllers import (
     MotionStatus,
     RampedTarget,
 )
-from rapidbaxter.sim.workcell import (
-    NOD_RANGE,
-    SCREEN_SIZE,
-    WorkcellError,
-    WorkcellLayout,
-    apply_workcell_error,
-    build_workcell,
-)
+from rapidbaxter.sim.workcell import WorkcellLayout, build_workcell
+from rapidbaxter.sim.workcell_error import WorkcellError, apply_workcell_error
+from rapidbaxter.sim.workcell_robot import NOD_RANGE
 
 log = logging.getLogger(__name__)
 

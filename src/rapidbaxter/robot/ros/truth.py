@@ -9,7 +9,7 @@ import numpy as np
 from rapidbaxter.geometry import Pose
 
 if TYPE_CHECKING:
-    from rapidbaxter.sim.workcell import WorkcellError
+    from rapidbaxter.sim.workcell_error import WorkcellError
 
 
 class GroundTruth:
@@ -38,7 +38,7 @@ class GroundTruth:
 
     @property
     def workcell_error(self) -> WorkcellError:
-        from rapidbaxter.sim.workcell import WorkcellError
+        from rapidbaxter.sim.workcell_error import WorkcellError
 
         return WorkcellError.from_summary(self.data.get("workcell_error", {}))
 
