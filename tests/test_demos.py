@@ -150,14 +150,14 @@ def test_a_run_going_round_without_moving_the_robot_is_cancelled_by_the_wall_clo
 
 
 def test_what_the_referee_saw_goes_into_the_event_log_in_time_order(tmp_path):
-    from rapidbaxter.demos.runner import _merge_referee_events
+    from rapidbaxter.demos.referee import merge_referee_events
 
     log = tmp_path / "events.jsonl"
     log.write_text('{"t": 1.0, "kind": "grasp"}\n{"t": 3.0, "kind": "place"}\n')
     contact = {"t": 2.0, "bodies": ["left_wrist", "right_wrist"], "kind": "self", "depth_mm": 1.5}
     knock = {"t": 2.5, "piece": "piece1_red_0", "moved_mm": 7.0, "turned_deg": 0.4,
              "by": "l_gripper_l_finger_tip"}  # fmt: skip
-    _merge_referee_events(log, [contact], [knock])
+    merge_referee_events(log, [contact], [knock])
     events = [json.loads(line) for line in log.read_text().splitlines()]
     assert [e["kind"] for e in events] == ["grasp", "contact", "disturbed", "place"]
     assert events[1]["contact"] == "self" and events[1]["bodies"] == contact["bodies"]

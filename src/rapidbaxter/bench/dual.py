@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from rapidbaxter.demos.runner import DemoOptions, DemoResult, run_demo
+from rapidbaxter.demos import DemoOptions, DemoResult, run_demo
 from rapidbaxter.errors import RobotFailure
 from rapidbaxter.model import named_pose
 from rapidbaxter.motion import MoveGroup, PlanningScene

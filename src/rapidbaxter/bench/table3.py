@@ -40,8 +40,8 @@ from typing import Any
 
 import numpy as np
 
+from rapidbaxter.demos import DemoOptions, pieces_in_place, run_demo
 from rapidbaxter.demos.rainbow import ARM
-from rapidbaxter.demos.runner import DemoOptions, pieces_in_place, run_demo
 from rapidbaxter.errors import ConfigurationError, RobotFailure
 from rapidbaxter.geometry import Pose, yaw_of
 from rapidbaxter.manipulation import SpectrumPlace, TopGrasp

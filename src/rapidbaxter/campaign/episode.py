@@ -52,7 +52,7 @@ def run_episode(spec: EpisodeSpec, out: str | Path) -> dict[str, Any]:
     """Run the episode into ``out``/episodes/KEY and return its record. An error
     inside the run is recorded (mode ``crash``, with its traceback), not raised: a
     campaign loses no episode."""
-    from rapidbaxter.demos.runner import DemoOptions, run_demo
+    from rapidbaxter.demos import DemoOptions, run_demo
 
     folder = Path(out) / "episodes" / spec.key
     wall0 = time.perf_counter()

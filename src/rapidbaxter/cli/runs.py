@@ -184,7 +184,7 @@ def sim_server(
     def ready(s: Any) -> None:
         uri = os.environ.get("ROS_MASTER_URI", "http://localhost:11311")
         if view:  # watching only: the served robot's clock must not stop
-            from rapidbaxter.demos.runner import pieces_truth
+            from rapidbaxter.demos.referee import pieces_truth
             from rapidbaxter.view import LiveView, ViewOptions
 
             live = LiveView(s.robot, ViewOptions(port=view_port, host=host),

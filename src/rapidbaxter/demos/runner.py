@@ -4,25 +4,27 @@ robot time), a final snapshot PNG and an MP4 video."""
 
 from __future__ import annotations
 
-import functools
 import json
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
-from pathlib import Path
-from typing import Any, Protocol
+from dataclasses import asdict
+from typing import Any
 
-from rapidbaxter.demos import boxes, dual, rainbow
+from rapidbaxter.demos import dual
+from rapidbaxter.demos.options import DEMOS, DemoOptions, DemoResult
+from rapidbaxter.demos.referee import (
+    Referee,
+    SimReferee,
+    merge_referee_events,
+    pieces_in_place,
+    pieces_truth,
+)
 from rapidbaxter.demos.video import Recorder, snapshot
-from rapidbaxter.errors import ActionTimeout, ConfigurationError, UnknownName
-from rapidbaxter.geometry import Pose
+from rapidbaxter.errors import ActionTimeout
 from rapidbaxter.hri import FaceLogger
 from rapidbaxter.hri.face_logger import Shown
 from rapidbaxter.robot import Robot, SimRobot
-from rapidbaxter.scenario import Scenario, load_scenario
-from rapidbaxter.scenario.fixed import box_body_name
-from rapidbaxter.sim.workcell_error import WorkcellError
 from rapidbaxter.tasks import (
     PROBLEM,
     Cell,
@@ -35,72 +37,12 @@ from rapidbaxter.tasks import (
     open_cell,
 )
 from rapidbaxter.timeline import Span
-from rapidbaxter.view import LiveView, ViewOptions
+from rapidbaxter.view import LiveView
 from rapidbaxter.view.diagram import to_dot
 from rapidbaxter.view.frames import RECORDING, FrameSource
 from rapidbaxter.view.frames import Recorder as ViewRecorder
 
 log = logging.getLogger(__name__)
-
-DEMOS: dict[str, Any] = {"rainbow": rainbow, "boxes": boxes, "dual": dual}
-"""Demo name → its module (``build(cell, scenario[, arm])``)."""
-BACKENDS = ("sim", "ros")
-
-
-class Referee(Protocol):
-    """Ground truth for scoring a run: where the pieces truly are, what touched what."""
-
-    def piece_poses(self) -> dict[str, Pose]: ...
-
-    def piece_colours(self) -> dict[str, str]: ...
-
-    @property
-    def disallowed_contacts(self) -> list[dict[str, Any]]: ...
-
-    @property
-    def disturbances(self) -> list[dict[str, Any]]: ...
-
-    @property
-    def workcell_error(self) -> WorkcellError: ...
-
-    @property
-    def false_reports(self) -> int: ...
-
-    @property
-    def min_arm_distance(self) -> float:
-        """m; the smallest distance between the two arms over the run."""
-        ...
-
-
-class _SimReferee:
-    def __init__(self, robot: SimRobot) -> None:
-        self._robot = robot
-
-    def piece_poses(self) -> dict[str, Pose]:
-        return self._robot.sim.piece_poses()
-
-    def piece_colours(self) -> dict[str, str]:
-        return dict(self._robot.sim.layout.piece_colors)
-
-    @property
-    def disallowed_contacts(self) -> list[dict[str, Any]]:
-        return self._robot.sim.audit.disallowed()
-
-    @property
-    def disturbances(self) -> list[dict[str, Any]]:
-        return [d.summary() for d in self._robot.sim.audit.disturbances]
-
-    @property
-    def workcell_error(self) -> WorkcellError:
-        return self._robot.sim.workcell_error
-
-    @property
-    def false_reports(self) -> int:
-        return self._robot.false_reports
-
-    @property
-    def min_arm_distance(self) -> float:
-        return self._robot.sim.arm_clearance.min_distance
 
 
 def open_robot(options: DemoOptions) -> tuple[Robot, Callable[[], Referee | None]]:
@@ -113,162 +55,7 @@ def open_robot(options: DemoOptions) -> tuple[Robot, Callable[[], Referee | None
     sim = SimRobot(
         options.loaded, seed=options.seed, realism=options.realism, realtime=options.realtime
     )
-    return sim, lambda: _SimReferee(sim)
-
-
-def pieces_truth(robot: Robot) -> Callable[[], dict[str, tuple[Pose, str]]] | None:
-    """Where the pieces truly are, as the live view shows them: the simulator's, or
-    the sim-server's latest ground truth through ROS (none on a real robot)."""
-    if isinstance(robot, SimRobot):
-        referee: Any = _SimReferee(robot)
-        return lambda: _with_colours(referee)
-
-    def latest() -> dict[str, tuple[Pose, str]]:
-        truth = getattr(robot, "ground_truth", None)
-        return _with_colours(truth) if truth is not None else {}
-
-    return latest
-
-
-def _with_colours(referee: Any) -> dict[str, tuple[Pose, str]]:
-    colours = referee.piece_colours()
-    return {n: (p, colours.get(n, "")) for n, p in referee.piece_poses().items()}
-
-
-@dataclass(frozen=True)
-class DemoOptions:
-    """How to run a demo (the ``rapidbaxter demo`` options).
-
-    Attributes:
-        demo: ``rainbow``, ``boxes`` or ``dual``.
-        scenario: a YAML file or shipped scenario name (None: the demo's own).
-        seed: seeds the random pieces and the realism draws.
-        pieces: number of random pieces (None: the scenario's).
-        arm: the arm of a single-arm demo (None: the demo's).
-        realism: ``ideal``, ``realistic`` or ``harsh`` (None: the scenario's).
-        realtime: pace the simulation to the wall clock.
-        video: MP4 to write (None: no video).
-        out: folder for the summary, events and snapshot.
-        time_limit: robot seconds after which the run is cancelled (and, whatever the
-            robot does, after four times as many wall seconds).
-        backend: ``sim`` (the simulated Baxter in this process) or ``ros`` (a Baxter on
-            ``ROS_MASTER_URI``: a real one, or ``rapidbaxter sim-server``).
-        parallel: the dual demo with both arms at once (``dual_parallel`` is the same).
-        layout: the family the random pieces are placed by (``scenario.LAYOUTS``;
-            None: the scenario's).
-        view: serve the live view in a browser while it runs (None: no view). In the
-            simulator it paces the run to real time (the page's speed control changes
-            it; the results do not).
-        record: write ``view.jsonl`` (the robot, pieces, paths and running states
-            about ten times a robot second), for ``rapidbaxter view`` to replay.
-    """
-
-    demo: str = "rainbow"
-    scenario: str | Path | None = None
-    seed: int = 0
-    pieces: int | None = None
-    arm: str | None = None
-    realism: str | None = None
-    realtime: bool = False
-    video: Path | None = None
-    out: Path = Path("runs/demo")
-    time_limit: float = 900.0
-    backend: str = "sim"
-    parallel: bool = False
-    layout: str | None = None
-    view: ViewOptions | None = None
-    record: bool = False
-
-    def __post_init__(self) -> None:
-        if self.demo == "dual_parallel":
-            object.__setattr__(self, "demo", "dual")
-            object.__setattr__(self, "parallel", True)
-        if self.parallel and self.demo != "dual":
-            raise ConfigurationError(
-                f"--parallel is for the dual demo (both arms at once), not {self.demo!r}"
-            )
-        if self.demo not in DEMOS:
-            raise UnknownName("demo", self.demo, list(DEMOS))
-        if self.backend not in BACKENDS:
-            raise UnknownName("backend", self.backend, BACKENDS)
-        if self.backend == "ros" and (self.realism is not None or self.realtime):
-            raise ConfigurationError(
-                "--realism and --realtime belong to the simulator: through ROS the robot "
-                "(or `rapidbaxter sim-server --realism …`) decides them"
-            )
-        if self.backend == "ros" and self.video is not None:
-            raise ConfigurationError(
-                "--video renders the simulator, which the ros backend does not have: give "
-                "--no-video (record the camera topics with rosbag instead)"
-            )
-        if self.arm is not None:
-            if self.demo == "dual":
-                raise ConfigurationError("--arm is for the single-arm demos: dual uses both arms")
-            if self.arm not in ("left", "right"):
-                raise UnknownName("arm", self.arm, ["left", "right"])
-        if self.pieces is not None and self.pieces < 1:
-            raise ConfigurationError(f"--pieces must be at least 1, got {self.pieces}")
-
-    @functools.cached_property
-    def loaded(self) -> Scenario:
-        """The scenario the run uses (loaded once)."""
-        return load_scenario(
-            self.scenario or self.demo, seed=self.seed, pieces=self.pieces, layout=self.layout
-        )
-
-
-@dataclass
-class DemoResult:
-    """What a run did (``summary.json``). Without ground truth (a real robot), the
-    figures only a simulator knows — pieces sorted, contacts, disturbed pieces, false
-    reports — are -1."""
-
-    demo: str
-    scenario: str
-    outcome: str
-    pieces_total: int
-    pieces_sorted: int
-    grasps: int
-    missed: int
-    failed: int
-    max_retries: int
-    stage_retries: int
-    skipped: int
-    reliability: float
-    sim_seconds: float
-    wall_seconds: float
-    disallowed_contacts: int
-    disturbed_pieces: int
-    false_reports: int
-    min_arm_distance_m: float = -1.0
-    """The smallest distance between the two arms over the run (the referee's; at
-    most its 0.10 m cutoff; -1 without a referee)."""
-    backend: str = "sim"
-    error: str = ""
-    """Why the run failed, if it did: the robot was lost, or which pieces were left
-    undone and why."""
-    interrupted: bool = False
-    """Whether Ctrl-C stopped the run (the robot was stopped and the files written)."""
-    files: dict[str, str] = field(default_factory=dict)
-    contacts: list[dict[str, Any]] = field(default_factory=list)
-    """The disallowed contacts: robot time, the two bodies, deepest penetration (mm)."""
-    disturbances: list[dict[str, Any]] = field(default_factory=list)
-    """Pieces moved while no gripper held them: robot time, the piece, how far (mm, °)
-    and the body whose contact moved it."""
-    unsorted: list[dict[str, Any]] = field(default_factory=list)
-    """The pieces not where their colour belongs: name, colour, where they lie (m)."""
-    breakdown: dict[str, float] = field(default_factory=dict)
-    """Robot seconds by part of the cycle (:data:`rapidbaxter.timeline.PARTS`, and
-    ``other``), summed over the arms: one arm at a time, they add up to ``sim_seconds``."""
-    motion_seconds: float = 0.0
-    """Robot seconds of trajectories sent to the arms (the motion alone)."""
-    planning_wall_seconds: float = 0.0
-    """Wall seconds spent planning (robot time in it is ``breakdown["planning"]``: none
-    in the simulator, whose time stands still meanwhile)."""
-
-    @property
-    def sim_s_per_grasp(self) -> float:
-        return self.sim_seconds / self.grasps if self.grasps else 0.0
+    return sim, lambda: SimReferee(sim)
 
 
 def run_demo(
@@ -363,7 +150,7 @@ def run_demo(
         referee = referee_of()
         bad = referee.disallowed_contacts if referee is not None else []
         knocked = referee.disturbances if referee is not None else []
-        _merge_referee_events(out / "events.jsonl", bad, knocked)
+        merge_referee_events(out / "events.jsonl", bad, knocked)
         in_place = set(pieces_in_place(referee, scenario)) if referee is not None else set()
         poses = referee.piece_poses() if referee is not None else {}
         colours = referee.piece_colours() if referee is not None else {}
@@ -435,24 +222,6 @@ def run_demo(
         robot.close()
 
 
-def _merge_referee_events(
-    path: Path, contacts: list[dict[str, Any]], disturbances: list[dict[str, Any]]
-) -> None:
-    """Put what the referee saw into the run's event log, in time order: a
-    ``contact`` event per disallowed contact (its ``contact`` says which kind: ``self``,
-    ``robot-world``) and a ``disturbed`` event per piece moved while no gripper held it. (The robot did not know of them as they happened; the
-    referee's times are robot times, as the log's.)"""
-    if not contacts and not disturbances:
-        return
-    lines = path.read_text().splitlines()
-    events = [json.loads(line) for line in lines if line]
-    referee = [{"t": c["t"], "kind": "contact", "bodies": c["bodies"], "contact": c["kind"],
-                "depth_mm": c["depth_mm"]} for c in contacts]  # fmt: skip
-    referee += [{**d, "kind": "disturbed"} for d in disturbances]
-    merged = sorted(events + referee, key=lambda e: e["t"])  # stable: the log's order kept
-    path.write_text("".join(json.dumps(e) + "\n" for e in merged))
-
-
 def _machines(machine: StateMachine) -> list[StateMachine]:
     """The machine and the machines nested in it."""
     out = [machine]
@@ -499,33 +268,3 @@ def _join(
             log.warning("interrupted: stopping the robot and writing the summary")
             machine.cancel()
             return machine.join(), True
-
-
-def pieces_in_place(referee: Referee | SimRobot, scenario: Scenario) -> list[str]:
-    """Ground truth, for scoring: the pieces lying in the box of their colour (where
-    the box truly is), or on the colour strip in their colour's slot."""
-    if isinstance(referee, SimRobot):
-        referee = _SimReferee(referee)
-    out = []
-    error = referee.workcell_error
-    boxes = {
-        b.color: replace(b, x=b.x + dx, y=b.y + dy)
-        for i, b in enumerate(scenario.boxes)
-        for dx, dy, _ in [error.offset_of(box_body_name(i, b.color))]
-    }
-    strip, t = scenario.strip, scenario.table
-    colours = referee.piece_colours()
-    for name, pose in referee.piece_poses().items():
-        colour = colours[name]
-        x, y = float(pose.position[0]) - t.center_x, float(pose.position[1])
-        if colour in boxes:
-            b = boxes[colour]
-            if abs(x - b.x) < b.size[0] / 2 + 0.01 and abs(y - b.y) < b.size[1] / 2 + 0.01:
-                out.append(name)
-                continue
-        if strip is not None and colour in strip.colors:
-            slot = (strip.x_to - strip.x_from) / len(strip.colors)
-            lo = strip.x_from + strip.colors.index(colour) * slot
-            if lo - 0.01 <= x <= lo + slot + 0.01 and abs(y - strip.y) < strip.width / 2 + 0.02:
-                out.append(name)
-    return out
