@@ -28,14 +28,15 @@ import os
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
-from rapidbaxter.errors import RapidBaxterError, TrajectoryError
+from rapidbaxter.errors import RapidBaxterError
 from rapidbaxter.model import SIDES
 from rapidbaxter.robot.protocol import ActionHandle
 from rapidbaxter.robot.ros import messages
 from rapidbaxter.robot.ros.env import import_ros
+from rapidbaxter.robot.ros.server_camera import CameraStream
+from rapidbaxter.robot.ros.server_trajectories import TrajectoryServers
 from rapidbaxter.robot.ros.topics import (
     ASSEMBLY_STATE,
     ENABLE,
@@ -45,18 +46,14 @@ from rapidbaxter.robot.ros.topics import (
     HEAD_STATE,
     JOINT_STATES,
     XDISPLAY,
-    camera_topics,
     gripper_id,
     gripper_topics,
     head_max_speed,
-    image_message,
     image_rgb,
-    trajectory_action,
 )
 from rapidbaxter.robot.sim_backend import SimRobot
-from rapidbaxter.robot.types import ActionStatus, CameraFrame, JointTrajectory, TrajectoryPoint
+from rapidbaxter.robot.types import ActionStatus
 from rapidbaxter.scenario import Scenario
-from rapidbaxter.sim.controllers import MotionStatus
 
 log = logging.getLogger(__name__)
 
@@ -64,12 +61,6 @@ JOINT_STATE_RATE = 100.0  # Hz, as Baxter
 STATE_RATE = 50.0  # Hz: gripper and head state
 SLOW_RATE = 5.0  # Hz: robot state and ground truth
 FEEDBACK_EVERY = 2  # joint-state ticks between trajectory feedbacks (50 Hz)
-
-
-@dataclass
-class _Goal:
-    handle: Any  # actionlib ServerGoalHandle
-    action: ActionHandle
 
 
 class SimServer:
@@ -85,7 +76,6 @@ class SimServer:
 
     def __init__(self, robot: SimRobot, *, stamp_offset: float = 0.0, enabled: bool = False):
         self.rospy = import_ros()
-        import actionlib
         import sensor_msgs.msg
         import std_msgs.msg
 
@@ -96,7 +86,6 @@ class SimServer:
         self.stamp_offset = stamp_offset
         self.enabled = enabled
         self._stop = threading.Event()
-        self._lock = threading.Lock()
         rospy = self.rospy
         desc = robot.sim.desc
         self._joint_names = [desc.head_pan] + [j for s in SIDES for j in desc.arm(s).joints]
@@ -134,20 +123,8 @@ class SimServer:
                     queue_size=10,
                 )
             )
-        self._goals: dict[str, _Goal | None] = {s: None for s in SIDES}
-        self._servers = {
-            s: actionlib.ActionServer(
-                trajectory_action(s),
-                self.control.FollowJointTrajectoryAction,
-                goal_cb=lambda gh, side=s: self._on_goal(side, gh),
-                cancel_cb=lambda gh, side=s: self._on_cancel(side, gh),
-                auto_start=False,
-            )
-            for s in SIDES
-        }
-        for server in self._servers.values():
-            server.start()
-        self._cameras = {name: _CameraStream(self, name) for name in robot.cameras}
+        self._trajectories = TrajectoryServers(self)
+        self._cameras = {name: CameraStream(self, name) for name in robot.cameras}
         for cam in robot.cameras.values():
             # Render once now: the first render sets up the GL context, a pause of
             # seconds that would otherwise stop the joint states at the first subscriber.
@@ -174,7 +151,7 @@ class SimServer:
                 break
             robot.clock.sleep(dt)
             self._publish_joints()
-            self._poll_goals(feedback=ticks % FEEDBACK_EVERY == 0)
+            self._trajectories.poll(feedback=ticks % FEEDBACK_EVERY == 0)
             if ticks % state_every == 0:
                 self._publish_grippers()
                 self._publish_head()
@@ -261,100 +238,6 @@ class SimServer:
         }
         self._truth.publish(self._std.String(json.dumps(truth)))
 
-    # ------------------------------------------------------------------ trajectories
-
-    def _on_goal(self, side: str, gh: Any) -> None:
-        result = self.control.FollowJointTrajectoryResult()
-        if not self.enabled:
-            result.error_code = result.INVALID_GOAL
-            result.error_string = "the robot is disabled: enable it (/robot/set_super_enable)"
-            gh.set_rejected(result, result.error_string)
-            return
-        goal = gh.get_goal()
-        traj = goal.trajectory
-        stamp = traj.header.stamp.to_sec()
-        if stamp > 0 and self.stamp().to_sec() - stamp > 1.0:
-            result.error_code = result.OLD_HEADER_TIMESTAMP
-            result.error_string = f"the trajectory's start stamp {stamp:.3f} s is in the past"
-            gh.set_rejected(result, result.error_string)
-            return
-        joints = self.robot.arm(side).joint_names
-        if sorted(traj.joint_names) != sorted(joints):
-            result.error_code = result.INVALID_JOINTS
-            result.error_string = (
-                f"the {side} arm's joints are {list(joints)}, the goal names "
-                f"{list(traj.joint_names)}"
-            )
-            gh.set_rejected(result, result.error_string)
-            return
-        try:
-            trajectory = _from_ros(traj)
-            with self._lock:
-                action = self.robot.arm(side).follow(trajectory)
-                previous = self._goals[side]
-                self._goals[side] = _Goal(gh, action)
-        except (TrajectoryError, ValueError) as exc:
-            result.error_code = result.INVALID_GOAL
-            result.error_string = str(exc)
-            gh.set_rejected(result, result.error_string)
-            return
-        gh.set_accepted("following")
-        if previous is not None:
-            previous.handle.set_canceled(None, "preempted by a newer trajectory")
-
-    def _on_cancel(self, side: str, gh: Any) -> None:
-        with self._lock:
-            current = self._goals[side]
-            if current is not None and current.handle == gh:
-                current.action.cancel()
-                self._goals[side] = None
-                gh.set_canceled(None, "cancelled")
-
-    def _poll_goals(self, feedback: bool) -> None:
-        with self._lock:
-            for side, g in self._goals.items():
-                if g is not None and not g.action.done and feedback:
-                    self._feedback(side, g)
-                if g is None or not g.action.done:
-                    continue
-                self._goals[side] = None
-                res = g.action.result
-                assert res is not None
-                result = self.control.FollowJointTrajectoryResult()
-                result.error_string = res.message
-                if res.status is ActionStatus.SUCCEEDED:
-                    result.error_code = result.SUCCESSFUL
-                    g.handle.set_succeeded(result, res.message)
-                elif res.status is ActionStatus.CANCELLED:
-                    g.handle.set_canceled(result, res.message)
-                else:
-                    # FAILED: the controller reports failure (goal tolerance, as Baxter's
-                    # action server does even when the arm arrived); ABORTED: stopped.
-                    why = self.robot.sim.arms[side].status  # why the controller stopped
-                    failed = res.status is ActionStatus.FAILED or (
-                        why is MotionStatus.GOAL_TOLERANCE_VIOLATED
-                    )
-                    result.error_code = (
-                        result.GOAL_TOLERANCE_VIOLATED if failed else result.PATH_TOLERANCE_VIOLATED
-                    )
-                    g.handle.set_aborted(result, res.message)
-
-    def _feedback(self, side: str, g: _Goal) -> None:
-        """Desired, actual and error of the motion now, as Baxter's action server."""
-        ctrl = self.robot.sim.arms[side]
-        ref = ctrl.reference
-        if ref is None:
-            return
-        desired, _ = ref.sample(self.robot.clock.now() - ctrl.start)
-        actual = self.robot.arm(side).joint_positions
-        fb = self.control.FollowJointTrajectoryFeedback()
-        fb.header.stamp = self.stamp()
-        fb.joint_names = list(self.robot.arm(side).joint_names)
-        fb.desired.positions = [float(v) for v in desired]
-        fb.actual.positions = [float(v) for v in actual]
-        fb.error.positions = [float(a - d) for a, d in zip(actual, desired, strict=True)]
-        g.handle.publish_feedback(fb)
-
     # ------------------------------------------------------------------ commands
 
     def _on_enable(self, msg: Any) -> None:
@@ -391,87 +274,6 @@ class SimServer:
             self.robot.head.display(image_rgb(msg))
         except RapidBaxterError as exc:
             log.warning("xdisplay: %s", exc)
-
-
-class _CameraStream:
-    """Publishes a camera's frames while the image topic has subscribers."""
-
-    def __init__(self, server: SimServer, name: str) -> None:
-        rospy = server.rospy
-        self._server = server
-        self._camera = server.robot.cameras[name]
-        self._sub: Any = None
-        image, info = camera_topics(name)
-        intr = self._camera.intrinsics
-        msg = server._sensor.CameraInfo()
-        msg.header.frame_id = name
-        msg.width, msg.height = intr.width, intr.height
-        msg.distortion_model = "plumb_bob"
-        msg.D = list(intr.distortion)
-        msg.K = [intr.fx, 0.0, intr.cx, 0.0, intr.fy, intr.cy, 0.0, 0.0, 1.0]
-        msg.R = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
-        msg.P = [intr.fx, 0.0, intr.cx, 0.0, 0.0, intr.fy, intr.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
-        self._info = rospy.Publisher(info, server._sensor.CameraInfo, queue_size=1, latch=True)
-        self._info.publish(msg)
-        listener = _subscribe_listener(self._connect, self._disconnect)
-        self._image = rospy.Publisher(
-            image, server._sensor.Image, queue_size=2, subscriber_listener=listener
-        )
-
-    def _connect(self) -> None:
-        if self._sub is None:
-            self._sub = self._camera.subscribe(self._publish)
-
-    def _disconnect(self) -> None:
-        if self._sub is not None and self._image.get_num_connections() == 0:
-            self._sub.cancel()
-            self._sub = None
-
-    def _publish(self, frame: CameraFrame) -> None:
-        msg = image_message(frame.image, "rgb8")
-        # Stamped when it was captured (the realism profile's latency ago), as a camera
-        # driver stamps it: the backend poses the camera from the joint states there.
-        late = self._server.robot.clock.now() - frame.stamp
-        msg.header.stamp = self._server.stamp() - self._server.rospy.Duration.from_sec(late)
-        if late <= 0.0:
-            # Captured now: the joints as they are, with its stamp (hardware-synchronised
-            # stamps), so the backend need not interpolate.
-            self._server._publish_joints(msg.header.stamp)
-        msg.header.frame_id = frame.camera
-        self._image.publish(msg)
-
-    def close(self) -> None:
-        if self._sub is not None:
-            self._sub.cancel()
-            self._sub = None
-
-
-def _subscribe_listener(on_connect: Callable[[], None], on_disconnect: Callable[[], None]) -> Any:
-    import rospy
-
-    class Listener(rospy.SubscribeListener):
-        def peer_subscribe(self, topic: str, num: Any, one: Any) -> None:
-            on_connect()
-
-        def peer_unsubscribe(self, topic: str, num: int) -> None:
-            on_disconnect()
-
-    return Listener()
-
-
-def _from_ros(traj: Any) -> JointTrajectory:
-    """A ``trajectory_msgs/JointTrajectory`` as the robot interface's value."""
-    points = []
-    for p in traj.points:
-        points.append(
-            TrajectoryPoint(
-                positions=tuple(p.positions),
-                velocities=tuple(p.velocities) if len(p.velocities) else None,
-                accelerations=tuple(p.accelerations) if len(p.accelerations) else None,
-                time_from_start=p.time_from_start.to_sec(),
-            )
-        )
-    return JointTrajectory(tuple(traj.joint_names), tuple(points))
 
 
 def serve(
