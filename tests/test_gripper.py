@@ -83,7 +83,7 @@ def test_closing_on_a_piece_is_done_when_it_grips_as_baxters_gripper_reports():
     assert move(robot, "left", top_down_joints("left", p + [0, 0, -0.002], yaw), 1.5).ok
     result = robot.left.gripper.close().wait(timeout=3)
     assert result.ok and robot.left.gripper.is_gripping
-    ramp = robot.sim.grippers["left"]
+    ramp = robot.sim.hands["left"].target
     assert ramp.value > ramp.goal  # still squeezing harder
     # A gripper just told to close is not gripping yet (the last step's force is stale).
     robot.left.gripper.open().wait(timeout=3)

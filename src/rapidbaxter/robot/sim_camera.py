@@ -12,7 +12,7 @@ import numpy as np
 
 from rapidbaxter.camera_model import CameraIntrinsics
 from rapidbaxter.robot.types import CameraFrame
-from rapidbaxter.sim.physics import FrameFate
+from rapidbaxter.sim.cameras import FrameFate
 
 if TYPE_CHECKING:
     from rapidbaxter.robot.sim_backend import SimRobot

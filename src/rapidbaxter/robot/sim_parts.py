@@ -51,7 +51,7 @@ class SimGripper:
         verb = "closed" if closed else "opened"
 
         def poll() -> ActionResult | None:
-            if r.sim.gripper_closing[self._side] != closed:
+            if r.sim.hands[self._side].closing != closed:
                 return ActionResult(
                     ActionStatus.CANCELLED, "overridden by a newer gripper command", r.clock.now()
                 )
@@ -63,7 +63,7 @@ class SimGripper:
 
         def cancel() -> None:
             # Stop where the fingers are.
-            g = r.sim.grippers[self._side]
+            g = r.sim.hands[self._side].target
             g.goal = g.value
 
         return PolledActionHandle(r.clock, poll, cancel, r._locked)

@@ -7,6 +7,7 @@ texture is uploaded to each renderer before it next draws.
 
 from __future__ import annotations
 
+import enum
 import math
 import os
 
@@ -16,6 +17,33 @@ import numpy as np
 from rapidbaxter.camera_model import CameraIntrinsics
 from rapidbaxter.scenario.realism import RealismProfile
 from rapidbaxter.sim.workcell_robot import HEAD_SHELL_GROUP
+
+
+class FrameFate(enum.Enum):
+    """What becomes of a camera frame on its way to the robot's computer."""
+
+    DELIVERED = "delivered"
+    DROPPED = "dropped"
+    FROZEN = "frozen"  # the previous image again, with a new stamp
+
+
+class FrameFates:
+    """Draws each streamed frame's fate with the realism profile's odds."""
+
+    def __init__(self, realism: RealismProfile, rng: np.random.Generator) -> None:
+        self._realism = realism
+        self._rng = rng
+
+    def draw(self) -> FrameFate:
+        r = self._realism
+        if not (r.frame_drop_probability or r.frozen_frame_probability):
+            return FrameFate.DELIVERED
+        u = float(self._rng.random())
+        if u < r.frame_drop_probability:
+            return FrameFate.DROPPED
+        if u < r.frame_drop_probability + r.frozen_frame_probability:
+            return FrameFate.FROZEN
+        return FrameFate.DELIVERED
 
 
 def intrinsics(model: mujoco.MjModel, camera: str, width: int, height: int) -> CameraIntrinsics:

@@ -8,9 +8,7 @@ joint positions during a run: the robot moves through its actuators alone.
 
 from __future__ import annotations
 
-import enum
 import logging
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -19,12 +17,12 @@ import numpy as np
 from rapidbaxter.camera_model import CameraIntrinsics
 from rapidbaxter.errors import UnknownName
 from rapidbaxter.geometry import FloatArray, Pose
-from rapidbaxter.model import SIDES, BaxterDescription, Kinematics, load_description, named_pose
-from rapidbaxter.model.reach import TopDownReach, top_down_rotation
+from rapidbaxter.model import SIDES, BaxterDescription, load_description, named_pose
 from rapidbaxter.scenario import Scenario
 from rapidbaxter.scenario.realism import RealismProfile, realism_profile
 from rapidbaxter.screen import SCREEN_SIZE, fit_to_screen
-from rapidbaxter.sim.cameras import CameraRenderer, intrinsics
+from rapidbaxter.sim.bodies import arm_bodies, fixed_boxes, subtree
+from rapidbaxter.sim.cameras import CameraRenderer, FrameFate, FrameFates, intrinsics
 from rapidbaxter.sim.clearance import ArmClearance
 from rapidbaxter.sim.contacts import ContactAudit
 from rapidbaxter.sim.controllers import (
@@ -34,32 +32,15 @@ from rapidbaxter.sim.controllers import (
     MotionStatus,
     RampedTarget,
 )
+from rapidbaxter.sim.gripper import GripperPhysics
 from rapidbaxter.sim.workcell import WorkcellLayout, build_workcell
-from rapidbaxter.sim.workcell_error import WorkcellError, apply_workcell_error
+from rapidbaxter.sim.workcell_error import WorkcellError, apply_workcell_error, touch_error
 from rapidbaxter.sim.workcell_robot import NOD_RANGE
 
 log = logging.getLogger(__name__)
 
-# Gripper finger speed when opening or closing (m/s per finger). The URDF's 5 m/s is a
-# placeholder; Baxter's electric gripper closes its 2 cm travel in about half a second.
-GRIPPER_SPEED = 0.04
-# "Gripping": commanded closed, fingers stopped short of closed by an object at least
-# this wide (m per finger) and pressing with at least this share of the full force.
-GRIP_MIN_GAP = 0.002
-# The position error within which a gripper move counts as done, a share of the travel:
-# baxter_interface's default dead zone, 5 % (``Gripper.valid_parameters``).
-GRIPPER_DEAD_ZONE = 0.05
-GRIP_MIN_FORCE_SHARE = 0.5
 HEAD_PAN_SPEED_DEFAULT = 1.0  # rad/s
 NOD_DURATION = 1.0  # s, down and back up
-
-
-class FrameFate(enum.Enum):
-    """What becomes of a camera frame on its way to the robot's computer."""
-
-    DELIVERED = "delivered"
-    DROPPED = "dropped"
-    FROZEN = "frozen"  # the previous image again, with a new stamp
 
 
 @dataclass(frozen=True)
@@ -107,7 +88,7 @@ class Simulation:
             s: bias_rng.normal(0.0, self.realism.joint_encoder_bias, 7) for s in SIDES
         }
         self.workcell_error = WorkcellError.draw(
-            scenario, self.realism, cell_rng, self._reported_minus_true
+            scenario, self.realism, cell_rng, touch_error(self.desc, self.encoder_bias)
         )
         """How the true table and boxes differ from the scenario (the robot's measurement)."""
         apply_workcell_error(spec, self.layout, self.workcell_error)
@@ -131,15 +112,6 @@ class Simulation:
             s: np.array([m.jnt_dofadr[m.joint(j).id] for j in self.desc.arms[s].joints])
             for s in SIDES
         }
-        self._finger_qadr = {
-            s: tuple(
-                int(m.jnt_qposadr[m.joint(j).id]) for j in self.desc.arms[s].gripper.finger_joints
-            )
-            for s in SIDES
-        }
-        self._finger_dadr = {
-            s: m.jnt_dofadr[m.joint(self.desc.arms[s].gripper.finger_joints[0]).id] for s in SIDES
-        }
         self._pan_qadr = m.jnt_qposadr[m.joint(self.desc.head_pan).id]
 
         # Initial state (before time starts: this is setting up the episode, not a run).
@@ -156,12 +128,17 @@ class Simulation:
         self.arms = {
             s: ArmController(start[s] + self.encoder_bias[s], ArmControllerOptions()) for s in SIDES
         }
-        self.grippers = {s: RampedTarget(grip_open[s], grip_open[s], GRIPPER_SPEED) for s in SIDES}
-        self.gripper_closing = dict.fromkeys(SIDES, False)
+        self.hands = {
+            s: GripperPhysics(
+                m, self.data, self.desc, s, self._act[self.layout.gripper_actuators[s]]
+            )
+            for s in SIDES
+        }
+        """Each arm's gripper (its motor's set-point, whether it closes, its fingers)."""
         self.head = RampedTarget(0.0, 0.0, HEAD_PAN_SPEED_DEFAULT)
         self._nod_start: float | None = None
 
-        robot_bodies = self._robot_bodies()
+        robot_bodies = subtree(m, m.body("base").id)
         fingers = {
             m.body(link).id: s
             for s in SIDES
@@ -172,7 +149,7 @@ class Simulation:
         }
         pieces = {m.body(p).id: p for p in self.layout.pieces}
         self.audit = ContactAudit(m, robot_bodies, fingers, pieces)
-        self.arm_clearance = ArmClearance(m, {s: self._arm_bodies(s) for s in SIDES})
+        self.arm_clearance = ArmClearance(m, {s: arm_bodies(m, self.desc, s) for s in SIDES})
         self.motion_time = dict.fromkeys(("none", "left", "right", "both"), 0.0)
         """s of robot time with neither arm, only one, or both following a trajectory."""
         """How near the two arms have come (the referee's figure)."""
@@ -181,28 +158,12 @@ class Simulation:
             for p in self.layout.pieces
         }
         self.cameras = CameraRenderer(m, self.realism, cam_rng)
+        self._fates = FrameFates(self.realism, self._frame_rng)
         self._screen_tex = m.texture(self.layout.screen_texture).id
         self.screen_image: np.ndarray = np.zeros((SCREEN_SIZE[1], SCREEN_SIZE[0], 3), np.uint8)
         self._step_count = 0
 
     # ------------------------------------------------------------------ structure
-
-    def _reported_minus_true(self, point: FloatArray) -> FloatArray:
-        """Where the reported joint angles put the gripper, less where it truly is,
-        with the gripper truly pointing down at ``point`` (by the arm on its side)."""
-        side = "left" if point[1] >= 0 else "right"
-        if not np.any(self.encoder_bias[side]):
-            return np.zeros(3)  # a calibrated arm: no kinematic error (and no IK at start-up)
-        q = TopDownReach(self.desc, side).solve(point, top_down_rotation(0.0))
-        if q is None:  # out of reach from above: no touch, no kinematic error added
-            return np.zeros(3)
-        arm = self.desc.arm(side)
-        kin = Kinematics(self.desc)
-        reported = kin.frame_pose(
-            arm.ee_link, dict(zip(arm.joints, q + self.encoder_bias[side], strict=True))
-        )
-        true = kin.frame_pose(arm.ee_link, dict(zip(arm.joints, q, strict=True)))
-        return reported.position - true.position
 
     @staticmethod
     def _all_actuators(layout: WorkcellLayout) -> list[str]:
@@ -210,26 +171,6 @@ class Simulation:
         for s in SIDES:
             names += [*layout.arm_actuators[s], *layout.arm_velocity_actuators[s]]
         return names
-
-    def _robot_bodies(self) -> set[int]:
-        return self._subtree(self.model.body("base").id)
-
-    def _arm_bodies(self, side: str) -> set[int]:
-        """The bodies of ``side``'s arm: its first joint's body and all below it."""
-        m = self.model
-        return self._subtree(int(m.jnt_bodyid[m.joint(self.desc.arms[side].joints[0]).id]))
-
-    def _subtree(self, top: int) -> set[int]:
-        """Body ``top`` and every body below it."""
-        m = self.model
-        out = set()
-        for b in range(m.nbody):
-            c = b
-            while c not in (0, top):
-                c = int(m.body_parentid[c])
-            if c == top:
-                out.add(b)
-        return out
 
     @property
     def time(self) -> float:
@@ -253,7 +194,9 @@ class Simulation:
                 # The controller tracks the *reported* angles; the true target is offset.
                 d.ctrl[self._arm_pos_ids[s]] = q - self.encoder_bias[s]
                 d.ctrl[self._arm_vel_ids[s]] = qd
-                d.ctrl[self._act[self.layout.gripper_actuators[s]]] = self.grippers[s].advance(dt)
+                d.ctrl[self._act[self.layout.gripper_actuators[s]]] = self.hands[s].target.advance(
+                    dt
+                )
             d.ctrl[self._act[self.layout.head_actuator]] = self.head.advance(dt)
             d.ctrl[self._act[self.layout.nod_actuator]] = self._nod_target(now)
             mujoco.mj_step(m, d)
@@ -298,51 +241,22 @@ class Simulation:
     # ------------------------------------------------------------------ grippers
 
     def command_gripper(self, side: str, closed: bool) -> None:
-        lo, hi = self.desc.arms[side].gripper.opening_range
-        g = self.grippers[side]
-        # Closing aims past the stop so that the full force presses on what is held.
-        g.goal = lo - 0.01 if closed else hi
-        # A new command moves the fingers from where they are: the set-point of a
-        # squeeze lies past the fingers, and the motor's position loop starts from its
-        # measured position, not from there.
-        opening = self.gripper_opening(side)
-        g.value = min(g.value, opening) if closed else max(g.value, opening)
-        self.gripper_closing[side] = closed
+        self.hands[side].command(closed)
 
     def gripper_opening(self, side: str) -> float:
-        """Finger travel from closed, m (0 = closed, 0.0208 = open), the mean of both
-        fingers (the follower's joint is negative by the URDF's mimic)."""
-        driver, follower = self._finger_qadr[side]
-        return float(self.data.qpos[driver] - self.data.qpos[follower]) / 2
+        """Finger travel from closed, m (0 = closed, 0.0208 = open)."""
+        return self.hands[side].opening()
 
     def gripper_force(self, side: str) -> float:
         """Squeezing force of the gripper motor, N (positive when closing on something)."""
-        return float(-self.data.actuator_force[self._act[self.layout.gripper_actuators[side]]])
+        return self.hands[side].force()
 
     def gripper_settled(self, side: str) -> bool:
-        """Whether the gripper's command is done, as Baxter's gripper reports it (the
-        blocking test of ``baxter_interface.Gripper.command_position``): the fingers
-        within the dead zone of the commanded position, or, closing, gripping."""
-        lo, hi = self.desc.arms[side].gripper.opening_range
-        band = GRIPPER_DEAD_ZONE * (hi - lo)
-        opening = self.gripper_opening(side)
-        if self.gripper_closing[side]:
-            return self.gripper_gripping(side) or opening <= lo + band
-        return opening >= hi - band
+        """Whether the gripper's command is done, as Baxter's gripper reports it."""
+        return self.hands[side].settled()
 
     def gripper_gripping(self, side: str) -> bool:
-        if not self.gripper_closing[side]:
-            return False
-        effort = self.desc.joints[self.desc.arms[side].gripper.finger_joints[0]].effort
-        opening = self.gripper_opening(side)
-        return (
-            opening > GRIP_MIN_GAP
-            # the motor's set-point past the fingers: something holds them apart (the
-            # force alone is the last step's, stale at the instant of a new command)
-            and self.grippers[side].value < opening
-            and self.gripper_force(side) > GRIP_MIN_FORCE_SHARE * effort
-            and abs(float(self.data.qvel[self._finger_dadr[side]])) < 0.01
-        )
+        return self.hands[side].gripping()
 
     # ------------------------------------------------------------------ head
 
@@ -413,15 +327,7 @@ class Simulation:
     def frame_fate(self) -> FrameFate:
         """Whether the next streamed frame arrives, is lost, or repeats the last image
         (the realism profile's odds)."""
-        r = self.realism
-        if not (r.frame_drop_probability or r.frozen_frame_probability):
-            return FrameFate.DELIVERED
-        u = float(self._frame_rng.random())
-        if u < r.frame_drop_probability:
-            return FrameFate.DROPPED
-        if u < r.frame_drop_probability + r.frozen_frame_probability:
-            return FrameFate.FROZEN
-        return FrameFate.DELIVERED
+        return self._fates.draw()
 
     def render_intrinsics(self, camera: str, width: int, height: int) -> CameraIntrinsics:
         if camera not in self.layout.cameras:
@@ -458,7 +364,7 @@ class Simulation:
     def fixed_boxes(self) -> list[tuple[str, tuple[float, float, float], Pose]]:
         """The colliding box geoms of the static workcell (table, legs, box walls) where
         they truly are: (name, full size in m, world pose)."""
-        return _fixed_boxes(self.model, self.data, self.layout.static_env_bodies)
+        return fixed_boxes(self.model, self.data, self.layout.static_env_bodies)
 
     def told_boxes(self) -> list[tuple[str, tuple[float, float, float], Pose]]:
         """The same boxes where the scenario says they are: what the robot is told
@@ -476,24 +382,3 @@ class Simulation:
 
     def close(self) -> None:
         self.cameras.close()
-
-
-def _fixed_boxes(
-    m: mujoco.MjModel, d: mujoco.MjData, bodies: Sequence[str]
-) -> list[tuple[str, tuple[float, float, float], Pose]]:
-    out = []
-    for body in bodies:
-        bid = m.body(body).id
-        for g in range(m.ngeom):
-            if (
-                m.geom_bodyid[g] != bid
-                or m.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX
-                or not (m.geom_contype[g] or m.geom_conaffinity[g])
-            ):
-                continue
-            size = tuple(float(2 * v) for v in m.geom_size[g])
-            pose = Pose.from_rotation(
-                np.array(d.geom_xpos[g]), np.array(d.geom_xmat[g]).reshape(3, 3)
-            )
-            out.append((m.geom(g).name, (size[0], size[1], size[2]), pose))
-    return out

@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from rapidbaxter.model import BaxterDescription, Kinematics
+from rapidbaxter.model.reach import TopDownReach, top_down_rotation
 from rapidbaxter.scenario import BOX_WALL, Scenario
 from rapidbaxter.scenario.fixed import box_body_name
 from rapidbaxter.scenario.realism import RealismProfile
@@ -78,3 +80,28 @@ def apply_workcell_error(spec: mujoco.MjSpec, layout: WorkcellLayout, error: Wor
     for name in (*layout.static_env_bodies, *layout.pieces):
         body = spec.body(name)
         body.pos = (np.asarray(body.pos) + np.asarray(error.offset_of(name))).tolist()
+
+
+def touch_error(
+    desc: BaxterDescription, encoder_bias: dict[str, np.ndarray]
+) -> Callable[[np.ndarray], np.ndarray]:
+    """How a lab touching a point with the gripper misplaces it: where the reported
+    joint angles put the gripper, less where it truly is, with the gripper truly
+    pointing down at the point (by the arm on its side)."""
+
+    def reported_minus_true(point: np.ndarray) -> np.ndarray:
+        side = "left" if point[1] >= 0 else "right"
+        if not np.any(encoder_bias[side]):
+            return np.zeros(3)  # a calibrated arm: no kinematic error (and no IK at start-up)
+        q = TopDownReach(desc, side).solve(point, top_down_rotation(0.0))
+        if q is None:  # out of reach from above: no touch, no kinematic error added
+            return np.zeros(3)
+        arm = desc.arm(side)
+        kin = Kinematics(desc)
+        reported = kin.frame_pose(
+            arm.ee_link, dict(zip(arm.joints, q + encoder_bias[side], strict=True))
+        )
+        true = kin.frame_pose(arm.ee_link, dict(zip(arm.joints, q, strict=True)))
+        return reported.position - true.position
+
+    return reported_minus_true
