@@ -197,7 +197,7 @@ def test_a_hand_over_finds_room_off_a_crowded_border_and_else_puts_the_piece_bac
 
 def test_a_hand_over_goes_further_into_the_other_arms_side_when_the_border_is_taken():
     from rapidbaxter.manipulation import BoxPlace, HandOver
-    from rapidbaxter.manipulation.place import HANDOVER_REACH, HANDOVER_SPREAD
+    from rapidbaxter.manipulation.place_strategies import HANDOVER_REACH, HANDOVER_SPREAD
     from rapidbaxter.motion import Box, PlanningScene, WorldObject
     from rapidbaxter.perception import PerceivedObject
     from rapidbaxter.scenario import TableSpec, reachable_by

@@ -2,14 +2,13 @@
 
 from rapidbaxter.manipulation.grasp import Grasp, GraspChoice, GraspGenerator, SideGrasp, TopGrasp
 from rapidbaxter.manipulation.pick import MissedGrasp, PickResult, pick
-from rapidbaxter.manipulation.place import (
+from rapidbaxter.manipulation.place import DroppedPiece, place
+from rapidbaxter.manipulation.place_strategies import (
     BoxPlace,
-    DroppedPiece,
     HandOver,
     PlaceGenerator,
     PutBack,
     SpectrumPlace,
-    place,
 )
 
 __all__ = [
