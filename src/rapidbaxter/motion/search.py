@@ -20,56 +20,21 @@ from contextlib import ExitStack
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from rapidbaxter.errors import ActionTimeout, ConfigurationError, PlanningError
 from rapidbaxter.geometry import FloatArray, Pose
-from rapidbaxter.model.kinematics import pinocchio_model
 from rapidbaxter.motion.move_group import MoveGroup
+from rapidbaxter.motion.search_views import SearchArea as SearchArea
+from rapidbaxter.motion.search_views import SearchGeometry
 from rapidbaxter.motion.timing import TimingOptions
 from rapidbaxter.robot import (
     ActionHandle,
     ActionResult,
     ActionStatus,
-    CameraIntrinsics,
     JointTrajectory,
 )
 
 log = logging.getLogger(__name__)
-
-
-FINGER_ROWS = 0.40
-"""Share of the hand camera image, from its top, that the gripper fingers hide (thesis
-§4.4, figure 31; on the simulated hand camera the fingers fill the top ~35 % of the
-middle of the image)."""
-FINGER_HALF_WIDTH = 0.30  # half the width of the hidden band, as a share of the image
-
-
-@dataclass(frozen=True)
-class SearchArea:
-    """A rectangle on the table.
-
-    Attributes:
-        corner: pose of one corner; the rectangle spans its x and y axes and its z axis
-            points up, away from the table.
-        width: extent along the corner's x axis, m.
-        height: extent along the corner's y axis, m.
-    """
-
-    corner: Pose
-    width: float
-    height: float
-
-    def __post_init__(self) -> None:
-        if not (0 < self.width <= 3 and 0 < self.height <= 3):
-            raise ConfigurationError(
-                f"search area must be 0 < width, height ≤ 3 m, got {self.width} × {self.height}"
-            )
-
-    def point(self, u: float, v: float) -> FloatArray:
-        """The point at (u, v) m from the corner along its x and y axes."""
-        R = self.corner.rotation
-        return self.corner.position + u * R[:, 0] + v * R[:, 1]
 
 
 @dataclass(frozen=True)
@@ -167,89 +132,33 @@ class BlindSearch:
         self.options = options or SearchOptions()
         first = groups[0]
         self.clock = first.robot.clock
-        desc = first.scene.desc
-        model = pinocchio_model(desc)
-        data = model.createData()
-        pin.framesForwardKinematics(model, data, pin.neutral(model))
-        self._ee_to_camera: dict[str, Pose] = {}
-        self._intrinsics: dict[str, CameraIntrinsics] = {}
-        for side, g in self.groups.items():
-            arm = desc.arm(side)
-            ee = _pose(data.oMf[model.getFrameId(arm.ee_link)])
-            cam = _pose(data.oMf[model.getFrameId(desc.camera_link(arm.camera))])
-            self._ee_to_camera[side] = ee.inverse() @ cam @ desc.optical_frame(arm.camera)
-            self._intrinsics[side] = g.arm.camera.intrinsics
+        self.geometry = SearchGeometry(
+            first.scene.desc,
+            {side: g.arm.camera.intrinsics for side, g in self.groups.items()},
+            self.options.height,
+            self.options.overlap,
+        )
+        """Where the views are and what each sees."""
 
     # ------------------------------------------------------------------ planning
 
     def footprint(self, side: str) -> tuple[float, float]:
         """Width and height (m) of the table patch one view of ``side``'s camera sees
-        clear of the fingers (the image below ``FINGER_ROWS``)."""
-        k = self._intrinsics[side]
-        h = self.options.height
-        return k.width / k.fx * h, k.height / k.fy * h * (1.0 - FINGER_ROWS)
+        clear of the fingers."""
+        return self.geometry.footprint(side)
 
     def views(self, area: SearchArea, sides: Sequence[str]) -> dict[str, list[FloatArray]]:
         """Camera positions per arm: the rectangle split across the arms (each arm the
         part on its side), each part covered by a back-and-forth grid of footprints."""
-        parts = self._split(area, sides)
-        out: dict[str, list[FloatArray]] = {}
-        up = area.corner.rotation[:, 2]
-        for side, (u0, u1, v0, v1) in parts.items():
-            fw, fh = self.footprint(side)
-            step_u, step_v = fw * (1 - self.options.overlap), fh * (1 - self.options.overlap)
-            nu, nv = _count(u1 - u0, fw, step_u), _count(v1 - v0, fh, step_v)
-            us = np.linspace(u0 + min(fw, u1 - u0) / 2, u1 - min(fw, u1 - u0) / 2, nu)
-            vs = np.linspace(v0 + min(fh, v1 - v0) / 2, v1 - min(fh, v1 - v0) / 2, nv)
-            pts = []
-            for i, v in enumerate(vs):
-                for u in us if i % 2 == 0 else us[::-1]:
-                    pts.append(area.point(u, v) + up * self.options.height)
-            out[side] = pts
-        return out
-
-    def _split(
-        self, area: SearchArea, sides: Sequence[str]
-    ) -> dict[str, tuple[float, float, float, float]]:
         for s in sides:
             if s not in self.groups:
                 raise ConfigurationError(f"no MoveGroup for the {s} arm in this search")
-        if len(sides) == 1:
-            return {sides[0]: (0.0, area.width, 0.0, area.height)}
-        # Split along the axis closer to the robot's y axis (left–right), at the middle.
-        R = area.corner.rotation
-        along_v = abs(R[1, 1]) >= abs(R[1, 0])
-        axis = R[:, 1] if along_v else R[:, 0]
-        half = (area.height if along_v else area.width) / 2
-        low_is_left = axis[1] < 0  # the low half has the larger base y
-        lo_side, hi_side = ("left", "right") if low_is_left else ("right", "left")
-        if along_v:
-            return {
-                lo_side: (0.0, area.width, 0.0, half),
-                hi_side: (0.0, area.width, half, area.height),
-            }
-        return {
-            lo_side: (0.0, half, 0.0, area.height),
-            hi_side: (half, area.width, 0.0, area.height),
-        }
+        return self.geometry.views(area, sides)
 
     def ee_targets(self, side: str, camera_position: FloatArray, area: SearchArea) -> list[Pose]:
         """End-effector poses putting ``side``'s camera at ``camera_position`` looking
-        straight down at the table, image x along the area's x (or turned a half turn,
-        which sees the same patch)."""
-        R = area.corner.rotation
-        x, z = R[:, 0], -R[:, 2]
-        y = np.cross(z, x)
-        k = self._intrinsics[side]
-        # The clear part of the image is its lower part (image y points down): shift the
-        # camera so that part's centre looks at the point.
-        shift = k.height / k.fy * self.options.height * FINGER_ROWS / 2
-        out = []
-        for flip in (1.0, -1.0):
-            position = np.asarray(camera_position) - flip * y * shift
-            cam = Pose.from_rotation(position, np.stack([flip * x, flip * y, z], axis=1))
-            out.append(cam @ self._ee_to_camera[side].inverse())
-        return out
+        straight down at the table (two: the hand turned a half turn sees the same)."""
+        return self.geometry.ee_targets(side, camera_position, area)
 
     # ------------------------------------------------------------------ running
 
@@ -309,7 +218,7 @@ class BlindSearch:
         report = handle.report
         report.visited = dict.fromkeys(views, 0)
         report.skipped = dict.fromkeys(views, 0)
-        cells = self._cells(area)
+        cells = self.geometry.cells(area)
         seen = np.zeros(len(cells), dtype=bool)
         timing = TimingOptions(velocity_scaling=self.options.velocity_scaling)
         status, message = ActionStatus.SUCCEEDED, ""
@@ -369,7 +278,8 @@ class BlindSearch:
                     _dwelt(stop, looked, reached, self.clock.now()), self.options.dwell
                 )
                 for side in reached:
-                    seen |= self._seen(side, cells)
+                    g = self.groups[side]
+                    seen |= self.geometry.seen(side, g.ik.fk(g.joint_positions), cells)
                 report.coverage = float(seen.mean())
                 if stop():
                     break
@@ -408,24 +318,6 @@ class BlindSearch:
                 log.info("search: %s view at %s: %s", side, np.round(point, 3), exc)
         return None
 
-    def _cells(self, area: SearchArea, size: float = 0.01) -> FloatArray:
-        us = np.arange(size / 2, area.width, size)
-        vs = np.arange(size / 2, area.height, size)
-        return np.array([area.point(u, v) for v in vs for u in us])
-
-    def _seen(self, side: str, cells: FloatArray) -> np.ndarray:
-        g = self.groups[side]
-        cam = g.ik.fk(g.joint_positions) @ self._ee_to_camera[side]
-        p = (cells - cam.position) @ cam.rotation  # into the optical frame
-        k = self._intrinsics[side]
-        z = p[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = k.fx * p[:, 0] / z + k.cx
-            v = k.fy * p[:, 1] / z + k.cy
-        inside = (z > 0.05) & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
-        hidden = (v < FINGER_ROWS * k.height) & (np.abs(u / k.width - 0.5) < FINGER_HALF_WIDTH)
-        return inside & ~hidden
-
 
 def _dwelt(
     stop: Callable[[], bool],
@@ -441,14 +333,3 @@ def _dwelt(
 def _all_done(handles: list[ActionHandle], stop: Callable[[], bool]) -> Callable[[], bool]:
     """Whether every handle is done, or ``stop()`` holds."""
     return lambda: all(h.done for h in handles) or stop()
-
-
-def _count(extent: float, footprint: float, step: float) -> int:
-    """Views along one side: one if a footprint spans it, else enough at ``step``."""
-    if extent <= footprint + 1e-9:
-        return 1
-    return int(np.ceil((extent - footprint) / step - 1e-9)) + 1
-
-
-def _pose(m: pin.SE3) -> Pose:
-    return Pose.from_rotation(np.array(m.translation), np.array(m.rotation))

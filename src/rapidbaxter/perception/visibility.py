@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from rapidbaxter.motion.search import FINGER_HALF_WIDTH, FINGER_ROWS
+from rapidbaxter.motion.search_views import FINGER_HALF_WIDTH, FINGER_ROWS
 from rapidbaxter.robot import CameraFrame
 
 

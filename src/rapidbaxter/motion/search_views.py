@@ -1,0 +1,173 @@
+"""Where a blind search looks: the rectangle cut into camera footprints at a viewing
+height, split between the arms, each part in a back-and-forth order; the hand poses
+that put a camera over a view; and what a camera at rest there sees, clear of the
+gripper's fingers."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from rapidbaxter.camera_model import CameraIntrinsics
+from rapidbaxter.errors import ConfigurationError
+from rapidbaxter.geometry import FloatArray, Pose
+from rapidbaxter.model import BaxterDescription
+from rapidbaxter.model.kinematics import pinocchio_model
+
+FINGER_ROWS = 0.40
+"""Share of the hand camera image, from its top, that the gripper fingers hide (thesis
+§4.4, figure 31; on the simulated hand camera the fingers fill the top ~35 % of the
+middle of the image)."""
+FINGER_HALF_WIDTH = 0.30  # half the width of the hidden band, as a share of the image
+
+
+@dataclass(frozen=True)
+class SearchArea:
+    """A rectangle on the table.
+
+    Attributes:
+        corner: pose of one corner; the rectangle spans its x and y axes and its z axis
+            points up, away from the table.
+        width: extent along the corner's x axis, m.
+        height: extent along the corner's y axis, m.
+    """
+
+    corner: Pose
+    width: float
+    height: float
+
+    def __post_init__(self) -> None:
+        if not (0 < self.width <= 3 and 0 < self.height <= 3):
+            raise ConfigurationError(
+                f"search area must be 0 < width, height ≤ 3 m, got {self.width} × {self.height}"
+            )
+
+    def point(self, u: float, v: float) -> FloatArray:
+        """The point at (u, v) m from the corner along its x and y axes."""
+        R = self.corner.rotation
+        return self.corner.position + u * R[:, 0] + v * R[:, 1]
+
+
+class SearchGeometry:
+    """The views of a search with the hand cameras of ``desc``'s arms (their
+    ``intrinsics`` by side) at ``height`` m above the table, neighbouring views sharing
+    ``overlap`` of a footprint."""
+
+    def __init__(
+        self,
+        desc: BaxterDescription,
+        intrinsics: Mapping[str, CameraIntrinsics],
+        height: float,
+        overlap: float,
+    ) -> None:
+        self.height, self.overlap = height, overlap
+        model = pinocchio_model(desc)
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, pin.neutral(model))
+        self._ee_to_camera: dict[str, Pose] = {}
+        self._intrinsics = dict(intrinsics)
+        for side in intrinsics:
+            arm = desc.arm(side)
+            ee = _pose(data.oMf[model.getFrameId(arm.ee_link)])
+            cam = _pose(data.oMf[model.getFrameId(desc.camera_link(arm.camera))])
+            self._ee_to_camera[side] = ee.inverse() @ cam @ desc.optical_frame(arm.camera)
+
+    def footprint(self, side: str) -> tuple[float, float]:
+        """Width and height (m) of the table patch one view of ``side``'s camera sees
+        clear of the fingers (the image below ``FINGER_ROWS``)."""
+        k = self._intrinsics[side]
+        h = self.height
+        return k.width / k.fx * h, k.height / k.fy * h * (1.0 - FINGER_ROWS)
+
+    def views(self, area: SearchArea, sides: Sequence[str]) -> dict[str, list[FloatArray]]:
+        """Camera positions per arm: the rectangle split across the arms (each arm the
+        part on its side), each part covered by a back-and-forth grid of footprints."""
+        parts = self._split(area, sides)
+        out: dict[str, list[FloatArray]] = {}
+        up = area.corner.rotation[:, 2]
+        for side, (u0, u1, v0, v1) in parts.items():
+            fw, fh = self.footprint(side)
+            step_u, step_v = fw * (1 - self.overlap), fh * (1 - self.overlap)
+            nu, nv = _count(u1 - u0, fw, step_u), _count(v1 - v0, fh, step_v)
+            us = np.linspace(u0 + min(fw, u1 - u0) / 2, u1 - min(fw, u1 - u0) / 2, nu)
+            vs = np.linspace(v0 + min(fh, v1 - v0) / 2, v1 - min(fh, v1 - v0) / 2, nv)
+            pts = []
+            for i, v in enumerate(vs):
+                for u in us if i % 2 == 0 else us[::-1]:
+                    pts.append(area.point(u, v) + up * self.height)
+            out[side] = pts
+        return out
+
+    def _split(
+        self, area: SearchArea, sides: Sequence[str]
+    ) -> dict[str, tuple[float, float, float, float]]:
+        if len(sides) == 1:
+            return {sides[0]: (0.0, area.width, 0.0, area.height)}
+        # Split along the axis closer to the robot's y axis (left–right), at the middle.
+        R = area.corner.rotation
+        along_v = abs(R[1, 1]) >= abs(R[1, 0])
+        axis = R[:, 1] if along_v else R[:, 0]
+        half = (area.height if along_v else area.width) / 2
+        low_is_left = axis[1] < 0  # the low half has the larger base y
+        lo_side, hi_side = ("left", "right") if low_is_left else ("right", "left")
+        if along_v:
+            return {
+                lo_side: (0.0, area.width, 0.0, half),
+                hi_side: (0.0, area.width, half, area.height),
+            }
+        return {
+            lo_side: (0.0, half, 0.0, area.height),
+            hi_side: (half, area.width, 0.0, area.height),
+        }
+
+    def ee_targets(self, side: str, camera_position: FloatArray, area: SearchArea) -> list[Pose]:
+        """End-effector poses putting ``side``'s camera at ``camera_position`` looking
+        straight down at the table, image x along the area's x (or turned a half turn,
+        which sees the same patch)."""
+        R = area.corner.rotation
+        x, z = R[:, 0], -R[:, 2]
+        y = np.cross(z, x)
+        k = self._intrinsics[side]
+        # The clear part of the image is its lower part (image y points down): shift the
+        # camera so that part's centre looks at the point.
+        shift = k.height / k.fy * self.height * FINGER_ROWS / 2
+        out = []
+        for flip in (1.0, -1.0):
+            position = np.asarray(camera_position) - flip * y * shift
+            cam = Pose.from_rotation(position, np.stack([flip * x, flip * y, z], axis=1))
+            out.append(cam @ self._ee_to_camera[side].inverse())
+        return out
+
+    def cells(self, area: SearchArea, size: float = 0.01) -> FloatArray:
+        """The centres of ``size`` m cells covering ``area``."""
+        us = np.arange(size / 2, area.width, size)
+        vs = np.arange(size / 2, area.height, size)
+        return np.array([area.point(u, v) for v in vs for u in us])
+
+    def seen(self, side: str, ee: Pose, cells: FloatArray) -> np.ndarray:
+        """Which ``cells`` ``side``'s camera sees, its hand at ``ee``, clear of the
+        fingers."""
+        cam = ee @ self._ee_to_camera[side]
+        p = (cells - cam.position) @ cam.rotation  # into the optical frame
+        k = self._intrinsics[side]
+        z = p[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = k.fx * p[:, 0] / z + k.cx
+            v = k.fy * p[:, 1] / z + k.cy
+        inside = (z > 0.05) & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
+        hidden = (v < FINGER_ROWS * k.height) & (np.abs(u / k.width - 0.5) < FINGER_HALF_WIDTH)
+        return inside & ~hidden
+
+
+def _count(extent: float, footprint: float, step: float) -> int:
+    """Views along one side: one if a footprint spans it, else enough at ``step``."""
+    if extent <= footprint + 1e-9:
+        return 1
+    return int(np.ceil((extent - footprint) / step - 1e-9)) + 1
+
+
+def _pose(m: pin.SE3) -> Pose:
+    return Pose.from_rotation(np.array(m.translation), np.array(m.rotation))
