@@ -19,14 +19,12 @@ path.
 
 from __future__ import annotations
 
-import itertools
 import logging
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
 import numpy as np
-import pinocchio as pin
 from ompl import base as ob
 from ompl import geometric as og
 
@@ -38,6 +36,7 @@ from rapidbaxter.errors import (
     StartInCollision,
 )
 from rapidbaxter.geometry import FloatArray, Pose
+from rapidbaxter.motion.dense_check import DenseCheck
 from rapidbaxter.motion.ik import ArmIK, IKOptions
 from rapidbaxter.motion.ompl_bridge import (
     OWN_MOTION_VALIDATOR,
@@ -52,9 +51,6 @@ from rapidbaxter.motion.planner_options import PlannerOptions, PlanResult
 from rapidbaxter.motion.scene import PlanningScene
 
 log = logging.getLogger(__name__)
-
-
-REACH_MARGIN = 0.12
 
 
 class JointPlanner:
@@ -78,24 +74,21 @@ class JointPlanner:
             bounds.setLow(i, float(self.lower[i]))
             bounds.setHigh(i, float(self.upper[i]))
         self._space.setBounds(bounds)
-        self._reach = _distal_reach(scene, side) + REACH_MARGIN
+        self._dense = DenseCheck(scene, side, self.options.check_step)
         self._ik = ArmIK(side, scene.desc)
         self._clear: tuple[int, float | None] = (-1, None)
         self._si = ob.SpaceInformation(self._space)
-        self._validity = Validity(self._si, self._is_free)
+        self._validity = Validity(self._si, self._dense.is_free)
         self._si.setStateValidityChecker(self._validity)
         # OMPL's own validator (for planners that need it) steps uniformly in joint
         # space: small enough for the shoulder, whose reach is the longest.
-        resolution = self.options.check_step / float(self._reach.max())
+        resolution = self.options.check_step / float(self._dense.reach.max())
         self._si.setStateValidityCheckingResolution(resolution / self._space.getMaximumExtent())
         if self.options.planner in OWN_MOTION_VALIDATOR:
-            self._motion = MotionCheck(self._si, self._segment_free)
+            self._motion = MotionCheck(self._si, self._dense.segment_free)
             self._si.setMotionValidator(self._motion)
         self._si.setup()
-        self._full: np.ndarray | None = None
-        self._index = scene.state.arm_index[side]
         self._ompl_plans = 0  # OMPL plans made (each seeds its own samples)
-        self._checker = scene.checker(side)
 
     # ------------------------------------------------------------------ queries
 
@@ -113,22 +106,22 @@ class JointPlanner:
         if not goals:
             raise ConfigurationError("plan() needs at least one goal configuration")
         with self.scene.reading():
-            self._begin()
-            checks0 = self._checker.checks
+            self._dense.begin()
+            checks0 = self._dense.checker.checks
             prefix: np.ndarray | None = None
-            if not self._is_free(start):
+            if not self._dense.is_free(start):
                 repaired = self._repair(start)
                 if repaired is None:
-                    pairs = self._checker.colliding(self._config(start))
+                    pairs = self._dense.checker.colliding(self._dense.config(start))
                     raise StartInCollision(
                         f"{self.side} arm: the start configuration is in collision "
                         f"({_pairs(pairs)}; nothing free within {o.start_repair} rad); move "
                         "the arm clear or allow the contact"
                     )
                 prefix, start = start, repaired
-            free_goals = [i for i, g in enumerate(goals) if self._is_free(g)]
+            free_goals = [i for i, g in enumerate(goals) if self._dense.is_free(g)]
             if not free_goals:
-                pairs = self._checker.colliding(self._config(goals[0]))
+                pairs = self._dense.checker.colliding(self._dense.config(goals[0]))
                 raise GoalInCollision(
                     f"{self.side} arm: every configuration for {goal_label} is in collision "
                     f"({len(goals)} tried; first: {_pairs(pairs)})"
@@ -136,11 +129,11 @@ class JointPlanner:
             order = sorted(free_goals, key=lambda i: float(np.linalg.norm(goals[i] - start)))
             if o.try_direct:
                 for i in order:
-                    if self._segment_free(start, goals[i]):
+                    if self._dense.segment_free(start, goals[i]):
                         path = _prepend(prefix, np.array([start, goals[i]]))
                         return PlanResult(
                             path, i, time.perf_counter() - t0, "direct", 0,
-                            self._checker.checks - checks0,
+                            self._dense.checker.checks - checks0,
                         )  # fmt: skip
             if o.lift_via:
                 for i in order[:2]:
@@ -148,19 +141,19 @@ class JointPlanner:
                     if via is not None:
                         return PlanResult(
                             _prepend(prefix, via), i, time.perf_counter() - t0, "lift", 0,
-                            self._checker.checks - checks0,
+                            self._dense.checker.checks - checks0,
                         )  # fmt: skip
             for attempt in range(1, o.attempts + 1):
                 found, index = self._ompl(start, [goals[i] for i in order], attempt)
                 if found is None:
                     continue
-                path = self._shortcut(found) if o.shortcut else found
-                if not self._path_free(path):  # dense re-check of what leaves the planner
+                path = self._dense.shortcut(found) if o.shortcut else found
+                if not self._dense.path_free(path):  # dense re-check of what leaves the planner
                     log.warning("%s: a simplified path failed the dense check", self.side)
                     continue
                 return PlanResult(
                     _prepend(prefix, path), order[index], time.perf_counter() - t0, o.planner, attempt,
-                    self._checker.checks - checks0,
+                    self._dense.checker.checks - checks0,
                 )  # fmt: skip
         raise PlanningTimeout(
             f"{self.side} arm: no collision-free path to {goal_label} "
@@ -174,40 +167,28 @@ class JointPlanner:
         """Whether the straight joint-space segment a → b is free (in the scene as it
         is now), checked every ``resolution`` rad."""
         with self.scene.reading():
-            self._begin()
-            return self._segment_free(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+            self._dense.begin()
+            return self._dense.segment_free(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
 
     def path_free(self, path: FloatArray) -> bool:
         """Whether every segment of ``path`` is free (in the scene as it is now)."""
         with self.scene.reading():
-            self._begin()
-            return self._path_free(np.asarray(path, dtype=float))
+            self._dense.begin()
+            return self._dense.path_free(np.asarray(path, dtype=float))
 
     @contextmanager
     def checking(self) -> Iterator[JointPlanner]:
         """Hold the scene unchanged for a run of :meth:`segment_blocked` checks."""
         with self.scene.reading():
-            self._begin()
+            self._dense.begin()
             yield self
 
     def segment_blocked(self, a: np.ndarray, b: np.ndarray) -> list[tuple[str, str]] | None:
         """None if the segment a → b is free; else the pairs colliding at ``b`` (empty
         when the collision lies between). Call inside :meth:`checking`."""
-        if self._segment_free(a, b):
+        if self._dense.segment_free(a, b):
             return None
-        return self._checker.colliding(self._config(b))
-
-    def _segment_free(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """The segment a → b checked in ``check_step`` steps, middle first (a blocked
-        segment fails fast); ``a`` is taken as checked."""
-        n = int(np.ceil(float(np.abs(b - a) @ self._reach) / self.options.check_step))
-        if n <= 2:
-            return all(self._is_free(a + (b - a) * (k / n)) for k in range(n, 0, -1))
-        t = np.array(_bisection_order(n)) / n
-        assert self._full is not None
-        Q = np.repeat(self._full[:, None], len(t), axis=1)
-        Q[self._index, :] = a[:, None] + np.outer(b - a, t)
-        return self._checker.all_free(Q)
+        return self._dense.checker.colliding(self._dense.config(b))
 
     def _repair(self, start: np.ndarray) -> np.ndarray | None:
         """A free configuration near a start that collides (an arm that stopped a
@@ -220,7 +201,7 @@ class JointPlanner:
         for k in range(60):
             radius = o.start_repair * (k + 1) / 60
             q = np.clip(start + rng.uniform(-radius, radius, 7), self.lower, self.upper)
-            if self._is_free(q):
+            if self._dense.is_free(q):
                 log.info("%s arm: start in collision, repaired by %.3f rad", self.side, radius)
                 return q
         return None
@@ -242,10 +223,10 @@ class JointPlanner:
             except NoIKSolution:
                 continue
             path = np.array([start, up_a, up_b, goal])
-            if all(self._is_free(q) for q in path[1:3]) and self._path_free(path):
+            if all(self._dense.is_free(q) for q in path[1:3]) and self._dense.path_free(path):
                 if self.options.simplify:
                     path = self._simplify(path)
-                return self._shortcut(path) if self.options.shortcut else path
+                return self._dense.shortcut(path) if self.options.shortcut else path
         return None
 
     def _simplify(self, path: np.ndarray) -> np.ndarray:
@@ -261,7 +242,7 @@ class JointPlanner:
         simplifier.reduceVertices(geometric)
         out = np.array([[st[k] for k in range(7)] for st in geometric.getStates()])
         out[0], out[-1] = path[0], path[-1]
-        return out if self._path_free(out) else path
+        return out if self._dense.path_free(out) else path
 
     def _clear_height(self) -> float | None:
         """m: the top of the highest world object the arm can reach over (None: none)."""
@@ -270,40 +251,7 @@ class JointPlanner:
             self._clear = (version, self.scene.highest_top(within=1.3))
         return self._clear[1]
 
-    def _path_free(self, path: np.ndarray) -> bool:
-        if not self._is_free(path[0]):
-            return False
-        return all(self._segment_free(a, b) for a, b in itertools.pairwise(path))
-
-    def _shortcut(self, path: np.ndarray) -> np.ndarray:
-        """Greedy shortcutting: from each vertex, jump to the farthest visible one."""
-        out = [path[0]]
-        i = 0
-        while i < len(path) - 1:
-            j = len(path) - 1
-            while j > i + 1 and not self._segment_free(path[i], path[j]):
-                j -= 1
-            out.append(path[j])
-            i = j
-        return np.array(out)
-
     # ------------------------------------------------------------------ internals
-
-    def _begin(self) -> None:
-        self._checker = self.scene.checker(self.side)
-        self._full = self.scene.configuration()
-
-    def _config(self, q: np.ndarray) -> np.ndarray:
-        assert self._full is not None
-        full = self._full.copy()
-        full[self._index] = q
-        return full
-
-    def _is_free(self, q: np.ndarray) -> bool:
-        full = self._full
-        assert full is not None
-        full[self._index] = q
-        return self._checker.is_free(full)
 
     def _ompl(
         self, start: np.ndarray, goals: list[np.ndarray], attempt: int
@@ -367,37 +315,9 @@ START_LIMIT_TOLERANCE = 0.05  # rad a start may lie past a joint limit (then cli
 LIFT_SHORTCUT_STEPS = 20  # OMPL partial-shortcut attempts on a tabletop detour
 
 
-def _distal_reach(scene: PlanningScene, side: str) -> np.ndarray:
-    """Per arm joint, an upper bound of how far from it the arm's chain reaches: the
-    summed lengths of the links after it (from the URDF joint origins), m. A joint
-    change of d rad then moves no chain point more than d times this."""
-    model = scene.model
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, pin.neutral(model))
-    arm = scene.desc.arm(side)
-    o = [data.oMi[model.getJointId(j)].translation for j in arm.joints]
-    o.append(data.oMf[model.getFrameId(arm.ee_link)].translation)
-    seg = [float(np.linalg.norm(o[k + 1] - o[k])) for k in range(len(arm.joints))]
-    return np.array([sum(seg[i:]) for i in range(len(seg))])
-
-
 def _prepend(prefix: np.ndarray | None, path: np.ndarray) -> np.ndarray:
     """``path`` starting from the real start when the planning start was repaired."""
     return path if prefix is None else np.vstack([prefix[None], path])
-
-
-def _bisection_order(n: int) -> list[int]:
-    """1..n with the middle points first (n itself last but one)."""
-    order = [n]
-    seen = {0, n}
-    step = n
-    while step > 1:
-        step = max(step // 2, 1)
-        for k in range(step, n, step):
-            if k not in seen:
-                seen.add(k)
-                order.append(k)
-    return order
 
 
 def _pairs(pairs: list[tuple[str, str]]) -> str:
