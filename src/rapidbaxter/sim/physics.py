@@ -150,9 +150,9 @@ class Simulation:
         pieces = {m.body(p).id: p for p in self.layout.pieces}
         self.audit = ContactAudit(m, robot_bodies, fingers, pieces)
         self.arm_clearance = ArmClearance(m, {s: arm_bodies(m, self.desc, s) for s in SIDES})
+        """How near the two arms have come (the referee's figure)."""
         self.motion_time = dict.fromkeys(("none", "left", "right", "both"), 0.0)
         """s of robot time with neither arm, only one, or both following a trajectory."""
-        """How near the two arms have come (the referee's figure)."""
         self._piece_qadr = {
             m.body(p).id: int(m.jnt_qposadr[m.body_jntadr[m.body(p).id]])
             for p in self.layout.pieces
