@@ -21,7 +21,7 @@ from rapidbaxter.model import SIDES, BaxterDescription, load_description, named_
 from rapidbaxter.scenario import Scenario
 from rapidbaxter.scenario.realism import RealismProfile, realism_profile
 from rapidbaxter.screen import SCREEN_SIZE, fit_to_screen
-from rapidbaxter.sim.bodies import arm_bodies, fixed_boxes, subtree
+from rapidbaxter.sim.bodies import ModelIndex, arm_bodies, fixed_boxes, subtree
 from rapidbaxter.sim.cameras import CameraRenderer, FrameFate, FrameFates, intrinsics
 from rapidbaxter.sim.clearance import ArmClearance
 from rapidbaxter.sim.contacts import ContactAudit
@@ -33,7 +33,7 @@ from rapidbaxter.sim.controllers import (
     RampedTarget,
 )
 from rapidbaxter.sim.gripper import GripperPhysics
-from rapidbaxter.sim.workcell import WorkcellLayout, build_workcell
+from rapidbaxter.sim.workcell import build_workcell
 from rapidbaxter.sim.workcell_error import WorkcellError, apply_workcell_error, touch_error
 from rapidbaxter.sim.workcell_robot import NOD_RANGE
 
@@ -95,29 +95,12 @@ class Simulation:
         self.model: mujoco.MjModel = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self._act = {n: m.actuator(n).id for n in self._all_actuators(self.layout)}
-        # Index arrays for the per-step control write (built once, not every step).
-        self._arm_pos_ids = {
-            s: np.array([self._act[a] for a in self.layout.arm_actuators[s]]) for s in SIDES
-        }
-        self._arm_vel_ids = {
-            s: np.array([self._act[a] for a in self.layout.arm_velocity_actuators[s]])
-            for s in SIDES
-        }
-        self._arm_qadr = {
-            s: np.array([m.jnt_qposadr[m.joint(j).id] for j in self.desc.arms[s].joints])
-            for s in SIDES
-        }
-        self._arm_dadr = {
-            s: np.array([m.jnt_dofadr[m.joint(j).id] for j in self.desc.arms[s].joints])
-            for s in SIDES
-        }
-        self._pan_qadr = m.jnt_qposadr[m.joint(self.desc.head_pan).id]
+        self._ix = ModelIndex.build(m, self.desc, self.layout)
 
         # Initial state (before time starts: this is setting up the episode, not a run).
         start = {s: np.array(named_pose(self.desc, start_pose, s)) for s in SIDES}
         for s in SIDES:
-            self.data.qpos[self._arm_qadr[s]] = start[s]
+            self.data.qpos[self._ix.arm_qpos[s]] = start[s]
         grip_open = {s: self.desc.arms[s].gripper.opening_range[1] for s in SIDES}
         for s in SIDES:
             fl, fr = self.desc.arms[s].gripper.finger_joints
@@ -130,7 +113,7 @@ class Simulation:
         }
         self.hands = {
             s: GripperPhysics(
-                m, self.data, self.desc, s, self._act[self.layout.gripper_actuators[s]]
+                m, self.data, self.desc, s, self._ix.actuators[self.layout.gripper_actuators[s]]
             )
             for s in SIDES
         }
@@ -153,10 +136,6 @@ class Simulation:
         """How near the two arms have come (the referee's figure)."""
         self.motion_time = dict.fromkeys(("none", "left", "right", "both"), 0.0)
         """s of robot time with neither arm, only one, or both following a trajectory."""
-        self._piece_qadr = {
-            m.body(p).id: int(m.jnt_qposadr[m.body_jntadr[m.body(p).id]])
-            for p in self.layout.pieces
-        }
         self.cameras = CameraRenderer(m, self.realism, cam_rng)
         self._fates = FrameFates(self.realism, self._frame_rng)
         self._screen_tex = m.texture(self.layout.screen_texture).id
@@ -164,13 +143,6 @@ class Simulation:
         self._step_count = 0
 
     # ------------------------------------------------------------------ structure
-
-    @staticmethod
-    def _all_actuators(layout: WorkcellLayout) -> list[str]:
-        names = [layout.head_actuator, layout.nod_actuator, *layout.gripper_actuators.values()]
-        for s in SIDES:
-            names += [*layout.arm_actuators[s], *layout.arm_velocity_actuators[s]]
-        return names
 
     @property
     def time(self) -> float:
@@ -184,7 +156,8 @@ class Simulation:
 
     def step(self, n: int = 1) -> None:
         """Advance the physics ``n`` steps, running the controllers and the audit."""
-        m, d = self.model, self.data
+        m, d, ix = self.model, self.data, self._ix
+        grip = {s: ix.actuators[self.layout.gripper_actuators[s]] for s in SIDES}
         dt = self.timestep
         for _ in range(n):
             now = float(d.time)
@@ -192,20 +165,18 @@ class Simulation:
                 measured = self.arm_positions(s)
                 q, qd = self.arms[s].command(now, measured)
                 # The controller tracks the *reported* angles; the true target is offset.
-                d.ctrl[self._arm_pos_ids[s]] = q - self.encoder_bias[s]
-                d.ctrl[self._arm_vel_ids[s]] = qd
-                d.ctrl[self._act[self.layout.gripper_actuators[s]]] = self.hands[s].target.advance(
-                    dt
-                )
-            d.ctrl[self._act[self.layout.head_actuator]] = self.head.advance(dt)
-            d.ctrl[self._act[self.layout.nod_actuator]] = self._nod_target(now)
+                d.ctrl[ix.arm_pos[s]] = q - self.encoder_bias[s]
+                d.ctrl[ix.arm_vel[s]] = qd
+                d.ctrl[grip[s]] = self.hands[s].target.advance(dt)
+            d.ctrl[ix.actuators[self.layout.head_actuator]] = self.head.advance(dt)
+            d.ctrl[ix.actuators[self.layout.nod_actuator]] = self._nod_target(now)
             mujoco.mj_step(m, d)
             left, right = (self.arms[s].status is MotionStatus.ACTIVE for s in SIDES)
             self.motion_time[("none", "right", "left", "both")[2 * left + right]] += dt
             self.audit.update(d)
             self._step_count += 1
             if self._step_count % 25 == 0:
-                self.audit.check_disturbance(d, self._piece_qadr)
+                self.audit.check_disturbance(d, ix.piece_qpos)
             if self._step_count % 5 == 0:
                 self.arm_clearance.update(d)
             if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
@@ -224,10 +195,10 @@ class Simulation:
 
     def arm_positions(self, side: str) -> FloatArray:
         """Reported joint angles (true angles plus the encoder bias)."""
-        return np.array(self.data.qpos[self._arm_qadr[side]]) + self.encoder_bias[side]
+        return np.array(self.data.qpos[self._ix.arm_qpos[side]]) + self.encoder_bias[side]
 
     def arm_velocities(self, side: str) -> FloatArray:
-        return np.array(self.data.qvel[self._arm_dadr[side]])
+        return np.array(self.data.qvel[self._ix.arm_dof[side]])
 
     def follow(self, side: str, reference: JointReference, start: float) -> int:
         return self.arms[side].follow(reference, start)
@@ -261,7 +232,7 @@ class Simulation:
     # ------------------------------------------------------------------ head
 
     def head_pan(self) -> float:
-        return float(self.data.qpos[self._pan_qadr])
+        return float(self.data.qpos[self._ix.pan_qpos])
 
     def set_head_pan(self, angle: float, speed: float) -> None:
         j = self.desc.joint(self.desc.head_pan)
@@ -343,7 +314,7 @@ class Simulation:
     def piece_poses(self) -> dict[str, Pose]:
         """True poses of the pieces: for benchmarks and tests only, never for the robot."""
         out = {}
-        for body, adr in self._piece_qadr.items():
+        for body, adr in self._ix.piece_qpos.items():
             q = self.data.qpos[adr : adr + 7]
             out[self.model.body(body).name] = Pose(np.array(q[:3]), np.array(q[3:]))
         return out
@@ -351,7 +322,7 @@ class Simulation:
     def move_piece(self, name: str, pose: Pose) -> None:
         """Put piece ``name`` at ``pose`` at rest (tests and benchmarks only: what a
         person moving a piece behind the robot's back does)."""
-        for body, adr in self._piece_qadr.items():
+        for body, adr in self._ix.piece_qpos.items():
             if self.model.body(body).name == name:
                 self.data.qpos[adr : adr + 3] = pose.position
                 self.data.qpos[adr + 3 : adr + 7] = pose.quaternion
