@@ -69,15 +69,41 @@ def test_without_ros_one_line_names_the_packages(monkeypatch):
     assert "python3-rospy" in message and "ros-core" in message
 
 
-def test_rainbow_demo_sorts_both_pieces_through_ros(ros_master, tmp_path):
-    from rapidbaxter.demos import DemoOptions, run_demo
-    from rapidbaxter.robot.ros.launch import SimServerProcess
+def test_rainbow_demo_sorts_both_pieces_through_ros_watched_live(ros_master, tmp_path, caplog):
+    """The demo through ROS, served live (the robot as it reports itself, the pieces as
+    the sim-server's ground truth has them) and recorded for the replay."""
+    import urllib.request
 
+    from rapidbaxter.demos import DemoOptions, run_demo
+    from rapidbaxter.robot.ros.launch import SimServerProcess, free_port
+    from rapidbaxter.view import ViewOptions
+    from rapidbaxter.view.frames import load_recording
+
+    views = []
+
+    def on_view(live):
+        with urllib.request.urlopen(live.url, timeout=30) as page:
+            assert page.status == 200
+        views.append(live)
+
+    options = DemoOptions("rainbow", seed=2, pieces=2, backend="ros", out=tmp_path,
+                          view=ViewOptions(port=free_port()), record=True)  # fmt: skip
     with SimServerProcess("rainbow", seed=2, pieces=2):
-        r = run_demo(DemoOptions("rainbow", seed=2, pieces=2, backend="ros", out=tmp_path))
+        r = run_demo(options, on_view=on_view)
     assert r.outcome == "success" and r.backend == "ros"
     assert r.pieces_sorted == r.pieces_total == 2, r.unsorted
     assert r.disallowed_contacts == 0, r.contacts
+    # The view served the whole run without an error, and the recording replays it.
+    (live,) = views
+    assert live.ticks > 0
+    assert live.controls is not None and live.controls.sim is None  # nothing to pause
+    assert not [m for m in caplog.messages if "live view" in m and "failed" in m]
+    run = load_recording(tmp_path)
+    first, last = run.frames[0], run.frames[-1]
+    moved = [j for j in first.joints if abs(first.joints[j] - last.joints[j]) > 0.05]
+    assert moved, "the recorded joints never moved"
+    assert any(len(f.truth) == 2 for f in run.frames)  # the sim-server's ground truth
+    assert any(f.perceived for f in run.frames) and run.paths
     assert r.grasps >= 2 and r.error == ""
     assert 0.0 < r.min_arm_distance_m <= 0.1  # the sim-server's referee, through ROS
 
