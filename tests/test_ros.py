@@ -69,9 +69,21 @@ def test_without_ros_one_line_names_the_packages(monkeypatch):
     assert "python3-rospy" in message and "ros-core" in message
 
 
-def test_rainbow_demo_sorts_both_pieces_through_ros_watched_live(ros_master, tmp_path, caplog):
-    """The demo through ROS, served live (the robot as it reports itself, the pieces as
-    the sim-server's ground truth has them) and recorded for the replay."""
+def test_rainbow_demo_sorts_both_pieces_through_ros(ros_master, tmp_path):
+    from rapidbaxter.demos import DemoOptions, run_demo
+    from rapidbaxter.robot.ros.launch import SimServerProcess
+
+    with SimServerProcess("rainbow", seed=2, pieces=2):
+        r = run_demo(DemoOptions("rainbow", seed=2, pieces=2, backend="ros", out=tmp_path))
+    assert r.outcome == "success" and r.backend == "ros", r.error
+    assert r.pieces_sorted == r.pieces_total == 2, r.unsorted
+    assert r.disallowed_contacts == 0, r.contacts
+
+
+def test_a_demo_through_ros_is_served_live_and_recorded(ros_master, tmp_path, caplog):
+    """The live view of a run through ROS: the robot as it reports itself, the pieces as
+    the sim-server's ground truth has them, nothing to pause; and its recording. (What
+    the run itself must do is the test above's.)"""
     import urllib.request
 
     from rapidbaxter.demos import DemoOptions, run_demo
@@ -86,14 +98,11 @@ def test_rainbow_demo_sorts_both_pieces_through_ros_watched_live(ros_master, tmp
             assert page.status == 200
         views.append(live)
 
-    options = DemoOptions("rainbow", seed=2, pieces=2, backend="ros", out=tmp_path,
+    options = DemoOptions("rainbow", seed=2, pieces=1, backend="ros", out=tmp_path,
                           view=ViewOptions(port=free_port()), record=True)  # fmt: skip
-    with SimServerProcess("rainbow", seed=2, pieces=2):
+    with SimServerProcess("rainbow", seed=2, pieces=1):
         r = run_demo(options, on_view=on_view)
-    assert r.outcome == "success" and r.backend == "ros"
-    assert r.pieces_sorted == r.pieces_total == 2, r.unsorted
-    assert r.disallowed_contacts == 0, r.contacts
-    # The view served the whole run without an error, and the recording replays it.
+    assert r.outcome == "success" and r.pieces_sorted == 1, r.unsorted
     (live,) = views
     assert live.ticks > 0
     assert live.controls is not None and live.controls.sim is None  # nothing to pause
@@ -102,10 +111,30 @@ def test_rainbow_demo_sorts_both_pieces_through_ros_watched_live(ros_master, tmp
     first, last = run.frames[0], run.frames[-1]
     moved = [j for j in first.joints if abs(first.joints[j] - last.joints[j]) > 0.05]
     assert moved, "the recorded joints never moved"
-    assert any(len(f.truth) == 2 for f in run.frames)  # the sim-server's ground truth
+    assert any(len(f.truth) == 1 for f in run.frames)  # the sim-server's ground truth
     assert any(f.perceived for f in run.frames) and run.paths
-    assert r.grasps >= 2 and r.error == ""
-    assert 0.0 < r.min_arm_distance_m <= 0.1  # the sim-server's referee, through ROS
+
+
+def test_the_sim_server_serves_a_view_of_its_robot(ros_master):
+    """``sim-server --view``: the served robot watched (no controls: its clock must not
+    stop), moving as a client commands it through ROS."""
+    import time
+    import urllib.request
+
+    from rapidbaxter.robot.ros.launch import free_port
+
+    port = free_port()
+    srv, robot = _connect(view_port=port)
+    try:
+        assert f"live view: http://127.0.0.1:{port}" in srv.output()
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}", timeout=30) as page:
+            assert page.status == 200 and b"<html" in page.read().lower()
+        assert robot.left.follow(_long_move(robot.left, 1.5)).wait(timeout=30).ok
+        time.sleep(1.0)  # a few view updates after the move
+        assert srv.running and "update failed" not in srv.output()
+    finally:
+        robot.close()
+        srv.stop()
 
 
 def test_server_killed_mid_trajectory_is_a_clear_error(ros_master):

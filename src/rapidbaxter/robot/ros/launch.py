@@ -122,9 +122,12 @@ class SimServerProcess:
         realism: str | None = None,
         stamp_offset: float = 0.0,
         timeout: float = 60.0,
+        view_port: int | None = None,
     ) -> None:
         args = [sys.executable, "-m", "rapidbaxter.cli", "sim-server", "--scenario", scenario,
                 "--seed", str(seed), "--stamp-offset", str(stamp_offset)]  # fmt: skip
+        if view_port is not None:  # the served robot watched live on this port
+            args += ["--view", "--view-port", str(view_port)]
         if pieces is not None:
             args += ["--pieces", str(pieces)]
         if realism is not None:
