@@ -19,7 +19,7 @@ import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
 from rapidbaxter.errors import ConfigurationError, NoIKSolution
-from rapidbaxter.geometry import FloatArray, Pose
+from rapidbaxter.geometry import FloatArray, Pose, rz
 from rapidbaxter.model import BaxterDescription, load_description
 from rapidbaxter.model.kinematics import pinocchio_model
 
@@ -234,6 +234,4 @@ def _closest_about_z(goal: pin.SE3, current: pin.SE3) -> pin.SE3:
     """``goal`` turned about its own z axis to be nearest ``current``'s orientation."""
     R = goal.rotation.T @ current.rotation
     theta = np.arctan2(R[1, 0] - R[0, 1], R[0, 0] + R[1, 1])
-    c, s = np.cos(theta), np.sin(theta)
-    Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return pin.SE3(goal.rotation @ Rz, goal.translation)
+    return pin.SE3(goal.rotation @ rz(theta), goal.translation)
