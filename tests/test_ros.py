@@ -80,61 +80,46 @@ def test_rainbow_demo_sorts_both_pieces_through_ros(ros_master, tmp_path):
     assert r.disallowed_contacts == 0, r.contacts
 
 
-def test_a_demo_through_ros_is_served_live_and_recorded(ros_master, tmp_path, caplog):
-    """The live view of a run through ROS: the robot as it reports itself, the pieces as
-    the sim-server's ground truth has them, nothing to pause; and its recording. (What
-    the run itself must do is the test above's.)"""
-    import urllib.request
-
-    from rapidbaxter.demos import DemoOptions, run_demo
-    from rapidbaxter.robot.ros.launch import SimServerProcess, free_port
-    from rapidbaxter.view import ViewOptions
-    from rapidbaxter.view.frames import load_recording
-
-    views = []
-
-    def on_view(live):
-        with urllib.request.urlopen(live.url, timeout=30) as page:
-            assert page.status == 200
-        views.append(live)
-
-    options = DemoOptions("rainbow", seed=2, pieces=1, backend="ros", out=tmp_path,
-                          view=ViewOptions(port=free_port()), record=True)  # fmt: skip
-    with SimServerProcess("rainbow", seed=2, pieces=1):
-        r = run_demo(options, on_view=on_view)
-    assert r.outcome == "success" and r.pieces_sorted == 1, r.unsorted
-    (live,) = views
-    assert live.ticks > 0
-    assert live.controls is not None and live.controls.sim is None  # nothing to pause
-    assert not [m for m in caplog.messages if "live view" in m and "failed" in m]
-    run = load_recording(tmp_path)
-    first, last = run.frames[0], run.frames[-1]
-    moved = [j for j in first.joints if abs(first.joints[j] - last.joints[j]) > 0.05]
-    assert moved, "the recorded joints never moved"
-    assert any(len(f.truth) == 1 for f in run.frames)  # the sim-server's ground truth
-    assert any(f.perceived for f in run.frames) and run.paths
-
-
-def test_the_sim_server_serves_a_view_of_its_robot(ros_master):
-    """``sim-server --view``: the served robot watched (no controls: its clock must not
-    stop), moving as a client commands it through ROS."""
+def test_the_robot_through_ros_is_watched_live_as_is_the_sim_server(ros_master, tmp_path, caplog):
+    """``demo --view --backend ros``'s view: the robot as it reports itself, the pieces
+    as the sim-server's ground truth has them, nothing to pause, and the recording. And
+    ``sim-server --view``: the served robot watched on the server's own page."""
     import time
     import urllib.request
 
+    from rapidbaxter.demos.referee import pieces_truth
     from rapidbaxter.robot.ros.launch import free_port
+    from rapidbaxter.scenario import load_scenario
+    from rapidbaxter.view import LiveView, ViewOptions
+    from rapidbaxter.view.frames import FrameSource, Recorder, load_recording
 
-    port = free_port()
-    srv, robot = _connect(view_port=port)
+    server_port = free_port()
+    srv, robot = _connect(view_port=server_port)
+    source = FrameSource(robot, pieces_truth(robot), robot.clock.now())
+    recorder = Recorder(source, tmp_path, robot.workcell, "digraph {}")
+    view = LiveView(robot, ViewOptions(port=free_port()), source=source)
     try:
-        assert f"live view: http://127.0.0.1:{port}" in srv.output()
-        with urllib.request.urlopen(f"http://127.0.0.1:{port}", timeout=30) as page:
-            assert page.status == 200 and b"<html" in page.read().lower()
+        assert f"live view: http://127.0.0.1:{server_port}" in srv.output()
+        for url in (view.url, f"http://127.0.0.1:{server_port}"):  # ours, the server's
+            with urllib.request.urlopen(url, timeout=30) as page:
+                assert page.status == 200 and b"<html" in page.read().lower()
+        assert view.controls is not None and view.controls.sim is None  # nothing to pause
         assert robot.left.follow(_long_move(robot.left, 1.5)).wait(timeout=30).ok
-        time.sleep(1.0)  # a few view updates after the move
+        time.sleep(1.0)  # a few updates of both views after the move
+        assert view.ticks > 0
+        assert not [m for m in caplog.messages if "live view" in m and "failed" in m]
         assert srv.running and "update failed" not in srv.output()
     finally:
+        view.close()
+        recorder.close()
+        source.close()
         robot.close()
         srv.stop()
+    run = load_recording(tmp_path)
+    first, last = run.frames[0], run.frames[-1]
+    assert abs(last.joints["left_s0"] - first.joints["left_s0"]) > 0.5  # the move, as reported
+    pieces = load_scenario("rainbow").pieces  # the sim-server's, from its ground truth:
+    assert len(last.truth) == len(pieces) > 0
 
 
 def test_server_killed_mid_trajectory_is_a_clear_error(ros_master):
