@@ -1,18 +1,11 @@
 """The state-machine framework (thesis §2.5, §4.4), its stock states, and what a
 demo is made of: the cell it runs in and the pick-and-place machines."""
 
+from rapidbaxter.tasks.blackboard import Blackboard, BlackboardKey
 from rapidbaxter.tasks.builder import MachineDefinitionError, StateMachineBuilder
 from rapidbaxter.tasks.cell import Cell, open_cell
 from rapidbaxter.tasks.concurrence import Concurrence
-from rapidbaxter.tasks.context import (
-    Blackboard,
-    BlackboardKey,
-    Event,
-    GraspTally,
-    TaskContext,
-    TaskLog,
-    TaskState,
-)
+from rapidbaxter.tasks.context import TaskContext, TaskState
 from rapidbaxter.tasks.keys import (
     ARM,
     DEFERRED,
@@ -24,6 +17,7 @@ from rapidbaxter.tasks.keys import (
     SKIPPED,
     TARGET,
 )
+from rapidbaxter.tasks.log import Event, GraspTally, TaskLog
 from rapidbaxter.tasks.machine import StateMachine, TransitionRecord
 from rapidbaxter.tasks.recipes import (
     Where,

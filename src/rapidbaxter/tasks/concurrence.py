@@ -21,7 +21,8 @@ from contextlib import AbstractContextManager, nullcontext
 from typing import Any
 
 from rapidbaxter.errors import ConfigurationError
-from rapidbaxter.tasks.context import BlackboardKey, TaskContext
+from rapidbaxter.tasks.blackboard import BlackboardKey
+from rapidbaxter.tasks.context import TaskContext
 from rapidbaxter.tasks.keys import DEFERRED, DONE, SKIPPED
 from rapidbaxter.tasks.running import run_state
 from rapidbaxter.tasks.state import CANCELLED, FAILURE, SUCCESS, State, check_name, check_outcomes

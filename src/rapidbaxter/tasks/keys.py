@@ -5,7 +5,7 @@ needs no glue: search chooses ``TARGET``, focus refines it, grasp holds it
 from __future__ import annotations
 
 from rapidbaxter.perception import PerceivedObject
-from rapidbaxter.tasks.context import BlackboardKey
+from rapidbaxter.tasks.blackboard import BlackboardKey
 
 TARGET = BlackboardKey("target", PerceivedObject)
 """The object the next states work on."""

@@ -9,7 +9,8 @@ from collections.abc import Callable
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.motion import MoveGroup
 from rapidbaxter.perception import KnownEnvironment, PerceivedObject
-from rapidbaxter.tasks.context import BlackboardKey, TaskContext
+from rapidbaxter.tasks.blackboard import BlackboardKey
+from rapidbaxter.tasks.context import TaskContext
 from rapidbaxter.tasks.keys import ARM, DEFERRED, PROBLEM
 
 log = logging.getLogger(__name__)
