@@ -67,13 +67,8 @@ class ArmGeometry:
             ]
             for side in SIDES
         }
-        self._ee_frame = {
-            side: self.model.getFrameId(arm.ee_link) for side, arm in scene.desc.arms.items()
-        }
-        self._q_index = {
-            side: np.array([self.model.joints[self.model.getJointId(j)].idx_q for j in arm.joints])
-            for side, arm in scene.desc.arms.items()
-        }
+        self._ee_frame = scene.state.ee_frames
+        self._q_index = scene.state.arm_index
 
     def bodies(self, side: str) -> list[Body]:
         bodies = list(self._arm_bodies[side])

@@ -145,30 +145,11 @@ def add_actuators(
             kp, kv = ARM_GAINS[j.split("_")[1][0]]
             kp *= realism.tracking_stiffness_scale
             effort = desc.joints[j].effort
-            spec.add_actuator(
-                name=f"{j}_pos",
-                target=j,
-                trntype=mujoco.mjtTrn.mjTRN_JOINT,
-                gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-                gainprm=[kp] + [0] * 9,
-                biastype=mujoco.mjtBias.mjBIAS_AFFINE,
-                biasprm=[0, -kp, 0] + [0] * 7,
-                ctrlrange=[desc.joints[j].lower, desc.joints[j].upper],
-                ctrllimited=True,
-                forcerange=[-effort, effort],
-                forcelimited=True,
-            )
-            spec.add_actuator(
-                name=f"{j}_vel",
-                target=j,
-                trntype=mujoco.mjtTrn.mjTRN_JOINT,
-                gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-                gainprm=[kv] + [0] * 9,
-                biastype=mujoco.mjtBias.mjBIAS_AFFINE,
-                biasprm=[0, 0, -kv] + [0] * 7,
-                forcerange=[-effort, effort],
-                forcelimited=True,
-            )
+            _servo(spec, f"{j}_pos", j, kp, (kp, 0.0),
+                   ctrlrange=[desc.joints[j].lower, desc.joints[j].upper], ctrllimited=True,
+                   forcerange=[-effort, effort], forcelimited=True)  # fmt: skip
+            _servo(spec, f"{j}_vel", j, kv, (0.0, kv),
+                   forcerange=[-effort, effort], forcelimited=True)  # fmt: skip
             pos_names.append(f"{j}_pos")
             vel_names.append(f"{j}_vel")
         arm_act[side] = tuple(pos_names)
@@ -176,21 +157,11 @@ def add_actuators(
         driver = arm.gripper.finger_joints[0]
         lo, hi = arm.gripper.opening_range
         effort = desc.joints[driver].effort
-        spec.add_actuator(
-            name=f"{side}_gripper",
-            target=driver,
-            trntype=mujoco.mjtTrn.mjTRN_JOINT,
-            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-            gainprm=[GRIPPER_KP] + [0] * 9,
-            biastype=mujoco.mjtBias.mjBIAS_AFFINE,
-            biasprm=[0, -GRIPPER_KP, -GRIPPER_KV] + [0] * 7,
-            # The target may lie past the closed stop so that a closed, empty gripper
-            # still presses with its full force against nothing (like the real one).
-            ctrlrange=[lo - 0.01, hi],
-            ctrllimited=True,
-            forcerange=[-effort, effort],
-            forcelimited=True,
-        )
+        # The target may lie past the closed stop so that a closed, empty gripper
+        # still presses with its full force against nothing (like the real one).
+        _servo(spec, f"{side}_gripper", driver, GRIPPER_KP, (GRIPPER_KP, GRIPPER_KV),
+               ctrlrange=[lo - 0.01, hi], ctrllimited=True,
+               forcerange=[-effort, effort], forcelimited=True)  # fmt: skip
         grip[side] = f"{side}_gripper"
         for link in (*arm.gripper.tip_links, *arm.gripper.finger_links):
             for geom in spec.body(link).geoms:
@@ -201,16 +172,32 @@ def add_actuators(
                     geom.solimp = list(STIFF_SOLIMP)
     for name, gains in (("head_pan", HEAD_GAINS), ("head_nod", HEAD_GAINS)):
         kp, kv = gains
-        spec.add_actuator(
-            name=f"{name}_pos",
-            target=name,
-            trntype=mujoco.mjtTrn.mjTRN_JOINT,
-            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-            gainprm=[kp] + [0] * 9,
-            biastype=mujoco.mjtBias.mjBIAS_AFFINE,
-            biasprm=[0, -kp, -kv] + [0] * 7,
-        )
+        _servo(spec, f"{name}_pos", name, kp, (kp, kv))
     return arm_act, arm_vel, grip
+
+
+def _servo(
+    spec: mujoco.MjSpec,
+    name: str,
+    joint: str,
+    gain: float,
+    damping: tuple[float, float],
+    **limits: object,
+) -> None:
+    """A joint actuator with force ``gain · ctrl − p · q − d · q̇`` for ``damping`` =
+    (p, d): a position servo (p = gain), a velocity servo (gain on the velocity
+    command, d = gain) or both at once."""
+    bias_q, bias_qd = (-v or 0.0 for v in damping)  # no negative zero in the model
+    spec.add_actuator(
+        name=name,
+        target=joint,
+        trntype=mujoco.mjtTrn.mjTRN_JOINT,
+        gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+        gainprm=[gain] + [0] * 9,
+        biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+        biasprm=[0, bias_q, bias_qd] + [0] * 7,
+        **limits,
+    )
 
 
 def _rotation_noise(rng: np.random.Generator, std: float) -> list[float]:

@@ -150,7 +150,7 @@ class SimServer:
             if duration is not None and robot.clock.now() - start >= duration:
                 break
             robot.clock.sleep(dt)
-            self._publish_joints()
+            self.publish_joints()
             self._trajectories.poll(feedback=ticks % FEEDBACK_EVERY == 0)
             if ticks % state_every == 0:
                 self._publish_grippers()
@@ -172,7 +172,8 @@ class SimServer:
 
     # ------------------------------------------------------------------ publishing
 
-    def _publish_joints(self, stamp: Any = None) -> None:
+    def publish_joints(self, stamp: Any = None) -> None:
+        """Publish the joints as they are now, stamped now (or with ``stamp``: an image's)."""
         r = self.robot
         msg = self._sensor.JointState()
         msg.header.stamp = stamp if stamp is not None else self.stamp()

@@ -17,13 +17,15 @@ class CameraStream:
     """Publishes a camera's frames while the image topic has subscribers."""
 
     def __init__(self, server: SimServer, name: str) -> None:
+        import sensor_msgs.msg
+
         rospy = server.rospy
         self._server = server
         self._camera = server.robot.cameras[name]
         self._sub: Any = None
         image, info = camera_topics(name)
         intr = self._camera.intrinsics
-        msg = server._sensor.CameraInfo()
+        msg = sensor_msgs.msg.CameraInfo()
         msg.header.frame_id = name
         msg.width, msg.height = intr.width, intr.height
         msg.distortion_model = "plumb_bob"
@@ -31,11 +33,11 @@ class CameraStream:
         msg.K = [intr.fx, 0.0, intr.cx, 0.0, intr.fy, intr.cy, 0.0, 0.0, 1.0]
         msg.R = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
         msg.P = [intr.fx, 0.0, intr.cx, 0.0, 0.0, intr.fy, intr.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
-        self._info = rospy.Publisher(info, server._sensor.CameraInfo, queue_size=1, latch=True)
+        self._info = rospy.Publisher(info, sensor_msgs.msg.CameraInfo, queue_size=1, latch=True)
         self._info.publish(msg)
         listener = subscribe_listener(self._connect, self._disconnect)
         self._image = rospy.Publisher(
-            image, server._sensor.Image, queue_size=2, subscriber_listener=listener
+            image, sensor_msgs.msg.Image, queue_size=2, subscriber_listener=listener
         )
 
     def _connect(self) -> None:
@@ -56,7 +58,7 @@ class CameraStream:
         if late <= 0.0:
             # Captured now: the joints as they are, with its stamp (hardware-synchronised
             # stamps), so the backend need not interpolate.
-            self._server._publish_joints(msg.header.stamp)
+            self._server.publish_joints(msg.header.stamp)
         msg.header.frame_id = frame.camera
         self._image.publish(msg)
 
