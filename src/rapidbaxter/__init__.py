@@ -40,6 +40,7 @@ from rapidbaxter.manipulation import SpectrumPlace as SpectrumPlace
 from rapidbaxter.manipulation import TopGrasp as TopGrasp
 from rapidbaxter.manipulation import pick as pick
 from rapidbaxter.manipulation import place as place
+from rapidbaxter.model import KinematicCalibration as KinematicCalibration
 from rapidbaxter.model.reach import (
     top_down_rotation as top_down_rotation,
 )
@@ -56,6 +57,7 @@ from rapidbaxter.motion import TimingOptions as TimingOptions
 from rapidbaxter.perception import KnownEnvironment as KnownEnvironment
 from rapidbaxter.perception import PerceivedObject as PerceivedObject
 from rapidbaxter.perception import PerceptionService as PerceptionService
+from rapidbaxter.perception.calibration import calibrate_robot as calibrate_robot
 from rapidbaxter.robot import ActionStatus as ActionStatus
 from rapidbaxter.robot import JointTrajectory as JointTrajectory
 from rapidbaxter.robot import Robot as Robot
@@ -159,6 +161,7 @@ __all__ = [
     "HandOver",
     "HandToTheOtherArm",
     "JointTrajectory",
+    "KinematicCalibration",
     "KnownEnvironment",
     "LeaveSharedAreaState",
     "LostPieces",
@@ -205,6 +208,7 @@ __all__ = [
     "WaitForWork",
     "YieldToTheOtherArm",
     "around_the_work_area",
+    "calibrate_robot",
     "ensure_master",
     "load_scenario",
     "open_cell",

@@ -14,6 +14,15 @@ Measured in the same run, so that the filters' effect is measured and not assume
 - *filtered*: what the camera cache (thesis rules, registry) holds after each view —
   its pose errors, false positives, and false negatives (a piece in clear view in at
   least six of the view's frames that the cache does not hold).
+
+And each of them three times, on the same robot (the same seed: the same encoder and
+mount errors) and the same views:
+
+- *calibrated* (the top-level figures): the robot calibrated first by
+  :func:`rapidbaxter.perception.calibration.calibrate`, on another layout of pieces
+  (:data:`CALIBRATION_LAYOUT`), so that no marker the sweep measures was fitted;
+- *uncalibrated*: the URDF as shipped, the errors reaching perception whole;
+- *ideal*: no image noise and no calibration errors, the detector's own error.
 """
 
 from __future__ import annotations
@@ -26,11 +35,14 @@ import numpy as np
 
 from rapidbaxter.errors import RapidBaxterError
 from rapidbaxter.geometry import Pose
+from rapidbaxter.model import SIDES, KinematicCalibration
 from rapidbaxter.motion import ExecutionReport, MoveGroup, PlanningScene
-from rapidbaxter.motion.search import BlindSearch, SearchOptions
+from rapidbaxter.motion.search import BlindSearch, SearchArea, SearchOptions
 from rapidbaxter.perception import CameraCache, MarkerDetector, MarkerObservation, MarkerRegistry
+from rapidbaxter.perception.calibration import calibrate_robot
 from rapidbaxter.perception.visibility import in_view
 from rapidbaxter.robot import SimRobot
+from rapidbaxter.scenario import load_scenario
 from rapidbaxter.tasks import table_area
 from rapidbaxter.workpieces import DUPLO_SIZE
 
@@ -72,26 +84,70 @@ def _update_ms(packets: int = 2000) -> float:
     return round(float(np.median(times)) * 1000, 4)
 
 
+CALIBRATION_LAYOUT = 1000
+"""The calibration's pieces are the ``perception`` cell's random pieces drawn with the
+seed plus this: the same robot, another layout."""
+_SUMMARY = ("position_error_mm", "orientation_error_deg", "false_positives", "false_negatives")
+
+
 def run(views: int = 24, seed: int = 0) -> dict[str, Any]:
-    """The sweep under the ``realistic`` profile; the same sweep under ``ideal`` (no
-    image noise, no calibration errors) is reported beside it, to tell the detector's
-    own error from the simulated robot's calibration error."""
-    result = _run(views, seed, "realistic")
+    """The sweep under the ``realistic`` profile with the robot calibrated first; the
+    same sweep uncalibrated and under ``ideal`` (no image noise, no calibration
+    errors) beside it, to tell the detector's own error from the robot's."""
+    calibration, about = calibrate(seed)
+    result = _run(views, seed, "realistic", calibration)
+    result["calibration"] = about
+    uncalibrated = _run(views, seed, "realistic")
+    result["uncalibrated"] = {k: uncalibrated[k] for k in _SUMMARY}
+    result["uncalibrated"]["raw_position_error_mm"] = uncalibrated["raw"]["position_error_mm"]
     ideal = _run(views, seed, "ideal")
-    result["ideal_reference"] = {
-        k: ideal[k]
-        for k in (
-            "position_error_mm",
-            "orientation_error_deg",
-            "false_positives",
-            "false_negatives",
-        )
-    }
+    result["ideal_reference"] = {k: ideal[k] for k in _SUMMARY}
     return result
 
 
-def _run(views: int, seed: int, realism: str) -> dict[str, Any]:
-    robot = SimRobot("perception", seed=seed, realism=realism)
+def calibrate(seed: int) -> tuple[KinematicCalibration, dict[str, Any]]:
+    """Calibrate the ``realistic`` robot of ``seed`` on the calibration layout; the
+    calibration and what it measured (its fit, its cost, and — from the simulator —
+    how far its joint offsets and mounts are from the true errors)."""
+    scenario = load_scenario("perception", seed=seed + CALIBRATION_LAYOUT)
+    robot = SimRobot(scenario, seed=seed, realism="realistic")
+    try:
+        wall0, t0 = time.perf_counter(), robot.clock.now()
+        result = calibrate_robot(robot, _area(robot))
+        sim = robot.sim
+        bias = np.concatenate([sim.encoder_bias[s] for s in SIDES])
+        offset_error = [
+            abs(result.calibration.offset(j) - float(b)) * 1000
+            for s in SIDES
+            for j, b in zip(sim.desc.arm(s).joints, sim.encoder_bias[s], strict=True)
+        ]
+        return result.calibration, {
+            "views": len(result.views),
+            "views_unreached": result.skipped,
+            "markers": len(result.markers),
+            "residual_px_before": _r(result.residual_px[0]),
+            "residual_px_after": _r(result.residual_px[1]),
+            "robot_s": _r(robot.clock.now() - t0),
+            "wall_s": _r(time.perf_counter() - wall0),
+            "joint_offset_error_mrad": {
+                "median": _r(np.median(offset_error)),
+                "max": _r(np.max(offset_error)),
+            },
+            "encoder_bias_mrad_median": _r(np.median(np.abs(bias)) * 1000),
+        }
+    finally:
+        robot.close()
+
+
+def _area(robot: SimRobot) -> SearchArea:
+    table = robot.sim.scenario.table
+    return table_area((table.center_x, 0.0, table.top_z), table.work_area)
+
+
+def _run(
+    views: int, seed: int, realism: str, calibration: KinematicCalibration | None = None
+) -> dict[str, Any]:
+    robot = SimRobot("perception", seed=seed, realism=realism, calibration=calibration)
     try:
         return _sweep(robot, views, seed)
     finally:
@@ -104,14 +160,14 @@ def _sweep(robot: SimRobot, views: int, seed: int) -> dict[str, Any]:
         sim.layout.piece_markers[n]: p @ Pose(np.array([0.0, 0.0, LABEL_TOP]))
         for n, p in sim.piece_poses().items()
     }
-    scene = PlanningScene()
+    scene = PlanningScene(robot.description)
     scene.add_workcell(robot.workcell)
-    groups = {s: MoveGroup(robot, s, scene) for s in ("left", "right")}
+    groups = {s: MoveGroup(robot, s, scene) for s in SIDES}
     searches = {
         h: BlindSearch(list(groups.values()), SearchOptions(height=z)) for h, z in HEIGHTS.items()
     }
     table = sim.scenario.table
-    area = table_area((table.center_x, 0.0, table.top_z), table.work_area)
+    area = _area(robot)
     registry = MarkerRegistry()
     detector = MarkerDetector()
     rng = np.random.default_rng(seed)

@@ -100,18 +100,25 @@ def bench_perception(
     seed: Annotated[int, typer.Option(help="seed of the views")] = 0,
 ) -> None:
     """Marker detection, filtering and pose error on rendered images with decoys and
-    glare; the raw single-frame detections measured beside the filtered ones."""
+    glare; the raw single-frame detections measured beside the filtered ones, with the
+    robot calibrated first (on another layout), uncalibrated, and ideal."""
     from rapidbaxter.bench import perception
 
-    with console.status(f"rendering and detecting {views} views × 8 frames…"):
+    with console.status(f"calibrating, then {views} views × 8 frames, three times…"):
         result = perception.run(views=views, seed=seed)
     rows = []
-    for label, part in (("filtered", result), ("raw", result["raw"])):
+    for label, part in (
+        ("calibrated, filtered", result),
+        ("calibrated, raw", result["raw"]),
+        ("uncalibrated, filtered", result["uncalibrated"]),
+        ("ideal, filtered", result["ideal_reference"]),
+    ):
         for h in ("search", "focus"):
             e = part["position_error_mm"][h] or {}
             rows.append((f"{label} {h}", {"median_mm": e.get("median"), "p95_mm": e.get("p95"),
                          "orientation_deg": part["orientation_error_deg"][h]}))  # fmt: skip
     table("perception: pose errors", rows, ["median_mm", "p95_mm", "orientation_deg"])
+    pairs("the calibration", result["calibration"])
     emit(result, json_file)
 
 

@@ -75,6 +75,10 @@ def demo(
         str,
         typer.Option(help="the live view's address; beyond loopback its commands need a token"),
     ] = "127.0.0.1",
+    calibration: Annotated[
+        Path | None,
+        typer.Option(help="the robot's calibration file (from `rapidbaxter calibrate`)"),
+    ] = None,
 ) -> None:
     """Run a demo on the simulated Baxter (or through ROS): progress while it runs, a
     summary at the end, and summary.json, events.jsonl, snapshot.png and a video in the
@@ -92,6 +96,7 @@ def demo(
         None if no_video or (backend == "ros" and video is None) else (video or out / "demo.mp4"),
         out, backend=backend, parallel=parallel, layout=layout,
         view=ViewOptions(port=port, host=host) if view else None, record=True,
+        calibration=calibration,
     )  # fmt: skip
     if backend == "ros":  # before the progress bar: no master is one line
         from rapidbaxter.robot.ros.backend import check_master

@@ -9,6 +9,7 @@ from typing import Any
 
 from rapidbaxter.demos import boxes, dual, rainbow
 from rapidbaxter.errors import ConfigurationError, UnknownName
+from rapidbaxter.model import as_calibration
 from rapidbaxter.scenario import Scenario, load_scenario
 from rapidbaxter.view import ViewOptions
 
@@ -43,6 +44,8 @@ class DemoOptions:
             it; the results do not).
         record: write ``view.jsonl`` (the robot, pieces, paths and running states
             about ten times a robot second), for ``rapidbaxter view`` to replay.
+        calibration: the robot's kinematic calibration file (``rapidbaxter
+            calibrate``), folded into its description (None: the URDF as shipped).
     """
 
     demo: str = "rainbow"
@@ -60,6 +63,7 @@ class DemoOptions:
     layout: str | None = None
     view: ViewOptions | None = None
     record: bool = False
+    calibration: Path | None = None
 
     def __post_init__(self) -> None:
         if self.demo == "dual_parallel":
@@ -90,6 +94,8 @@ class DemoOptions:
                 raise UnknownName("arm", self.arm, ["left", "right"])
         if self.pieces is not None and self.pieces < 1:
             raise ConfigurationError(f"--pieces must be at least 1, got {self.pieces}")
+        if self.calibration is not None:
+            as_calibration(self.calibration)  # a bad file says so now, not mid-run
 
     @functools.cached_property
     def loaded(self) -> Scenario:

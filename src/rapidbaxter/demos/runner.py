@@ -50,10 +50,14 @@ def open_robot(options: DemoOptions) -> tuple[Robot, Callable[[], Referee | None
     if options.backend == "ros":
         from rapidbaxter.robot.ros.backend import RosRobot
 
-        ros = RosRobot(options.loaded, seed=options.seed)
+        ros = RosRobot(options.loaded, seed=options.seed, calibration=options.calibration)
         return ros, lambda: ros.fresh_ground_truth()
     sim = SimRobot(
-        options.loaded, seed=options.seed, realism=options.realism, realtime=options.realtime
+        options.loaded,
+        seed=options.seed,
+        realism=options.realism,
+        realtime=options.realtime,
+        calibration=options.calibration,
     )
     return sim, lambda: SimReferee(sim)
 

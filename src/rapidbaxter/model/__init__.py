@@ -1,5 +1,6 @@
 """Baxter's description: URDF/SRDF facts, named poses, pinocchio and MuJoCo models."""
 
+from rapidbaxter.model.calibration import KinematicCalibration, as_calibration
 from rapidbaxter.model.description import (
     CAMERA_NAMES,
     SIDES,
@@ -20,8 +21,10 @@ __all__ = [
     "BaxterDescription",
     "GripperInfo",
     "JointInfo",
+    "KinematicCalibration",
     "Kinematics",
     "Side",
+    "as_calibration",
     "load_description",
     "named_pose",
     "pinocchio_model",

@@ -8,6 +8,7 @@ here once, as Rethink's SDK names it.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib.metadata
 import xml.etree.ElementTree as ET
@@ -19,8 +20,9 @@ from typing import Literal
 
 import numpy as np
 
-from rapidbaxter.errors import DescriptionError, UnknownName
+from rapidbaxter.errors import ConfigurationError, DescriptionError, UnknownName
 from rapidbaxter.geometry import FloatArray, Pose, rpy_to_matrix
+from rapidbaxter.model.calibration import KinematicCalibration
 
 Side = Literal["left", "right"]
 SIDES: tuple[str, str] = ("left", "right")
@@ -123,6 +125,9 @@ class BaxterDescription:
             ``Never``, ``User``). Not all of them may go unchecked: see
             :func:`rapidbaxter.model.kinematics.exempt_collisions`.
         group_states: SRDF named states (joint name → value).
+        calibration: this robot's kinematic calibration, folded into its kinematics
+            (:func:`rapidbaxter.model.kinematics.pinocchio_model`) and optical frames;
+            None for the URDF as shipped. See :meth:`calibrated`.
     """
 
     urdf_path: Path
@@ -135,6 +140,25 @@ class BaxterDescription:
     screen_link: str
     disabled_collisions: Mapping[tuple[str, str], str]
     group_states: dict[str, dict[str, float]]
+    calibration: KinematicCalibration | None = None
+
+    def calibrated(self, calibration: KinematicCalibration | None) -> BaxterDescription:
+        """This description with ``calibration`` folded in (the same object for the
+        same calibration, so the caches keyed on a description are built once)."""
+        if calibration == self.calibration:
+            return self
+        if self.calibration is not None:
+            raise ConfigurationError(
+                "this description is calibrated already; calibrate the URDF's own "
+                "(load_description().calibrated(...))"
+            )
+        assert calibration is not None
+        for joint, _ in calibration.joint_offsets:
+            if self.joint(joint).type not in ("revolute", "continuous"):
+                raise ConfigurationError(f"calibration offsets joint {joint}, which does not turn")
+        for camera, _ in calibration.camera_mounts:
+            self.camera_link(camera)
+        return _calibrated(self, calibration)
 
     def arm(self, side: str) -> ArmGroup:
         if side not in self.arms:
@@ -164,10 +188,17 @@ class BaxterDescription:
         self.camera_link(camera)
         axis, angle = CAMERA_OPTICAL_CORRECTION[camera]
         s = np.sin(angle / 2)
-        return Pose(np.zeros(3), np.array([np.cos(angle / 2), *(s * np.array(axis))]))
+        optical = Pose(np.zeros(3), np.array([np.cos(angle / 2), *(s * np.array(axis))]))
+        mount = self.calibration.mount(camera) if self.calibration is not None else None
+        return optical if mount is None else mount @ optical
 
     def is_collision_disabled(self, link_a: str, link_b: str) -> bool:
         return _pair(link_a, link_b) in self.disabled_collisions
+
+
+@functools.cache
+def _calibrated(base: BaxterDescription, calibration: KinematicCalibration) -> BaxterDescription:
+    return dataclasses.replace(base, calibration=calibration)
 
 
 def _pair(a: str, b: str) -> tuple[str, str]:

@@ -196,8 +196,17 @@ def _pairs_but(
 
 @functools.cache
 def pinocchio_model(desc: BaxterDescription) -> pin.Model:
-    """The kinematic tree (fixed base at the URDF ``base`` frame = the world frame)."""
-    return pin.buildModelFromUrdf(str(desc.urdf_path))
+    """The kinematic tree (fixed base at the URDF ``base`` frame = the world frame),
+    with the description's calibration folded in: each offset joint's origin turned
+    back about its axis by its offset, so that the reported angle ``q`` poses the link
+    where the true angle ``q - offset`` does."""
+    model = pin.buildModelFromUrdf(str(desc.urdf_path))
+    if desc.calibration is not None:
+        for joint, offset in desc.calibration.joint_offsets:
+            jid = model.getJointId(joint)
+            turn = pin.SE3(pin.exp3(-offset * np.asarray(desc.joint(joint).axis)), np.zeros(3))
+            model.jointPlacements[jid] = model.jointPlacements[jid] * turn
+    return model
 
 
 class Kinematics:

@@ -138,8 +138,13 @@ class SearchGeometry:
         for flip in (1.0, -1.0):
             position = np.asarray(camera_position) - flip * y * shift
             cam = Pose.from_rotation(position, np.stack([flip * x, flip * y, z], axis=1))
-            out.append(cam @ self._ee_to_camera[side].inverse())
+            out.append(self.ee_of_camera(side, cam))
         return out
+
+    def ee_of_camera(self, side: str, optical: Pose) -> Pose:
+        """The end-effector pose that puts ``side``'s camera's optical frame at
+        ``optical``."""
+        return optical @ self._ee_to_camera[side].inverse()
 
     def cells(self, area: SearchArea, size: float = 0.01) -> FloatArray:
         """The centres of ``size`` m cells covering ``area``."""

@@ -16,6 +16,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from rapidbaxter.geometry import FloatArray, Pose
+from rapidbaxter.model import BaxterDescription
 from rapidbaxter.robot.types import (
     ActionResult,
     CameraFrame,
@@ -191,6 +192,13 @@ class Robot(Protocol):
 
     @property
     def clock(self) -> Clock: ...
+
+    @property
+    def description(self) -> BaxterDescription:
+        """The robot's kinematic description as the robot knows itself: the URDF with
+        the robot's calibration folded in, if it has one. Everything that plans or
+        poses from its joint angles should use this one."""
+        ...
 
     @property
     def workcell(self) -> tuple[FixedObject, ...]:

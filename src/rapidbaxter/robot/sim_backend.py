@@ -21,7 +21,13 @@ import numpy as np
 
 from rapidbaxter.errors import ConfigurationError, UnknownName
 from rapidbaxter.geometry import Pose
-from rapidbaxter.model import SIDES, Kinematics
+from rapidbaxter.model import (
+    SIDES,
+    BaxterDescription,
+    KinematicCalibration,
+    Kinematics,
+    as_calibration,
+)
 from rapidbaxter.robot.sim_camera import SimCamera
 from rapidbaxter.robot.sim_clock import SimClock, Turns
 from rapidbaxter.robot.sim_parts import SimArm, SimHead
@@ -65,6 +71,9 @@ class SimRobot:
         realtime: pace the simulation to the wall clock.
         camera_rate: hand and head camera frame rate, Hz (Baxter streams at 10 Hz here).
         camera_size: camera image (width, height), pixels.
+        calibration: the robot's kinematic calibration (or its file), folded into the
+            description it reports (:attr:`description`) and the camera poses of its
+            frames; the simulator itself always runs the true robot.
     """
 
     def __init__(
@@ -76,6 +85,7 @@ class SimRobot:
         realtime: bool = False,
         camera_rate: float = 10.0,
         camera_size: tuple[int, int] = (640, 400),
+        calibration: KinematicCalibration | Path | str | None = None,
     ) -> None:
         if camera_rate <= 0:
             raise ConfigurationError(f"camera_rate must be > 0 Hz, got {camera_rate}")
@@ -89,7 +99,8 @@ class SimRobot:
         self._pending = 0
         self._pending_lock = threading.Lock()
         self._turns = Turns(self._lock, self._turn)
-        self._kinematics = Kinematics(self.sim.desc)
+        self._desc = self.sim.desc.calibrated(as_calibration(calibration))
+        self._kinematics = Kinematics(self._desc)
         self._timers: list[_Timer] = []
         self._speed: float | None = 1.0 if realtime else None
         self._paused = False
@@ -126,6 +137,10 @@ class SimRobot:
     @property
     def clock(self) -> SimClock:
         return self._clock
+
+    @property
+    def description(self) -> BaxterDescription:
+        return self._desc
 
     @property
     def workcell(self) -> tuple[FixedObject, ...]:
@@ -183,7 +198,7 @@ class SimRobot:
         reported joint angles (as TF gives it on the real robot), not the simulator's
         true pose: the encoder bias reaches perception, as it does through ROS."""
         sim = self.sim
-        desc = sim.desc
+        desc = self._desc
         joints = {desc.head_pan: sim.head_pan()}
         for side in SIDES:
             joints.update(zip(desc.arms[side].joints, sim.arm_positions(side), strict=True))

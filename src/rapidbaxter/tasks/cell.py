@@ -50,7 +50,9 @@ def open_cell(
             coordinate if isinstance(coordinate, CoordinationOptions) else CoordinationOptions()
         )
     # Arms at once plan around each other by the coordination margin.
-    scene = PlanningScene(arm_padding=options.margin if options is not None else None)
+    scene = PlanningScene(
+        robot.description, arm_padding=options.margin if options is not None else None
+    )
     scene.add_workcell(robot.workcell)
     perception = PerceptionService(robot, scene).start()
     coordinator = None if options is None else ArmCoordinator(scene, robot.clock, options)

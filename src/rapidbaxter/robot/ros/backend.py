@@ -26,6 +26,7 @@ import json
 import threading
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -38,7 +39,14 @@ from rapidbaxter.errors import (
     UnknownName,
 )
 from rapidbaxter.geometry import FloatArray, Pose
-from rapidbaxter.model import SIDES, Kinematics, load_description
+from rapidbaxter.model import (
+    SIDES,
+    BaxterDescription,
+    KinematicCalibration,
+    Kinematics,
+    as_calibration,
+    load_description,
+)
 from rapidbaxter.robot.ros import messages
 from rapidbaxter.robot.ros.arm import RosArm
 from rapidbaxter.robot.ros.env import import_ros
@@ -78,6 +86,9 @@ class RosRobot:
         liveness_timeout: wall seconds without a joint state before the robot counts
             as lost (Baxter publishes them at 100 Hz; a simulator on a loaded machine
             may pause for longer).
+        calibration: the robot's kinematic calibration (or its file), folded into
+            its :attr:`description`: the poses computed from the reported joints (the
+            cameras', the end point's) and everything planned from it.
     """
 
     def __init__(
@@ -88,6 +99,7 @@ class RosRobot:
         connect_timeout: float = 10.0,
         enable: bool = True,
         liveness_timeout: float = LIVENESS_TIMEOUT,
+        calibration: KinematicCalibration | Path | str | None = None,
     ) -> None:
         if not (np.isfinite(liveness_timeout) and liveness_timeout > 0):
             raise ConfigurationError(
@@ -107,7 +119,7 @@ class RosRobot:
         """Wall seconds without a joint state before the robot counts as lost."""
         if not isinstance(scenario, Scenario):
             scenario = load_scenario(scenario, seed=seed)
-        self._desc = load_description()
+        self._desc = load_description().calibrated(as_calibration(calibration))
         self._kinematics = Kinematics(self._desc)
         self._kin_lock = threading.Lock()
         self._workcell = fixed_objects(scenario)  # where the scenario puts them
@@ -182,6 +194,10 @@ class RosRobot:
     @property
     def clock(self) -> RosClock:
         return self._clock
+
+    @property
+    def description(self) -> BaxterDescription:
+        return self._desc
 
     @property
     def workcell(self) -> tuple[FixedObject, ...]:
