@@ -64,11 +64,15 @@ def test_bench_perception_filters_out_the_decoys():
 def test_bench_table3_measures_both_columns_on_the_same_episodes(tmp_path):
     from rapidbaxter.bench import table3
 
-    result = table3.run(grasps=2, seed=0, out=tmp_path)
+    result = table3.run(grasps=2, seed=0, out=tmp_path, calibrate=True)
     keys = {"grasps", "missed", "max_retries", "reliability", "sim_s_per_grasp",
             "wall_s_per_grasp", "pieces_sorted", "pieces_total", "disallowed_contacts",
             "disturbed_pieces"}  # fmt: skip
-    for column in ("framework", "naive"):
+    # The calibrated column: the episode's robot calibrated first, on a twin of it.
+    (about,) = result["calibrations"]
+    assert about["seed"] == 0 and about["residual_px"] < 1.0 and about["views"] >= 6
+    assert (tmp_path / "calibration_0.json").is_file()
+    for column in ("framework", "framework_calibrated", "naive"):
         assert keys <= set(result[column])
         assert result[column]["pieces_total"] == 2 and result[column]["episodes"] == 1
         assert result[column]["grasps"] >= 1 and result[column]["sim_s_per_grasp"] > 0

@@ -25,7 +25,10 @@ from rapidbaxter.bench.table3_chart import chart as chart
 from rapidbaxter.bench.table3_chart import columns as columns
 from rapidbaxter.bench.table3_columns import Column, Sum
 from rapidbaxter.demos import DemoOptions, run_demo
+from rapidbaxter.perception.calibration import calibrate_robot
+from rapidbaxter.robot import SimRobot
 from rapidbaxter.scenario import load_scenario
+from rapidbaxter.tasks import table_area
 
 
 def episodes(grasps: int, per_episode: int) -> list[int]:
@@ -35,19 +38,27 @@ def episodes(grasps: int, per_episode: int) -> list[int]:
 
 
 def framework(scenario: str, counts: list[int], seed: int, realism: str | None,
-              out: Path, backend: str = "sim") -> Column:  # fmt: skip
+              out: Path, backend: str = "sim",
+              calibrations: list[dict[str, Any]] | None = None) -> Column:  # fmt: skip
     """The rainbow demo on each episode (through ROS: each against a sim-server of
-    its own, started for it)."""
+    its own, started for it). With ``calibrations`` (a list to fill), each episode's
+    robot is calibrated first (:func:`calibrate_twin`) and runs with it."""
     total = Sum()
     for i, k in enumerate(counts):
+        calibration = None
+        if calibrations is not None:
+            calibration, about = calibrate_twin(scenario, seed + i, k, realism,
+                                                out / f"calibration_{i}.json")  # fmt: skip
+            calibrations.append(about)
         options = DemoOptions(
             demo="rainbow",
             scenario=scenario,
             seed=seed + i,
             pieces=k,
             realism=realism if backend == "sim" else None,  # the sim-server's, through ROS
-            out=out / f"framework_{backend}_{i}",
+            out=out / f"framework_{backend}{'_calibrated' if calibration else ''}_{i}",
             backend=backend,
+            calibration=calibration,
         )
         if backend == "ros":
             from rapidbaxter.robot.ros.launch import SimServerProcess
@@ -64,6 +75,30 @@ def framework(scenario: str, counts: list[int], seed: int, realism: str | None,
     return total.column()
 
 
+def calibrate_twin(
+    scenario: str, seed: int, pieces: int, realism: str | None, path: Path
+) -> tuple[Path, dict[str, Any]]:
+    """Calibrate the robot of an episode — a twin of it: the same seed, so the same
+    encoder and mount errors and the same pieces — as a user calibrates before a demo,
+    and write the calibration to ``path``; with what it measured."""
+    robot = SimRobot(load_scenario(scenario, seed=seed, pieces=pieces), seed=seed, realism=realism)
+    try:
+        t0 = robot.clock.now()
+        table = robot.sim.scenario.table
+        result = calibrate_robot(
+            robot, table_area((table.center_x, 0.0, table.top_z), table.work_area)
+        )
+        about = {
+            "seed": seed,
+            "views": len(result.views),
+            "residual_px": round(result.residual_px[1], 3),
+            "robot_s": round(robot.clock.now() - t0, 2),
+        }
+    finally:
+        robot.close()
+    return result.calibration.save(path), about
+
+
 def run(
     grasps: int = 40,
     seed: int = 0,
@@ -71,10 +106,13 @@ def run(
     realism: str | None = None,
     out: Path = Path("runs/table3"),
     backend: str = "sim",
+    calibrate: bool = False,
 ) -> dict[str, Any]:
     """Table 3. With ``backend="ros"`` the framework column is also measured through
     ROS (``framework_ros``: demo → ROS backend → roscore → sim-server), beside the
-    direct one, with the trajectory start latency through ROS."""
+    direct one, with the trajectory start latency through ROS. With ``calibrate``, a
+    ``framework_calibrated`` column beside them: the same episodes, each robot
+    calibrated first (the calibration's own time is not in the column's)."""
     per_episode = len(load_scenario(scenario, seed=seed).pieces)
     counts = episodes(grasps, per_episode)
     result: dict[str, Any] = {
@@ -83,6 +121,12 @@ def run(
         "realism": realism or load_scenario(scenario).realism,
         "framework": asdict(framework(scenario, counts, seed, realism, out)),
     }
+    if calibrate:
+        calibrations: list[dict[str, Any]] = []
+        result["framework_calibrated"] = asdict(
+            framework(scenario, counts, seed, realism, out, calibrations=calibrations)
+        )
+        result["calibrations"] = calibrations
     if backend == "ros":
         from rapidbaxter.bench import ros_latency
         from rapidbaxter.robot.ros.launch import ensure_master

@@ -12,7 +12,9 @@ from rapidbaxter.timeline import OTHER, PARTS
 
 def columns(result: dict[str, Any]) -> list[str]:
     """The columns a result holds, in table order."""
-    return [c for c in ("framework", "framework_ros", "naive") if c in result]
+    return [
+        c for c in ("framework", "framework_calibrated", "framework_ros", "naive") if c in result
+    ]
 
 
 def chart(result: dict[str, Any], path: Path) -> Path:
@@ -33,7 +35,8 @@ def chart(result: dict[str, Any], path: Path) -> Path:
     grid = fig.add_gridspec(2, len(panels), height_ratios=[1.0, 0.9])
     axes = [fig.add_subplot(grid[0, i]) for i in range(len(panels))]
     names = columns(result)
-    colours = {"framework": "#2a7ab9", "framework_ros": "#5fa35f", "naive": "#c0504d"}
+    colours = {"framework": "#2a7ab9", "framework_calibrated": "#7a5fb9",
+               "framework_ros": "#5fa35f", "naive": "#c0504d"}  # fmt: skip
     for ax, (key, title, top) in zip(axes, panels, strict=True):
         values = [result[c][key] for c in names]
         labels = [c.replace("framework_ros", "via ROS") for c in names]

@@ -139,6 +139,12 @@ def bench_table3(
     backend: Annotated[
         str, typer.Option(help="sim, or ros: also the framework through ROS (sim-servers)")
     ] = "sim",
+    calibrate: Annotated[
+        bool,
+        typer.Option(
+            "--calibrate", help="also the framework with each episode's robot calibrated first"
+        ),
+    ] = False,
 ) -> None:
     """The thesis's table 3: the rainbow demo against a naive script (IK-only moves,
     no collision checks, no focus, no marker filtering, no retries) on the same
@@ -149,7 +155,8 @@ def bench_table3(
         raise typer.BadParameter(f"--backend must be sim or ros, not {backend!r}")
     with console.status(f"sorting {grasps} pieces with the framework, then naively…"):
         result = table3.run(grasps=grasps, seed=seed, scenario=scenario, realism=realism,
-                            out=chart.parent / "table3", backend=backend)  # fmt: skip
+                            out=chart.parent / "table3", backend=backend,
+                            calibrate=calibrate)  # fmt: skip
     columns = tuple(table3.columns(result))
     pairs(f"table 3 in simulation ({result['scenario']}, {result['realism']})",
            {k: [result[c][k] for c in columns] for k in result["framework"]

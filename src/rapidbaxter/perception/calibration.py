@@ -439,6 +439,13 @@ def _go(group: MoveGroup, ee: Pose) -> bool:
     return isinstance(report, ExecutionReport) and report.ok
 
 
+def _park(group: MoveGroup) -> None:
+    try:
+        group.move_to_named("parked")
+    except RapidBaxterError as exc:
+        log.info("calibration: the %s arm could not park (%s); it stays", group.side, exc)
+
+
 def _go_any(group: MoveGroup, poses: Sequence[Pose]) -> bool:
     return any(_go(group, ee) for ee in poses)
 
@@ -496,9 +503,12 @@ def calibrate(
             "hand cameras can see them"
         )
     log.info("calibration: looking at markers %s", chosen)
-    for mid in chosen:
-        for side in groups:
-            k = robot.arm(side).camera.intrinsics
+    for side in groups:
+        for other in groups:  # out of the way: the arm near the markers is this one
+            if other != side:
+                _park(groups[other])
+        k = robot.arm(side).camera.intrinsics
+        for mid in chosen:
             for optical in plan_views(seen[mid][:3], down, k, options, FINGER_ROWS):
                 visit(side, [geometry.ee_of_camera(side, optical)])
     result = solve(desc, views, options)
