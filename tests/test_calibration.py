@@ -80,6 +80,9 @@ def test_calibration_files_round_trip_and_bad_ones_say_what_is_wrong(tmp_path):
     (tmp_path / "bad.json").write_text("{not json")
     with pytest.raises(ConfigurationError, match="is not JSON"):
         KinematicCalibration.load(tmp_path / "bad.json")
+    (tmp_path / "typo.json").write_text(json.dumps({"joint_offset": {"left_s0": 0.001}}))
+    with pytest.raises(ConfigurationError, match=r"unknown key\(s\) \['joint_offset'\]"):
+        KinematicCalibration.load(tmp_path / "typo.json")
     (tmp_path / "wrong.json").write_text(json.dumps({"camera_mounts": {"left_hand_camera": 3}}))
     with pytest.raises(ConfigurationError, match="is not a calibration"):
         KinematicCalibration.load(tmp_path / "wrong.json")

@@ -37,6 +37,7 @@ MAX_MOUNT_SHIFT = 0.03
 """m: the same for a camera mount's position correction."""
 MAX_MOUNT_TURN = 0.1
 """rad: and for its rotation."""
+_KEYS = frozenset({"joint_offsets_rad", "camera_mounts", "residual_px", "views"})
 
 
 @dataclass(frozen=True)
@@ -136,6 +137,11 @@ class KinematicCalibration:
     def from_dict(
         cls, data: Mapping[str, Any], source: str = "calibration"
     ) -> KinematicCalibration:
+        unknown = sorted(set(data) - _KEYS)
+        if unknown:
+            raise ConfigurationError(
+                f"{source}: unknown key(s) {unknown}; a calibration has {sorted(_KEYS)}"
+            )
         try:
             offsets = {str(k): float(v) for k, v in data.get("joint_offsets_rad", {}).items()}
             mounts = tuple(
