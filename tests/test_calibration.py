@@ -23,9 +23,9 @@ from rapidbaxter.perception.calibration import (
     _marker_corners,
     _Model,
     _project,
-    plan_views,
     solve,
 )
+from rapidbaxter.perception.calibration_run import plan_views
 from rapidbaxter.robot import SimRobot
 
 DESC = load_description()

@@ -57,7 +57,7 @@ from rapidbaxter.motion import TimingOptions as TimingOptions
 from rapidbaxter.perception import KnownEnvironment as KnownEnvironment
 from rapidbaxter.perception import PerceivedObject as PerceivedObject
 from rapidbaxter.perception import PerceptionService as PerceptionService
-from rapidbaxter.perception.calibration import calibrate_robot as calibrate_robot
+from rapidbaxter.perception.calibration_run import calibrate_robot as calibrate_robot
 from rapidbaxter.robot import ActionStatus as ActionStatus
 from rapidbaxter.robot import JointTrajectory as JointTrajectory
 from rapidbaxter.robot import Robot as Robot

@@ -19,7 +19,7 @@ And each of them three times, on the same robot (the same seed: the same encoder
 mount errors) and the same views:
 
 - *calibrated* (the top-level figures): the robot calibrated first by
-  :func:`rapidbaxter.perception.calibration.calibrate`, on another layout of pieces
+  :func:`rapidbaxter.perception.calibration_run.calibrate`, on another layout of pieces
   (:data:`CALIBRATION_LAYOUT`), so that no marker the sweep measures was fitted;
 - *uncalibrated*: the URDF as shipped, the errors reaching perception whole;
 - *ideal*: no image noise and no calibration errors, the detector's own error.
@@ -39,7 +39,7 @@ from rapidbaxter.model import SIDES, KinematicCalibration
 from rapidbaxter.motion import ExecutionReport, MoveGroup, PlanningScene
 from rapidbaxter.motion.search import BlindSearch, SearchArea, SearchOptions
 from rapidbaxter.perception import CameraCache, MarkerDetector, MarkerObservation, MarkerRegistry
-from rapidbaxter.perception.calibration import calibrate_robot
+from rapidbaxter.perception.calibration_run import calibrate_robot
 from rapidbaxter.perception.visibility import in_view
 from rapidbaxter.robot import SimRobot
 from rapidbaxter.scenario import load_scenario

@@ -25,7 +25,7 @@ from rapidbaxter.bench.table3_chart import chart as chart
 from rapidbaxter.bench.table3_chart import columns as columns
 from rapidbaxter.bench.table3_columns import Column, Sum
 from rapidbaxter.demos import DemoOptions, run_demo
-from rapidbaxter.perception.calibration import calibrate_robot
+from rapidbaxter.perception.calibration_run import calibrate_robot
 from rapidbaxter.robot import SimRobot
 from rapidbaxter.scenario import load_scenario
 from rapidbaxter.tasks import table_area

@@ -33,7 +33,8 @@ def calibrate(
 
     from rapidbaxter.errors import ConfigurationError
     from rapidbaxter.model import SIDES
-    from rapidbaxter.perception.calibration import CalibrationOptions, calibrate_robot
+    from rapidbaxter.perception.calibration import CalibrationOptions
+    from rapidbaxter.perception.calibration_run import calibrate_robot
     from rapidbaxter.robot import Robot, SimRobot
     from rapidbaxter.scenario import load_scenario
     from rapidbaxter.tasks import table_area
