@@ -8,7 +8,7 @@ import pytest
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.geometry import Pose
 from rapidbaxter.motion import MoveGroup, PlanningScene
-from rapidbaxter.motion.search import BlindSearch, SearchArea, SearchOptions
+from rapidbaxter.motion.search import BlindSearch, SearchArea, SearchOptions, SweepMemory
 from rapidbaxter.robot import ActionStatus, SimRobot
 
 
@@ -76,6 +76,42 @@ def test_a_search_stops_itself_at_the_robot_time_its_condition_holds(setup):
     assert handle.report.visited["left"] < handle.report.planned["left"]
     robot.clock.sleep(0.5)
     assert np.abs(robot.left.joint_velocities).max() < 0.02  # stopped where it was
+
+
+def test_a_search_with_a_memory_does_not_look_again_where_the_last_one_rested(setup):
+    robot, groups = setup
+    area = SearchArea(Pose(np.array([0.40, 0.05, -0.19])), 0.30, 0.35)
+    search = BlindSearch([groups["left"]])
+    memory = SweepMemory()
+    planned = len(search.views(area, ("left",))["left"])
+    assert planned >= 3
+    # The first sweep is stopped while it rests at its third view: the two before it
+    # were looked at to the end of their dwell, the third was not.
+    first = search.start(area, ("left",), until=lambda: first.report.visited["left"] >= 3,
+                         memory=memory)  # fmt: skip
+    assert first.wait(timeout=120).message.startswith("stopped")
+    assert len(memory) == 2
+    t0 = robot.clock.now()
+    second = search.start(area, ("left",), memory=memory)
+    assert second.wait(timeout=120).status is ActionStatus.SUCCEEDED
+    report = second.report
+    assert report.recalled == {"left": 2} and report.visited == {"left": planned - 2}
+    assert report.coverage > 0.99  # the views recalled count as seen
+    assert len(memory) == planned
+    t_second = robot.clock.now() - t0
+    # Everything is known now: a third sweep moves nowhere and takes no time …
+    t0 = robot.clock.now()
+    third = search.start(area, ("left",), memory=memory)
+    third.wait(timeout=60)
+    assert third.report.visited == {"left": 0} and third.report.coverage > 0.99
+    assert robot.clock.now() - t0 < 0.05
+    # … until the memory is forgotten (the scene changed): then it looks everywhere.
+    memory.forget()
+    t0 = robot.clock.now()
+    fourth = search.start(area, ("left",), memory=memory)
+    fourth.wait(timeout=120)
+    assert fourth.report.visited == {"left": planned} and fourth.report.recalled == {"left": 0}
+    assert robot.clock.now() - t0 > t_second
 
 
 def test_bad_areas_are_refused():

@@ -303,3 +303,41 @@ def test_done_is_done_only_when_every_piece_seen_is_placed():
     assert ctx.blackboard.get(PROBLEM).startswith("3 pieces not sorted: the yellow piece 20")
     ctx.blackboard.set(DONE, (1, 20, 30, 40))
     assert Done().handle(ctx) == "success"
+
+
+def test_a_search_forgets_the_views_it_looked_at_once_a_piece_may_have_moved():
+    search = SearchState(AREA)
+    ctx = TaskContext(_Robot(), world=KnownEnvironment(), attach_face=False)
+    swept = search._swept(ctx)
+    assert swept is not None and search._swept(ctx) is swept  # one per machine's board
+
+    def looked_then(*events):
+        swept.memory.remember("left", np.array([0.5, 0.1, 0.1]), np.zeros(7))
+        for kind, data in events:
+            ctx.record(kind, **data)
+        return len(search._swept(ctx).memory)
+
+    # A piece taken and put where it goes: the rest of the table is as it was seen.
+    assert (
+        looked_then(
+            ("transition", {"source": "search", "outcome": "found"}),
+            ("face", {"face": "happy", "text": "Found a red piece"}),
+            ("grasp", {"marker": 1, "result": "success"}),
+            ("place", {"marker": 1, "result": "success", "final": True}),
+        )
+        == 1
+    )
+    # Anything that may have moved or left a piece on the table forgets every view.
+    for event in [
+        ("grasp", {"marker": 1, "result": "missed"}),
+        ("grasp", {"marker": 1, "result": "failure"}),
+        ("place", {"marker": 1, "result": "dropped"}),
+        ("place", {"marker": 1, "result": "success", "final": False}),  # a hand-over
+        ("place", {"marker": 1, "result": "success", "final": False, "back": True}),
+        ("defer", {"marker": 1}),
+        ("skip", {"marker": 1}),
+        ("something_new", {}),
+    ]:
+        assert looked_then(event) == 0, event
+    assert SearchState(AREA, remember=False)._swept(ctx) is None
+    assert search._swept(ctx.fork("left")) is None  # the other arm may hide a view

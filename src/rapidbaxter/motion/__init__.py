@@ -18,7 +18,13 @@ from rapidbaxter.motion.planner import JointPlanner
 from rapidbaxter.motion.planner_options import PlannerOptions, PlanResult
 from rapidbaxter.motion.plans import ExecutionReport, MotionPlan, MoveGroupOptions
 from rapidbaxter.motion.scene import PlanningScene
-from rapidbaxter.motion.search import BlindSearch, SearchHandle, SearchOptions, SearchReport
+from rapidbaxter.motion.search import (
+    BlindSearch,
+    SearchHandle,
+    SearchOptions,
+    SearchReport,
+    SweepMemory,
+)
 from rapidbaxter.motion.search_views import SearchArea
 from rapidbaxter.motion.timing import TimingOptions, time_parameterize
 from rapidbaxter.motion.world_objects import AttachedObject, WorldObject
@@ -52,6 +58,7 @@ __all__ = [
     "SearchOptions",
     "SearchReport",
     "Sphere",
+    "SweepMemory",
     "TimingOptions",
     "WorldObject",
     "cartesian_path",

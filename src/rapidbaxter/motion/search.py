@@ -9,6 +9,10 @@ it, or give it a condition (``until``: perception has found what it looks for) t
 it checks itself as the robot's time passes, so that it stops at the same robot time
 on every run whatever the machine's load. Its report says how
 much of the rectangle the cameras actually saw (from the arms' real joint angles).
+
+A :class:`SweepMemory` passed to it keeps the views rested at to the end, so that the
+next sweep need not look there again while the scene has not changed (the task layer
+forgets it when something might have moved a piece: a miss, a drop, a put-back).
 """
 
 from __future__ import annotations
@@ -73,12 +77,48 @@ class SearchReport:
         visited: views reached and rested at, per arm.
         skipped: views that could not be reached (no IK or no plan), per arm.
         planned: views planned, per arm.
+        recalled: views not looked at again because a :class:`SweepMemory` had them,
+            per arm (their footprints count in ``coverage``).
     """
 
     coverage: float = 0.0
     visited: dict[str, int] = field(default_factory=dict)
     skipped: dict[str, int] = field(default_factory=dict)
     planned: dict[str, int] = field(default_factory=dict)
+    recalled: dict[str, int] = field(default_factory=dict)
+
+
+class SweepMemory:
+    """The views searches have rested at to the end of their dwell, each with the
+    arm's joints there, until :meth:`forget`. A view is known by its arm and its
+    camera position (to the millimetre), whatever the area it was planned for; its
+    footprint is worked out again from the joints for the area of the search that
+    recalls it. Safe from any thread."""
+
+    def __init__(self) -> None:
+        self._views: dict[tuple[str, tuple[int, ...]], FloatArray] = {}
+        self._lock = threading.Lock()
+
+    @staticmethod
+    def _key(side: str, view: FloatArray) -> tuple[str, tuple[int, ...]]:
+        return side, tuple(round(float(v) * 1000) for v in view)
+
+    def remember(self, side: str, view: FloatArray, joints: FloatArray) -> None:
+        with self._lock:
+            self._views[self._key(side, view)] = np.array(joints, dtype=float)
+
+    def recall(self, side: str, view: FloatArray) -> FloatArray | None:
+        """The joints ``side``'s arm rested at to look from ``view``, or None."""
+        with self._lock:
+            return self._views.get(self._key(side, view))
+
+    def forget(self) -> None:
+        with self._lock:
+            self._views.clear()
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._views)
 
 
 class SearchHandle:
@@ -168,6 +208,7 @@ class BlindSearch:
         sides: Sequence[str] | None = None,
         until: Callable[[], bool] | None = None,
         looked: Callable[[str, float], bool] | None = None,
+        memory: SweepMemory | None = None,
     ) -> SearchHandle:
         """Start the search with ``sides`` (default: every arm given) and return its
         handle at once. ``until``: a condition the search checks at each step of the
@@ -176,7 +217,9 @@ class BlindSearch:
         the search ends ``SUCCEEDED`` ("stopped: …"). ``looked(side, since)``: whether
         that arm's camera, at its view since ``since``, has nothing more to find there
         (e.g. :meth:`PerceptionService.looked`); the dwell at a view ends when every
-        arm's has, ``dwell`` at most."""
+        arm's has, ``dwell`` at most. ``memory``: views it holds are not looked at
+        again (their footprints count as seen), and the views this search rests at to
+        the end join it."""
         sides = tuple(sides or self.groups)
         views = self.views(area, sides)
         handle = SearchHandle(self)
@@ -187,7 +230,7 @@ class BlindSearch:
 
         def body() -> None:
             with actor:
-                self._run(handle, area, views, until or (lambda: False), looked)
+                self._run(handle, area, views, until or (lambda: False), looked, memory)
 
         thread = threading.Thread(
             target=body,
@@ -214,10 +257,12 @@ class BlindSearch:
         views: dict[str, list[FloatArray]],
         until: Callable[[], bool],
         looked: Callable[[str, float], bool] | None = None,
+        memory: SweepMemory | None = None,
     ) -> None:
         report = handle.report
         report.visited = dict.fromkeys(views, 0)
         report.skipped = dict.fromkeys(views, 0)
+        report.recalled = dict.fromkeys(views, 0)
         cells = self.geometry.cells(area)
         seen = np.zeros(len(cells), dtype=bool)
         timing = TimingOptions(velocity_scaling=self.options.velocity_scaling)
@@ -238,8 +283,16 @@ class BlindSearch:
                     break
                 moving: dict[str, ActionHandle] = {}
                 ends: dict[str, np.ndarray] = {}
+                at: dict[str, FloatArray] = {}
+                recalled = False
                 for side, pts in views.items():
                     if step >= len(pts):
+                        continue
+                    known = memory.recall(side, pts[step]) if memory is not None else None
+                    if known is not None:  # looked at already, and nothing has changed
+                        report.recalled[side] += 1
+                        recalled = True
+                        seen |= self.geometry.seen(side, self.groups[side].ik.fk(known), cells)
                         continue
                     traj = self._plan_view(side, pts[step], area, timing)
                     if traj is None:
@@ -253,6 +306,7 @@ class BlindSearch:
                     h = group.arm.follow(traj)
                     moving[side] = h
                     ends[side] = np.array(traj.points[-1].positions)
+                    at[side] = pts[step]
                 with handle._lock:
                     handle._active = list(moving.values())
                 if moving:
@@ -274,14 +328,19 @@ class BlindSearch:
                     self.groups[side].settled()
                 for side in reached:
                     report.visited[side] += 1
-                self.clock.wait_until(
-                    _dwelt(stop, looked, reached, self.clock.now()), self.options.dwell
-                )
+                if moving or not recalled:  # (no arm there: nothing to rest for)
+                    self.clock.wait_until(
+                        _dwelt(stop, looked, reached, self.clock.now()), self.options.dwell
+                    )
+                whole = not stop()  # a dwell cut short may have left a marker unaccepted
                 for side in reached:
                     g = self.groups[side]
-                    seen |= self.geometry.seen(side, g.ik.fk(g.joint_positions), cells)
+                    q = g.joint_positions
+                    seen |= self.geometry.seen(side, g.ik.fk(q), cells)
+                    if memory is not None and whole:
+                        memory.remember(side, at[side], q)
                 report.coverage = float(seen.mean())
-                if stop():
+                if not whole:
                     break
         except Exception as exc:  # the thread must end its handle whatever happens
             log.exception("blind search failed")

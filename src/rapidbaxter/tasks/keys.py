@@ -4,8 +4,22 @@ needs no glue: search chooses ``TARGET``, focus refines it, grasp holds it
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
+from rapidbaxter.motion import SweepMemory
 from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.tasks.blackboard import BlackboardKey
+
+
+@dataclass
+class Swept:
+    """The views the searches of a machine have looked at (``memory``), and how many
+    of the run's events there were when they last did (``mark``): the views hold while
+    none of the events since can have moved a piece."""
+
+    memory: SweepMemory = field(default_factory=SweepMemory)
+    mark: int = 0
+
 
 TARGET = BlackboardKey("target", PerceivedObject)
 """The object the next states work on."""
@@ -28,3 +42,5 @@ left for later (``SkipTargetState``): a search looks past it until another piece
 been placed since, and the scene has changed."""
 PROBLEM = BlackboardKey("problem", str)
 """Why the last state that failed did (for the face, the log and the user)."""
+SWEPT = BlackboardKey("swept", Swept)
+"""What the searches have looked at since the scene last changed (``SearchState``)."""

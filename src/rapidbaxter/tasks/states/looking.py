@@ -14,7 +14,8 @@ from rapidbaxter.hri import Faces
 from rapidbaxter.motion import BlindSearch, SearchArea, SearchOptions
 from rapidbaxter.perception import PerceivedObject, look_until_steady
 from rapidbaxter.tasks.context import TaskContext, TaskState
-from rapidbaxter.tasks.keys import DONE, SKIPPED, TARGET
+from rapidbaxter.tasks.keys import DONE, SKIPPED, SWEPT, TARGET, Swept
+from rapidbaxter.tasks.log import Event
 from rapidbaxter.tasks.states.support import (
     Predicate,
     arm_of,
@@ -34,7 +35,17 @@ class SearchState(TaskState):
     for later (``DEFERRED``) until another piece has been placed. The cameras sweep
     ``sweep`` (default: ``area``; e.g. only an arm's own half of the table, while the
     area takes in the middle too). Outcomes: ``found``, ``not_found`` (the sweep ended
-    without one)."""
+    without one).
+
+    With ``remember`` (the default), a sweep does not look again where an earlier one
+    of the machine rested to the end of its dwell, while nothing has happened since
+    that could have moved a piece there: only grasps that took their piece and pieces
+    put where they go (a miss, a drop, a put-back, a hand-over, a skipped or deferred
+    piece, anything else forgets every view). So the sweep that makes sure the table is
+    empty looks only where the last one did not get to. Not with both arms at once (a
+    machine run beside another, ``ctx.actor``): the other arm may have hidden part of
+    a view, and may put a piece down at any time. A demo whose table others add pieces
+    to while it runs (visitors at a fair) wants ``remember=False``."""
 
     outcomes = ("found", "not_found")
 
@@ -46,11 +57,13 @@ class SearchState(TaskState):
         options: SearchOptions | None = None,
         order: Callable[[PerceivedObject], Any] | None = None,
         sweep: SearchArea | None = None,
+        remember: bool = True,
     ) -> None:
         super().__init__()
         self.area, self.predicate, self.sides, self.options = area, predicate, sides, options
         self.order = order or (lambda o: float(o.position[0]))
         self.sweep = sweep or area
+        self.remember = remember
 
     def wanted(self, ctx: TaskContext) -> Callable[[PerceivedObject], bool]:
         """Whether an object is one this search looks for (inside the area, matching
@@ -81,8 +94,12 @@ class SearchState(TaskState):
             # the step of robot time when perception has one.
             # The whole dwell at each view (not moving on once nothing waits to be
             # accepted, ``looked``): through ROS that missed a piece — 1 of 6 at 2a5da91.
+            swept = self._swept(ctx)
             search = BlindSearch(groups, self.options).start(
-                self.sweep, self.sides, until=lambda: any(wanted(o) for o in world.objects())
+                self.sweep,
+                self.sides,
+                until=lambda: any(wanted(o) for o in world.objects()),
+                memory=swept.memory if swept is not None else None,
             )
             result = self.wait(search)
             found = [o for o in world.objects() if wanted(o)]
@@ -90,13 +107,54 @@ class SearchState(TaskState):
             report = search.report
             ctx.record("search", coverage=round(report.coverage, 3), found=len(found),
                        unreachable_views=sum(report.skipped.values()),
+                       recalled_views=sum(report.recalled.values()),
                        message=result.message)  # fmt: skip
+            if swept is not None:
+                swept.mark = len(ctx.log.events())
         if not found:
             return "not_found"
         target = min(found, key=self.order)
         ctx.blackboard.set(TARGET, target)
         ctx.face.show(Faces.HAPPY, f"Found a {target.colour} piece")
         return "found"
+
+    def _swept(self, ctx: TaskContext) -> Swept | None:
+        """The machine's memory of the views looked at, emptied first if anything has
+        happened since its last search that could have moved a piece. None when not
+        remembering, or when another machine runs beside this one: the other arm may
+        have stood between a camera and the table, and puts pieces down (hand-overs)
+        whenever its own work says."""
+        if not self.remember or ctx.actor:
+            return None
+        if SWEPT in ctx.blackboard:
+            swept = ctx.blackboard.get(SWEPT)
+        else:
+            swept = Swept()
+            ctx.blackboard.set(SWEPT, swept)
+        events = ctx.log.events()
+        if not all(_leaves_the_table(e) for e in events[swept.mark :]):
+            swept.memory.forget()
+        swept.mark = len(events)
+        return swept
+
+
+_QUIET = frozenset({"transition", "face", "part", "search", "reserve"})
+"""Events that move no piece."""
+
+
+def _leaves_the_table(event: Event) -> bool:
+    """Whether ``event`` leaves the table as the cameras last saw it but for the piece
+    it names being gone: a grasp that took its piece, a piece put where it goes, and
+    the events that move nothing. A miss may have pushed a piece, a drop or a put-back
+    puts one down, a hand-over leaves one on the table; an event of a kind not known
+    here counts as a change."""
+    if event.kind in _QUIET:
+        return True
+    if event.kind == "grasp":
+        return event.data.get("result") == "success"
+    if event.kind == "place":
+        return event.data.get("result") == "success" and event.data.get("final") is True
+    return False
 
 
 def _inside(area: SearchArea, point: np.ndarray) -> bool:
