@@ -165,6 +165,33 @@ def test_a_piece_that_slips_out_on_the_way_is_reported_dropped_and_given_back():
         robot.close()
 
 
+@pytest.mark.slow
+def test_a_piece_put_down_for_later_stays_in_the_scene_until_perception_sees_it():
+    """A hand-over or a put-back leaves the piece in the planning scene where the hand
+    let go (the next piece put down keeps clear of it even before a camera has seen it
+    again); a piece put in its box leaves it, for perception to report."""
+    from rapidbaxter.manipulation import BoxPlace, PutBack, place
+
+    robot = SimRobot("boxes", seed=2, realism="realistic")
+    try:
+        scene, objs = scene_from_truth(robot)
+        names = {m: n for n, m in robot.sim.layout.piece_markers.items()}
+        group = MoveGroup(robot, "right", scene)
+        obj = objs[0]
+        pick(group, obj)
+        place(group, obj, PutBack())
+        kept = scene.objects().get(obj.name)
+        truth = robot.sim.piece_poses()[names[obj.marker_id]].position
+        assert kept is not None and not kept.fixed
+        assert np.linalg.norm(kept.pose.position - truth) < 0.005  # where it truly lies
+        pick(group, obj)
+        place(group, obj, BoxPlace.from_workcell(robot.workcell))
+        assert obj.name not in scene.objects() and obj.name not in scene.attached()
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+    finally:
+        robot.close()
+
+
 def test_a_hand_over_finds_room_off_a_crowded_border_and_else_puts_the_piece_back():
     from rapidbaxter.errors import PlanningFailed
     from rapidbaxter.manipulation import BoxPlace, HandOver

@@ -39,9 +39,10 @@ def chart(result: dict[str, Any], path: Path) -> Path:
                "framework_ros": "#5fa35f", "naive": "#c0504d"}  # fmt: skip
     for ax, (key, title, top) in zip(axes, panels, strict=True):
         values = [result[c][key] for c in names]
-        labels = [c.replace("framework_ros", "via ROS") for c in names]
+        labels = [c.replace("framework_ros", "via ROS").replace("framework_", "") for c in names]
         bars = ax.bar(labels, values, color=[colours[c] for c in names])
         ax.bar_label(bars, labels=[f"{v:g}" for v in values])
+        ax.tick_params(axis="x", labelsize=8)
         ax.set_title(title)
         if key == "pieces_sorted":
             ax.axhline(result["framework"]["pieces_total"], color="grey", ls="--", lw=1)
@@ -66,7 +67,7 @@ def _breakdown_panel(ax: Any, result: dict[str, Any], names: list[str]) -> None:
 
     parts = [p for p in (*PARTS, OTHER) if any(result[c]["breakdown"].get(p) for c in names)]
     colours = plt.get_cmap("tab20")(np.linspace(0.0, 1.0, max(len(parts), 2)))
-    labels = [c.replace("framework_ros", "via ROS") for c in names]
+    labels = [c.replace("framework_ros", "via ROS").replace("framework_", "") for c in names]
     left = np.zeros(len(names))
     for part, colour in zip(parts, colours, strict=False):
         widths = np.array([result[c]["breakdown"].get(part, 0.0) for c in names])

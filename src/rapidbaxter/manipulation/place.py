@@ -9,6 +9,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Sequence
 from contextlib import ExitStack
+from dataclasses import replace
 from functools import partial
 
 import numpy as np
@@ -179,7 +180,16 @@ def place(
         with parts.part(side, "release"):
             _let_go(group)
         if obj.name in scene.attached():
-            scene.detach(obj.name, keep=False)  # perception will report where it lies
+            # Put down for later (a hand-over, back where it was): it stays in the scene
+            # where the hand let go until perception reports it, so that the next piece
+            # put down keeps clear of it (measured: the dual demo's second hand-over, the
+            # first piece not seen again yet, went 6 cm from it, and neither arm could
+            # then take either). In a box, perception's word is awaited as before.
+            keep = generator is not None and not generator.final(obj)
+            let_go = scene.detach(obj.name, keep=keep)
+            if let_go is not None:  # where the hand let go of it, down on the table
+                at = np.array([*let_go.pose.position[:2], target.position[2]])
+                scene.add(replace(let_go, pose=Pose(at, let_go.pose.quaternion)))
         if perception is not None:
             perception.include(obj.marker_id)
         with parts.part(side, "retreat"):
