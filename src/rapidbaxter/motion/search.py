@@ -30,6 +30,7 @@ from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.motion.move_group import MoveGroup
 from rapidbaxter.motion.search_views import SearchArea as SearchArea
 from rapidbaxter.motion.search_views import SearchGeometry
+from rapidbaxter.motion.sweep_memory import SweepMemory as SweepMemory
 from rapidbaxter.motion.timing import TimingOptions
 from rapidbaxter.robot import (
     ActionHandle,
@@ -86,39 +87,6 @@ class SearchReport:
     skipped: dict[str, int] = field(default_factory=dict)
     planned: dict[str, int] = field(default_factory=dict)
     recalled: dict[str, int] = field(default_factory=dict)
-
-
-class SweepMemory:
-    """The views searches have rested at to the end of their dwell, each with the
-    arm's joints there, until :meth:`forget`. A view is known by its arm and its
-    camera position (to the millimetre), whatever the area it was planned for; its
-    footprint is worked out again from the joints for the area of the search that
-    recalls it. Safe from any thread."""
-
-    def __init__(self) -> None:
-        self._views: dict[tuple[str, tuple[int, ...]], FloatArray] = {}
-        self._lock = threading.Lock()
-
-    @staticmethod
-    def _key(side: str, view: FloatArray) -> tuple[str, tuple[int, ...]]:
-        return side, tuple(round(float(v) * 1000) for v in view)
-
-    def remember(self, side: str, view: FloatArray, joints: FloatArray) -> None:
-        with self._lock:
-            self._views[self._key(side, view)] = np.array(joints, dtype=float)
-
-    def recall(self, side: str, view: FloatArray) -> FloatArray | None:
-        """The joints ``side``'s arm rested at to look from ``view``, or None."""
-        with self._lock:
-            return self._views.get(self._key(side, view))
-
-    def forget(self) -> None:
-        with self._lock:
-            self._views.clear()
-
-    def __len__(self) -> int:
-        with self._lock:
-            return len(self._views)
 
 
 class SearchHandle:

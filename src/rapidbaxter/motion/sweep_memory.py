@@ -1,0 +1,44 @@
+"""What blind searches have looked at: the views rested at to the end of their dwell
+(see :class:`SweepMemory`), so that a later sweep need not look there again while the
+scene has not changed."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from rapidbaxter.geometry import FloatArray
+
+
+class SweepMemory:
+    """The views searches have rested at to the end of their dwell, each with the
+    arm's joints there, until :meth:`forget`. A view is known by its arm and its
+    camera position (to the millimetre), whatever the area it was planned for; its
+    footprint is worked out again from the joints for the area of the search that
+    recalls it. Safe from any thread."""
+
+    def __init__(self) -> None:
+        self._views: dict[tuple[str, tuple[int, ...]], FloatArray] = {}
+        self._lock = threading.Lock()
+
+    @staticmethod
+    def _key(side: str, view: FloatArray) -> tuple[str, tuple[int, ...]]:
+        return side, tuple(round(float(v) * 1000) for v in view)
+
+    def remember(self, side: str, view: FloatArray, joints: FloatArray) -> None:
+        with self._lock:
+            self._views[self._key(side, view)] = np.array(joints, dtype=float)
+
+    def recall(self, side: str, view: FloatArray) -> FloatArray | None:
+        """The joints ``side``'s arm rested at to look from ``view``, or None."""
+        with self._lock:
+            return self._views.get(self._key(side, view))
+
+    def forget(self) -> None:
+        with self._lock:
+            self._views.clear()
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._views)
