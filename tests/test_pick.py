@@ -21,6 +21,14 @@ def _setup(realism):
     return robot, scene, MoveGroup(robot, "left", scene), objs
 
 
+def _right_arm_on_the_first_piece(robot):
+    """A scene from the ground truth, the right arm's move group, the first piece and
+    the simulator's body name of each marker."""
+    scene, objs = scene_from_truth(robot)
+    names = {m: n for n, m in robot.sim.layout.piece_markers.items()}
+    return scene, MoveGroup(robot, "right", scene), objs[0], names
+
+
 def _height(robot, marker):
     names = {m: n for n, m in robot.sim.layout.piece_markers.items()}
     return robot.sim.piece_poses()[names[marker]].position[2]
@@ -150,10 +158,7 @@ def test_a_piece_that_slips_out_on_the_way_is_reported_dropped_and_given_back():
 
     robot = SimRobot("boxes", seed=2, realism="ideal")
     try:
-        scene, objs = scene_from_truth(robot)
-        names = {m: n for n, m in robot.sim.layout.piece_markers.items()}
-        group = MoveGroup(robot, "right", scene)
-        obj = objs[0]
+        scene, group, obj, names = _right_arm_on_the_first_piece(robot)
         pick(group, obj)
         # Someone takes it out of the hand and puts it back on the table.
         robot.sim.move_piece(names[obj.marker_id], obj.pose)
@@ -174,10 +179,7 @@ def test_a_piece_put_down_for_later_stays_in_the_scene_until_perception_sees_it(
 
     robot = SimRobot("boxes", seed=2, realism="realistic")
     try:
-        scene, objs = scene_from_truth(robot)
-        names = {m: n for n, m in robot.sim.layout.piece_markers.items()}
-        group = MoveGroup(robot, "right", scene)
-        obj = objs[0]
+        scene, group, obj, names = _right_arm_on_the_first_piece(robot)
         pick(group, obj)
         place(group, obj, PutBack())
         kept = scene.objects().get(obj.name)
