@@ -103,6 +103,11 @@ def test_demo_options_refuse_what_a_user_can_get_wrong():
         DemoOptions("rainbow", backend="ros", realism="harsh")
     with pytest.raises(UnknownName, match="left, right"):
         DemoOptions("boxes", arm="middle")
+    with pytest.raises(ConfigurationError, match="give --backend ros"):
+        DemoOptions("rainbow", liveness_timeout=5.0)
+    with pytest.raises(ConfigurationError, match="> 0, got -1"):
+        DemoOptions("rainbow", backend="ros", liveness_timeout=-1.0)
+    assert DemoOptions("rainbow", backend="ros", liveness_timeout=5.0).liveness_timeout == 5.0
 
 
 @pytest.mark.parametrize(

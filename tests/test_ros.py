@@ -225,7 +225,8 @@ def test_generated_messages_have_the_real_robots_md5_sums():
 def test_bench_table3_through_ros_measures_beside_the_direct_column(ros_master, tmp_path):
     from rapidbaxter.bench import table3
 
-    result = table3.run(grasps=1, seed=2, out=tmp_path, backend="ros")
+    # A busy CI machine may starve the sim-server for seconds (as _connect allows).
+    result = table3.run(grasps=1, seed=2, out=tmp_path, backend="ros", liveness_timeout=10.0)
     assert table3.columns(result) == ["framework", "framework_ros", "naive"]
     direct, ros = result["framework"], result["framework_ros"]
     assert ros["pieces_total"] == direct["pieces_total"] == 1

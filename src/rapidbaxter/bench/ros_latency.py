@@ -47,7 +47,7 @@ def _summary(values: list[float]) -> dict[str, float]:
     return {"median_ms": round(statistics.median(ms), 2), "max_ms": round(max(ms), 2)}
 
 
-def run(n: int = 20) -> dict[str, Any]:
+def run(n: int = 20, liveness_timeout: float | None = None) -> dict[str, Any]:
     from rapidbaxter.robot.ros.backend import RosRobot
     from rapidbaxter.robot.ros.launch import SimServerProcess
 
@@ -57,7 +57,8 @@ def run(n: int = 20) -> dict[str, Any]:
     finally:
         sim.close()
     with SimServerProcess("rainbow", seed=0):
-        ros = RosRobot("rainbow")
+        liveness = {} if liveness_timeout is None else {"liveness_timeout": liveness_timeout}
+        ros = RosRobot("rainbow", **liveness)
         try:
             through = _moves(ros, n)
         finally:

@@ -39,7 +39,8 @@ def episodes(grasps: int, per_episode: int) -> list[int]:
 
 def framework(scenario: str, counts: list[int], seed: int, realism: str | None,
               out: Path, backend: str = "sim",
-              calibrations: list[dict[str, Any]] | None = None) -> Column:  # fmt: skip
+              calibrations: list[dict[str, Any]] | None = None,
+              liveness_timeout: float | None = None) -> Column:  # fmt: skip
     """The rainbow demo on each episode (through ROS: each against a sim-server of
     its own, started for it). With ``calibrations`` (a list to fill), each episode's
     robot is calibrated first (:func:`calibrate_twin`) and runs with it."""
@@ -59,6 +60,7 @@ def framework(scenario: str, counts: list[int], seed: int, realism: str | None,
             out=out / f"framework_{backend}{'_calibrated' if calibration else ''}_{i}",
             backend=backend,
             calibration=calibration,
+            liveness_timeout=liveness_timeout,
         )
         if backend == "ros":
             from rapidbaxter.robot.ros.launch import SimServerProcess
@@ -107,12 +109,14 @@ def run(
     out: Path = Path("runs/table3"),
     backend: str = "sim",
     calibrate: bool = False,
+    liveness_timeout: float | None = None,
 ) -> dict[str, Any]:
     """Table 3. With ``backend="ros"`` the framework column is also measured through
     ROS (``framework_ros``: demo → ROS backend → roscore → sim-server), beside the
     direct one, with the trajectory start latency through ROS. With ``calibrate``, a
     ``framework_calibrated`` column beside them: the same episodes, each robot
-    calibrated first (the calibration's own time is not in the column's)."""
+    calibrated first (the calibration's own time is not in the column's).
+    ``liveness_timeout``: the ROS robot's (None: the backend's default)."""
     per_episode = len(load_scenario(scenario, seed=seed).pieces)
     counts = episodes(grasps, per_episode)
     result: dict[str, Any] = {
@@ -132,9 +136,9 @@ def run(
         from rapidbaxter.robot.ros.launch import ensure_master
 
         with ensure_master():
-            result["framework_ros"] = asdict(
-                framework(scenario, counts, seed, realism, out, backend="ros")
-            )
-            result["start_latency"] = ros_latency.run()
+            ros = framework(scenario, counts, seed, realism, out, backend="ros",
+                            liveness_timeout=liveness_timeout)  # fmt: skip
+            result["framework_ros"] = asdict(ros)
+            result["start_latency"] = ros_latency.run(liveness_timeout=liveness_timeout)
     result["naive"] = asdict(naive(scenario, counts, seed, realism))
     return result

@@ -145,6 +145,13 @@ def bench_table3(
             "--calibrate", help="also the framework with each episode's robot calibrated first"
         ),
     ] = False,
+    liveness_timeout: Annotated[
+        float | None,
+        typer.Option(
+            help="ros: wall seconds without joint states before the robot counts as lost "
+            "(default 2; raise it on a busy machine)"
+        ),
+    ] = None,
 ) -> None:
     """The thesis's table 3: the rainbow demo against a naive script (IK-only moves,
     no collision checks, no focus, no marker filtering, no retries) on the same
@@ -156,7 +163,8 @@ def bench_table3(
     with console.status(f"sorting {grasps} pieces with the framework, then naively…"):
         result = table3.run(grasps=grasps, seed=seed, scenario=scenario, realism=realism,
                             out=chart.parent / "table3", backend=backend,
-                            calibrate=calibrate)  # fmt: skip
+                            calibrate=calibrate,
+                            liveness_timeout=liveness_timeout)  # fmt: skip
     columns = tuple(table3.columns(result))
     pairs(f"table 3 in simulation ({result['scenario']}, {result['realism']})",
            {k: [result[c][k] for c in columns] for k in result["framework"]

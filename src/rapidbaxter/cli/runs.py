@@ -79,6 +79,13 @@ def demo(
         Path | None,
         typer.Option(help="the robot's calibration file (from `rapidbaxter calibrate`)"),
     ] = None,
+    liveness_timeout: Annotated[
+        float | None,
+        typer.Option(
+            help="ros: wall seconds without joint states before the robot counts as lost "
+            "(default 2)"
+        ),
+    ] = None,
 ) -> None:
     """Run a demo on the simulated Baxter (or through ROS): progress while it runs, a
     summary at the end, and summary.json, events.jsonl, snapshot.png and a video in the
@@ -96,7 +103,7 @@ def demo(
         None if no_video or (backend == "ros" and video is None) else (video or out / "demo.mp4"),
         out, backend=backend, parallel=parallel, layout=layout,
         view=ViewOptions(port=port, host=host) if view else None, record=True,
-        calibration=calibration,
+        calibration=calibration, liveness_timeout=liveness_timeout,
     )  # fmt: skip
     if backend == "ros":  # before the progress bar: no master is one line
         from rapidbaxter.robot.ros.backend import check_master

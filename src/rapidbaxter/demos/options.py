@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from rapidbaxter.demos import boxes, dual, rainbow
 from rapidbaxter.errors import ConfigurationError, UnknownName
 from rapidbaxter.model import as_calibration
@@ -46,6 +48,9 @@ class DemoOptions:
             about ten times a robot second), for ``rapidbaxter view`` to replay.
         calibration: the robot's kinematic calibration file (``rapidbaxter
             calibrate``), folded into its description (None: the URDF as shipped).
+        liveness_timeout: with ``backend="ros"``, wall seconds without a joint state
+            before the robot counts as lost (None: the backend's, 2 s). Raise it for a
+            sim-server on a machine too busy to publish on time.
     """
 
     demo: str = "rainbow"
@@ -64,6 +69,7 @@ class DemoOptions:
     view: ViewOptions | None = None
     record: bool = False
     calibration: Path | None = None
+    liveness_timeout: float | None = None
 
     def __post_init__(self) -> None:
         if self.demo == "dual_parallel":
@@ -94,6 +100,18 @@ class DemoOptions:
                 raise UnknownName("arm", self.arm, ["left", "right"])
         if self.pieces is not None and self.pieces < 1:
             raise ConfigurationError(f"--pieces must be at least 1, got {self.pieces}")
+        if self.liveness_timeout is not None and not (
+            np.isfinite(self.liveness_timeout) and self.liveness_timeout > 0
+        ):
+            raise ConfigurationError(
+                f"--liveness-timeout must be a finite number of seconds > 0, got "
+                f"{self.liveness_timeout}"
+            )
+        if self.liveness_timeout is not None and self.backend != "ros":
+            raise ConfigurationError(
+                "--liveness-timeout is the ros backend's (how long the robot may be silent); "
+                "give --backend ros, or leave it out"
+            )
         if self.calibration is not None:
             as_calibration(self.calibration)  # a bad file says so now, not mid-run
 

@@ -50,7 +50,14 @@ def open_robot(options: DemoOptions) -> tuple[Robot, Callable[[], Referee | None
     if options.backend == "ros":
         from rapidbaxter.robot.ros.backend import RosRobot
 
-        ros = RosRobot(options.loaded, seed=options.seed, calibration=options.calibration)
+        liveness = (
+            {}
+            if options.liveness_timeout is None
+            else {"liveness_timeout": options.liveness_timeout}
+        )
+        ros = RosRobot(
+            options.loaded, seed=options.seed, calibration=options.calibration, **liveness
+        )
         return ros, lambda: ros.fresh_ground_truth()
     sim = SimRobot(
         options.loaded,
