@@ -48,7 +48,7 @@ def _summary(values: list[float]) -> dict[str, float]:
 
 
 def run(n: int = 20, liveness_timeout: float | None = None) -> dict[str, Any]:
-    from rapidbaxter.robot.ros.backend import RosRobot
+    from rapidbaxter.robot.ros.backend import LIVENESS_TIMEOUT, RosRobot
     from rapidbaxter.robot.ros.launch import SimServerProcess
 
     sim = SimRobot("rainbow", seed=0)
@@ -57,8 +57,7 @@ def run(n: int = 20, liveness_timeout: float | None = None) -> dict[str, Any]:
     finally:
         sim.close()
     with SimServerProcess("rainbow", seed=0):
-        liveness = {} if liveness_timeout is None else {"liveness_timeout": liveness_timeout}
-        ros = RosRobot("rainbow", **liveness)
+        ros = RosRobot("rainbow", liveness_timeout=liveness_timeout or LIVENESS_TIMEOUT)
         try:
             through = _moves(ros, n)
         finally:

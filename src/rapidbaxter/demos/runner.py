@@ -48,15 +48,13 @@ log = logging.getLogger(__name__)
 def open_robot(options: DemoOptions) -> tuple[Robot, Callable[[], Referee | None]]:
     """The run's robot, and how to read its ground truth (None on a real robot)."""
     if options.backend == "ros":
-        from rapidbaxter.robot.ros.backend import RosRobot
+        from rapidbaxter.robot.ros.backend import LIVENESS_TIMEOUT, RosRobot
 
-        liveness = (
-            {}
-            if options.liveness_timeout is None
-            else {"liveness_timeout": options.liveness_timeout}
-        )
         ros = RosRobot(
-            options.loaded, seed=options.seed, calibration=options.calibration, **liveness
+            options.loaded,
+            seed=options.seed,
+            calibration=options.calibration,
+            liveness_timeout=options.liveness_timeout or LIVENESS_TIMEOUT,
         )
         return ros, lambda: ros.fresh_ground_truth()
     sim = SimRobot(
