@@ -83,6 +83,25 @@ def test_positions_are_smoothed_with_alpha_0_3():
     assert cache.tracks[1].position[0] == pytest.approx(0.3 * 0.51 + 0.7 * 0.50)
 
 
+def test_a_restarted_average_begins_at_the_first_image_taken_since():
+    """A look from a new view (perception.restart): the estimate jumps to what the
+    first image taken since sees, and averages on from there; an image taken before
+    the restart, arriving late, still joins the old average."""
+    cache = CameraCache("c", MarkerFilterOptions(add_after=0))
+    feed(cache, [[obs(1, x=0.50, stamp=t)] for t in (0.0, 0.1, 0.2)])
+    cache.restart(1, since=0.3)
+    assert cache.tracks[1].position[0] == pytest.approx(0.50)  # kept until then
+    assert cache.tracks[1].accepted
+    cache.update([obs(1, x=0.52, stamp=0.25)])  # taken before: the old average
+    assert cache.tracks[1].position[0] == pytest.approx(0.3 * 0.52 + 0.7 * 0.50)
+    cache.update([obs(1, x=0.53, stamp=0.3)])
+    assert cache.tracks[1].position[0] == pytest.approx(0.53)
+    cache.update([obs(1, x=0.54, stamp=0.4)])
+    assert cache.tracks[1].position[0] == pytest.approx(0.3 * 0.54 + 0.7 * 0.53)
+    cache.restart(99, since=0.5)  # a marker it does not have: nothing to restart
+    assert set(cache.tracks) == {1}
+
+
 def test_merge_keeps_the_nearer_cameras_estimate():
     left, right = CameraCache("l"), CameraCache("r")
     feed(

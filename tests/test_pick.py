@@ -34,6 +34,41 @@ def _height(robot, marker):
     return robot.sim.piece_poses()[names[marker]].position[2]
 
 
+def test_of_interchangeable_grasps_the_one_the_arm_reaches_soonest_is_chosen():
+    """A top grasp and the same grasp turned a half turn hold a brick alike: the one
+    whose pre-grasp posture the arm reaches sooner is chosen. A side grasp's candidates
+    are ranked (the end nearer the robot first): the first feasible one stands."""
+    robot, scene, group, objs = _setup("ideal")
+    try:
+        saved = []  # s the first candidate (the old choice) would have taken longer
+        for obj in objs:
+            top = TopGrasp()
+            feasible = [
+                c for g in top.candidates(top.resting(obj, scene))
+                if (c := top._feasible(g, obj, group, group.sync())) is not None
+            ]  # fmt: skip
+            if len(feasible) < 2:
+                continue  # out of the left arm's reach
+            choice = top.choose(obj, group)
+            assert choice is not None
+            times = [group.travel_time(c.q_pregrasp) for c in feasible]
+            # (IK draws new samples each call: the same posture within a few mrad)
+            assert group.travel_time(choice.q_pregrasp) < min(times) + 0.05
+            saved.append(times[0] - min(times))
+            side = SideGrasp()
+            first = next(
+                (c for g in side.candidates(side.resting(obj, scene))
+                 if (c := side._feasible(g, obj, group, group.sync())) is not None),
+                None,
+            )  # fmt: skip
+            if first is not None:
+                assert side.choose(obj, group).grasp.label == first.grasp.label
+        assert max(saved) > 0.15  # the layout has a piece where the choice matters
+    finally:
+        FaceLogger.get().detach()
+        robot.close()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("generator", [TopGrasp(), SideGrasp()], ids=["top", "side"])
 def test_a_grasp_lifts_the_piece_without_touching_anything_else(generator):

@@ -111,6 +111,49 @@ def test_interpolation_order_follows_the_given_derivatives():
     assert qui.sample(0.01)[1][0] < cub.sample(0.01)[1][0]
 
 
+def test_the_reference_acceleration_interpolates_the_points_and_is_zero_outside():
+    t = np.array([0.0, 1.0, 2.0])
+    q = np.array([[0.0], [1.0], [0.0]])
+    acc = np.array([[2.0], [-4.0], [0.0]])
+    qui = JointReference(t, q, velocities=np.zeros((3, 1)), accelerations=acc)
+    assert qui.acceleration(0.25) == pytest.approx([2.0 - 0.25 * 6.0])
+    assert qui.acceleration(1.5) == pytest.approx([-2.0])
+    assert qui.acceleration(-0.1) == pytest.approx([0.0])
+    assert qui.acceleration(2.5) == pytest.approx([0.0])
+    # Without accelerations in the points there is none to feed forward.
+    cub = JointReference(t, q, velocities=np.zeros((3, 1)))
+    assert cub.acceleration(0.5) == pytest.approx([0.0])
+
+
+def test_the_feed_forward_model_is_the_simulated_arms_inertia():
+    """The controller's model (the URDF's inertia plus the motors', from pinocchio) is
+    the simulated arm's (MuJoCo's mass matrix of the same joints), so the realism
+    profile's scale alone says how wrong the robot's model is."""
+    import mujoco
+
+    from rapidbaxter.sim.feedforward import InverseDynamics
+
+    robot = SimRobot(one_piece_scenario(), realism="ideal", seed=0)
+    try:
+        sim = robot.sim
+        m, d = sim.model, sim.data
+        model = InverseDynamics(sim.desc)
+        for side in ("left", "right"):
+            dof = sim._ix.arm_dof[side]
+            qdd = np.linspace(-1.0, 1.0, 7)
+            vec, res = np.zeros(m.nv), np.zeros(m.nv)
+            vec[dof] = qdd
+            mujoco.mj_mulM(m, d, res, vec)
+            expected = res[dof]
+            got = model.torques(side, sim.arm_positions(side) - sim.encoder_bias[side], qdd)
+            assert got == pytest.approx(expected, rel=0.02, abs=1e-3)
+        assert InverseDynamics(sim.desc, 0.8).torques("left", np.zeros(7), qdd) == pytest.approx(
+            0.8 * model.torques("left", np.zeros(7), qdd)
+        )
+    finally:
+        robot.close()
+
+
 def test_tracking_stays_within_tolerance():
     """A 2 s quintic move of every joint of both arms: the tracking error (reported vs
     commanded) stays under 0.03 rad during the motion and 0.02 rad at the goal."""
@@ -169,3 +212,41 @@ def test_cancel_stops_the_arm_and_a_new_goal_preempts(robot):
     h2 = arm.follow(JointTrajectory.from_arrays(arm.joint_names, held[None], times=np.array([2.0])))
     assert h1.result is not None and h1.result.status.name == "CANCELLED"
     assert h2.wait(timeout=4).ok
+
+
+@pytest.mark.parametrize("scale,deepest", [(None, 0.0015), (0.0, None)], ids=["realistic", "no-ff"])
+def test_a_full_speed_approach_stops_at_its_goal_with_the_feed_forward(scale, deepest):
+    """A straight 10 cm approach at full speed, realistic profile: the controller's
+    inverse-dynamics feed-forward stops the fingertips within 1.5 mm of where they
+    end (without it, scale 0, they dipped 4.9 mm below and a finger met the table)."""
+    import dataclasses
+
+    from rapidbaxter.geometry import Pose
+    from rapidbaxter.manipulation.grasp import TopGrasp
+    from rapidbaxter.motion import MoveGroup
+    from rapidbaxter.scenario.realism import realism_profile
+    from tests.helpers import scene_from_truth
+
+    realism = realism_profile("realistic")
+    if scale is not None:
+        realism = dataclasses.replace(realism, feedforward_inertia_scale=scale)
+    robot = SimRobot("rainbow", seed=1, realism=realism)
+    try:
+        scene, objs = scene_from_truth(robot)
+        group = MoveGroup(robot, "left", scene)
+        grasp = TopGrasp().choose(objs[0], group).grasp
+        goal = Pose(grasp.pose.position + np.array([0.0, 0.0, 0.02]), grasp.pose.quaternion)
+        group.execute(group.plan_to_pose(Pose(goal.position + [0.0, 0.0, 0.10], goal.quaternion)))
+        tips = robot.description.arms["left"].gripper.tip_links
+        handle = group.arm.follow(group.plan_cartesian([goal]).trajectory)
+        heights = []
+        while not handle.done or len(heights) < 400:
+            robot.clock.sleep(0.004)
+            heights.append(min(robot.sim.body_pose(t).position[2] for t in tips))
+        dip = heights[-1] - min(heights)
+        if deepest is not None:
+            assert dip < deepest
+        else:
+            assert dip > 0.003  # the old controller: the test fails on it
+    finally:
+        robot.close()

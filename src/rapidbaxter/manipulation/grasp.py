@@ -142,48 +142,76 @@ class GraspGenerator(ABC):
             )
         return out
 
+    interchangeable = False
+    """Whether the candidates hold the object equally well (then the one the arm reaches
+    soonest is chosen, not the first)."""
+
     def choose(self, obj: PerceivedObject, group: MoveGroup) -> GraspChoice | None:
         """The first candidate, best first, with a collision-free pre-grasp posture from
         which the straight approach is possible (the fingers may touch the object and
         the table on the way, nothing else: a piece between posts closer than the
         fingers has none). Several arm postures are tried for each pre-grasp (new IK
-        samples); a candidate without one is adjusted slightly (an IK failure always
-        adjusts the pose) before the next candidate is tried."""
+        samples), the quickest to reach first; a candidate without one is adjusted
+        slightly (an IK failure always adjusts the pose) before the next candidate is
+        tried. With :attr:`interchangeable` candidates, every one is tried and the
+        quickest to reach is chosen (measured, five rainbow pieces from the focus
+        view: the first candidate took 0.45–0.90 s at full speed, the quickest
+        0.10–0.51 s; the wrist turned by up to 2.8 rad for nothing)."""
         start = group.sync()
-        side = group.side
+        best: GraspChoice | None = None
         for g in self.candidates(self.resting(obj, group.scene)):
-            for variant in (g, *self.adjusted(g)):
-                try:
-                    postures = group.ik_goals(variant.pregrasp, start)[:PRE_POSTURES]
-                except NoIKSolution:
-                    continue
-                for q_pre in postures:
-                    if not group.scene.is_free(side, q_pre):
-                        break  # the free ones come first
-                    with (
-                        group.scene.allow(f"{side}_fingers", obj.name),
-                        group.scene.allow(f"{side}_fingers", TABLE),
-                    ):
-                        try:
-                            approach = group.plan_cartesian([variant.pose], start=q_pre)
-                        except PlanningError:
-                            continue
-                    return GraspChoice(variant, q_pre, approach.path[-1])
+            found = self._feasible(g, obj, group, start)
+            if found is None:
+                continue
+            if not self.interchangeable:
+                return found
+            if best is None or group.travel_time(found.q_pregrasp, start) < group.travel_time(
+                best.q_pregrasp, start
+            ):
+                best = found
+        return best
+
+    def _feasible(
+        self, grasp: Grasp, obj: PerceivedObject, group: MoveGroup, start: FloatArray
+    ) -> GraspChoice | None:
+        """``grasp`` (or it adjusted) with the quickest free pre-grasp posture from
+        which the straight approach is possible; None if it has none."""
+        side = group.side
+        for variant in (grasp, *self.adjusted(grasp)):
+            try:
+                postures = group.ik_goals(variant.pregrasp, start)[:PRE_POSTURES]
+            except NoIKSolution:
+                continue
+            free = [q for q in postures if group.scene.is_free(side, q)]
+            for q_pre in sorted(free, key=lambda q: group.travel_time(q, start)):
+                with (
+                    group.scene.allow(f"{side}_fingers", obj.name),
+                    group.scene.allow(f"{side}_fingers", TABLE),
+                ):
+                    try:
+                        approach = group.plan_cartesian([variant.pose], start=q_pre)
+                    except PlanningError:
+                        continue
+                return GraspChoice(variant, q_pre, approach.path[-1])
         return None
 
 
 class TopGrasp(GraspGenerator):
     """From above, the fingers closing across the piece's short side (its x axis);
-    the yaw turned by π is the second candidate (the same grip, the other way round)."""
+    the yaw turned by π is the second candidate (the same grip, the other way round):
+    the two are interchangeable, the one the arm reaches sooner is chosen."""
+
+    interchangeable = True
 
     def __init__(self, height: float = 0.005, **kwargs: float) -> None:
         super().__init__(**kwargs)
         # m above the piece's centre for the end-effector frame: low enough for the pads
         # to hold the brick, high enough that the fingers clear the table (measured in
         # the simulation: at the centre they graze it by 0.2 mm; 3 mm above cleared it
-        # with an ideal arm). With the approach at full speed even 8 mm grazed: the arm
-        # dipped below the pose as it stopped; the approach is slow now (pick's
-        # APPROACH_TIMING), and at 8 mm a piece slipped out on the way.
+        # with an ideal arm). Before the controller's inverse-dynamics feed-forward, a
+        # full-speed approach grazed it even at 8 mm (the arm dipped below the pose as
+        # it stopped), and at 8 mm a piece slipped out on the way; now it stops within
+        # 1 mm (pick's APPROACH_TIMING).
         self.height = height
 
     def poses(self, obj: PerceivedObject) -> list[tuple[Pose, FloatArray, str]]:

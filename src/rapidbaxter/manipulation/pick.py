@@ -104,6 +104,10 @@ def pick(
                             [_raised(grasp.pose, 0.002)], timing=APPROACH_TIMING
                         )
                     ),
+                    # The fingers close while the arm's last millimetre settles
+                    # (measured: 1.4 mrad left as the trajectory ends, 0.19 s to come
+                    # within 1 mrad; the fingers take 0.4 s to close).
+                    settle=False,
                 )
         except RobotFailure as exc:
             if exc.fatal:
@@ -159,16 +163,20 @@ def pick(
     return PickResult(obj, choice, retries)
 
 
-APPROACH_TIMING = TimingOptions(velocity_scaling=0.3)
-"""The straight approach to the grasp at 30 % of the joint limits: at full speed the arm
-dipped below the grasp pose as it stopped and a finger touched the table."""
+APPROACH_TIMING = TimingOptions()
+"""The straight approach to the grasp at full speed. Measured (10 cm down, the
+realistic profile): without the controller's inverse-dynamics feed-forward the
+fingertips dipped 4.9 mm below their goal as the arm stopped (a finger touched the
+table), and the approach ran at 30 % (0.95 s, 2.0 mm); with it, 0.9 mm at full speed
+(0.52 s)."""
 
 
 LAST_LOOK = 0.8
 """s at most the hand camera looks at the piece from the pre-grasp pose before the
-straight approach (8 frames at 10 Hz: the marker filter's moving average then holds
-under 6 % of the earlier views); less when the estimate is steady sooner (see
-:func:`~rapidbaxter.perception.look_until_steady`)."""
+straight approach (8 frames at 10 Hz); less when the estimate is steady sooner (see
+:func:`~rapidbaxter.perception.look_until_steady`). The marker's average starts afresh
+with this view (:meth:`PerceptionService.restart`), so it is steady in about four
+frames instead of moving off the focused estimate for all eight."""
 LAST_LOOK_MAX_SHIFT = 0.02
 """m: a new estimate further than this from the focused one is not the same reading
 refined (a misread, or the piece moved): the checked grasp stands."""
@@ -187,6 +195,7 @@ def _looked_again(
     focused estimate alone was off by up to 6.8 mm and the last look alone by up to
     6.3 mm (a piece pushed more than 5 mm by the first finger is disturbed); their
     mean by 3.8 mm at most."""
+    perception.restart(obj.marker_id)  # this view's estimate, not the focused one's
     seen = look_until_steady(
         perception.world, obj.marker_id, group.robot.clock, LAST_LOOK, stop=group.cancelled
     )

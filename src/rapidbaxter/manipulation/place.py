@@ -167,8 +167,10 @@ def place(
         )
     with allowances():
         with parts.part(side, "place_descent"):
+            # Not settled: the piece stands on its place; the last millimetre of the
+            # arm settles while the gripper opens.
             try:
-                run_stage(group, partial(group.plan_cartesian, [down]))
+                run_stage(group, partial(group.plan_cartesian, [down]), settle=False)
             except PlanningFailed:
                 # Blocked now by a neighbour's estimate, new since the check (frames
                 # seen on the way): look at it from here, once, and try again.
@@ -176,7 +178,7 @@ def place(
                     raise
                 log.info("%s arm: the way down is blocked by a piece beside it: looking", side)
                 look_beside()
-                run_stage(group, partial(group.plan_cartesian, [down]))
+                run_stage(group, partial(group.plan_cartesian, [down]), settle=False)
         with parts.part(side, "release"):
             _let_go(group)
         if obj.name in scene.attached():

@@ -32,7 +32,7 @@ from rapidbaxter.motion.ik_goals import ik_goals
 from rapidbaxter.motion.planner import JointPlanner
 from rapidbaxter.motion.plans import ExecutionReport, MotionPlan, MotionRecord, MoveGroupOptions
 from rapidbaxter.motion.scene import PlanningScene
-from rapidbaxter.motion.timing import TimingOptions, time_parameterize
+from rapidbaxter.motion.timing import TimingOptions, shortest_duration, time_parameterize
 from rapidbaxter.robot import ActionHandle, JointTrajectory, Robot
 from rapidbaxter.timeline import Timeline
 
@@ -128,6 +128,13 @@ class MoveGroup:
             goals = self.ik_goals(pose, start, ik)
             res = self.planner.plan(start, goals, goal_label=label)
         return self.timed(res.path, time.perf_counter() - t0, res.stage, timing=timing)
+
+    def travel_time(self, goal: FloatArray, start: FloatArray | None = None) -> float:
+        """s at least the arm takes from ``start`` (default: where it is) to the joint
+        values ``goal`` at full speed (:func:`~rapidbaxter.motion.timing.shortest_duration`):
+        how to rank postures that reach the same pose."""
+        start = self.joint_positions if start is None else start
+        return shortest_duration(start, goal, self._vmax)
 
     def ik_goals(
         self, pose: Pose, seed: FloatArray, ik: IKOptions | None = None

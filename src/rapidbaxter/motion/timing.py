@@ -63,6 +63,18 @@ class TimingOptions:
             raise ConfigurationError("sample_period must be in [0.001, 0.5] s")
 
 
+def shortest_duration(start: FloatArray, goal: FloatArray, velocity_limits: FloatArray) -> float:
+    """s at least a move from ``start`` to ``goal`` takes at full speed: the slowest
+    joint's rest-to-rest time at its velocity limit and the default acceleration limit
+    (a lower bound: the path between may be longer than the straight one)."""
+    d = np.abs(np.asarray(goal, dtype=float) - np.asarray(start, dtype=float))
+    v = np.asarray(velocity_limits, dtype=float)
+    a = v / ACCELERATION_TIME
+    triangle = d < v * v / a  # never reaches the velocity limit
+    t = np.where(triangle, 2.0 * np.sqrt(d / a), d / v + v / a)
+    return float(np.max(t)) if t.size else 0.0
+
+
 def time_parameterize(
     joint_names: tuple[str, ...],
     waypoints: FloatArray,

@@ -73,6 +73,7 @@ class Track:
     consecutive: int = 1
     missing: int = 0
     accepted: bool = False
+    fresh_since: float | None = None
     deltas: np.ndarray = field(default_factory=lambda: np.zeros(0))
     delta_index: int = 0
     delta_sum: float = 0.0
@@ -136,8 +137,11 @@ class CameraCache:
                 self.dropped["jump"] += 1
                 continue
             track.last_raw = p
-            track.position = o.alpha * p + (1 - o.alpha) * track.position
-            track.quaternion = _blend(track.quaternion, np.asarray(obs.pose.quaternion), o.alpha)
+            alpha = o.alpha
+            if track.fresh_since is not None and obs.stamp >= track.fresh_since:
+                alpha, track.fresh_since = 1.0, None  # a restarted average begins here
+            track.position = alpha * p + (1 - alpha) * track.position
+            track.quaternion = _blend(track.quaternion, np.asarray(obs.pose.quaternion), alpha)
             track.stamp, track.distance = obs.stamp, obs.distance
             track.consecutive += 1
             track.missing = 0
@@ -155,6 +159,15 @@ class CameraCache:
     def accepted(self) -> list[Track]:
         """The accepted markers, sorted by id."""
         return sorted((t for t in self.tracks.values() if t.accepted), key=lambda t: t.marker_id)
+
+    def restart(self, marker_id: int, since: float) -> None:
+        """Start ``marker_id``'s average again at its first observation in an image
+        taken at ``since`` or later (the camera has come to a new view: the earlier
+        views' errors are not this one's). The track stays accepted, and keeps its
+        estimate until then."""
+        track = self.tracks.get(marker_id)
+        if track is not None:
+            track.fresh_since = since
 
     def forget(self, marker_id: int) -> None:
         self.tracks.pop(marker_id, None)

@@ -146,6 +146,16 @@ class PerceptionService:
                 cache.forget(marker_id)
         self._refresh(force_publish=True)
 
+    def restart(self, marker_id: int) -> None:
+        """Average ``marker_id`` afresh from the images taken from now on, in every
+        camera (see :meth:`CameraCache.restart`): a look from a new view then settles
+        on what this view sees within a few images, instead of moving off the old
+        views' estimate by a share of the gap at each."""
+        now = self.robot.clock.now()
+        with self._lock:
+            for cache in self.caches.values():
+                cache.restart(marker_id, now)
+
     def include(self, marker_id: int) -> None:
         with self._lock:
             self._excluded = self._excluded - {marker_id}

@@ -33,6 +33,10 @@ class RealismProfile:
             camera poses the robot reports are computed from it).
         tracking_stiffness_scale: multiplies the joint position gains (Baxter's series
             elastic joints track less stiffly than a rigid servo).
+        feedforward_inertia_scale: how much of the arm's true inertia the controller's
+            inverse-dynamics feed-forward knows (``sim/feedforward.py``): 1 is an exact
+            model; below 1 the arm still lags as it speeds up and overshoots as it
+            stops, by the share the model misses.
         false_trajectory_failure: probability that a trajectory that finished is
             reported as failed (thesis §4.4: Baxter's controllers "sometimes return a
             failure even though the actual action is still possible").
@@ -59,6 +63,7 @@ class RealismProfile:
     camera_mount_rotation_error: float = 0.0
     joint_encoder_bias: float = 0.0
     tracking_stiffness_scale: float = 1.0
+    feedforward_inertia_scale: float = 1.0
     false_trajectory_failure: float = 0.0
     false_gripper_failure: float = 0.0
     glare_probability: float = 0.0
@@ -90,6 +95,10 @@ PROFILES = MappingProxyType(
             # Assumed: series elastic joints track about a third less stiffly than the
             # rigid servo of the ideal profile.
             tracking_stiffness_scale=0.7,
+            # Assumed: the robot's dynamic model (URDF link inertias, nominal motor
+            # inertia) misses a fifth of the moving arm's inertia: cables, covers,
+            # gearbox spread.
+            feedforward_inertia_scale=0.8,
             # Thesis §4.4 says "sometimes"; 3 % of commands is "sometimes" without
             # dominating a 10-grasp benchmark (assumed).
             false_trajectory_failure=0.03,
@@ -119,6 +128,8 @@ PROFILES = MappingProxyType(
             joint_encoder_bias=0.008,
             # Assumed: worn series elastic springs, half the ideal stiffness.
             tracking_stiffness_scale=0.5,
+            # Assumed: a model that misses 40 %: a robot rebuilt with other parts.
+            feedforward_inertia_scale=0.6,
             # Assumed: one command in ten falsely reported failed, thesis §4.4's
             # "sometimes" on a bad day.
             false_trajectory_failure=0.10,

@@ -22,6 +22,7 @@ class ModelIndex:
     actuators: dict[str, int]
     arm_pos: dict[str, np.ndarray]  # each arm's position servos
     arm_vel: dict[str, np.ndarray]  # and velocity servos
+    arm_ff: dict[str, np.ndarray]  # and torque motors (the feed-forward)
     arm_qpos: dict[str, np.ndarray]  # each arm's joints in qpos
     arm_dof: dict[str, np.ndarray]  # and in qvel
     pan_qpos: int
@@ -33,7 +34,11 @@ class ModelIndex:
     ) -> ModelIndex:
         names = [layout.head_actuator, layout.nod_actuator, *layout.gripper_actuators.values()]
         for s in SIDES:
-            names += [*layout.arm_actuators[s], *layout.arm_velocity_actuators[s]]
+            names += [
+                *layout.arm_actuators[s],
+                *layout.arm_velocity_actuators[s],
+                *layout.arm_torque_actuators[s],
+            ]
         act = {n: m.actuator(n).id for n in names}
         return cls(
             actuators=act,
@@ -41,6 +46,7 @@ class ModelIndex:
             arm_vel={
                 s: np.array([act[a] for a in layout.arm_velocity_actuators[s]]) for s in SIDES
             },
+            arm_ff={s: np.array([act[a] for a in layout.arm_torque_actuators[s]]) for s in SIDES},
             arm_qpos={
                 s: np.array([m.jnt_qposadr[m.joint(j).id] for j in desc.arms[s].joints])
                 for s in SIDES

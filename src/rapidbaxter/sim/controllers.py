@@ -61,6 +61,16 @@ class JointReference:
                 self.qdd = np.asarray(accelerations, dtype=float)
         self.duration = float(self.times[-1])
 
+    def acceleration(self, t: float) -> FloatArray:
+        """Reference acceleration at ``t``: the points' accelerations interpolated
+        linearly (zero outside the trajectory, and when its points carry none)."""
+        ts = self.times
+        if self.interpolation is not Interpolation.QUINTIC or t <= ts[0] or t >= ts[-1]:
+            return np.zeros(self.q.shape[1])
+        i = int(np.searchsorted(ts, t, side="right")) - 1
+        s = (t - ts[i]) / (ts[i + 1] - ts[i])
+        return np.asarray((1 - s) * self.qdd[i] + s * self.qdd[i + 1])
+
     def sample(self, t: float) -> tuple[FloatArray, FloatArray]:
         """Reference position and velocity at time ``t`` (clamped to the ends)."""
         ts = self.times
@@ -193,6 +203,11 @@ class ArmController:
             elif t >= ref.duration + self.options.goal_time:
                 self._end(MotionStatus.GOAL_TOLERANCE_VIOLATED, ref.q[-1], now)
         return q, qd
+
+    def acceleration(self, now: float) -> FloatArray | None:
+        """The reference's acceleration now (None: no trajectory is running)."""
+        ref = self.reference
+        return None if ref is None else ref.acceleration(now - self.start)
 
     def _end(self, status: MotionStatus, hold: FloatArray, now: float) -> None:
         self.status = status

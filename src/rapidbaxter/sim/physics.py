@@ -32,6 +32,7 @@ from rapidbaxter.sim.controllers import (
     MotionStatus,
     RampedTarget,
 )
+from rapidbaxter.sim.feedforward import InverseDynamics
 from rapidbaxter.sim.gripper import GripperPhysics
 from rapidbaxter.sim.workcell import build_workcell
 from rapidbaxter.sim.workcell_error import WorkcellError, apply_workcell_error, touch_error
@@ -118,6 +119,8 @@ class Simulation:
             for s in SIDES
         }
         """Each arm's gripper (its motor's set-point, whether it closes, its fingers)."""
+        self._dynamics = InverseDynamics(self.desc, self.realism.feedforward_inertia_scale)
+        """The controllers' feed-forward model (the robot's URDF, not MuJoCo's)."""
         self.head = RampedTarget(0.0, 0.0, HEAD_PAN_SPEED_DEFAULT)
         self._nod_start: float | None = None
 
@@ -167,6 +170,12 @@ class Simulation:
                 # The controller tracks the *reported* angles; the true target is offset.
                 d.ctrl[ix.arm_pos[s]] = q - self.encoder_bias[s]
                 d.ctrl[ix.arm_vel[s]] = qd
+                qdd = self.arms[s].acceleration(now)
+                d.ctrl[ix.arm_ff[s]] = (
+                    0.0
+                    if qdd is None or not qdd.any()
+                    else self._dynamics.torques(s, measured, qdd)
+                )
                 d.ctrl[grip[s]] = self.hands[s].target.advance(dt)
             d.ctrl[ix.actuators[self.layout.head_actuator]] = self.head.advance(dt)
             d.ctrl[ix.actuators[self.layout.nod_actuator]] = self._nod_target(now)

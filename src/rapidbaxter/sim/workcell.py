@@ -34,6 +34,7 @@ class WorkcellLayout:
     boxes: tuple[str, ...]
     arm_actuators: dict[str, tuple[str, ...]]
     arm_velocity_actuators: dict[str, tuple[str, ...]]
+    arm_torque_actuators: dict[str, tuple[str, ...]]
     gripper_actuators: dict[str, str]
     head_actuator: str
     nod_actuator: str
@@ -85,16 +86,17 @@ def build_workcell(
     pieces, markers, colors, boxes = add_table_objects(spec, scenario)
     cams, scene_cam = add_cameras(spec, desc, realism, rng)
     add_head_screen(spec, desc)
-    arm_act, arm_vel, grip = add_actuators(spec, desc, realism)
+    actuators = add_actuators(spec, desc, realism)
 
     layout = WorkcellLayout(
         pieces=tuple(pieces),
         piece_markers=markers,
         piece_colors=colors,
         boxes=tuple(boxes),
-        arm_actuators=arm_act,
-        arm_velocity_actuators=arm_vel,
-        gripper_actuators=grip,
+        arm_actuators=actuators.position,
+        arm_velocity_actuators=actuators.velocity,
+        arm_torque_actuators=actuators.torque,
+        gripper_actuators=actuators.gripper,
         head_actuator="head_pan_pos",
         nod_actuator="head_nod_pos",
         cameras=tuple(cams),

@@ -6,6 +6,7 @@ per gripper — with the finger pads' friction."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -129,18 +130,30 @@ def add_head_screen(spec: mujoco.MjSpec, desc: BaxterDescription) -> None:
     )
 
 
+@dataclass(frozen=True)
+class ArmActuators:
+    """The actuators added for the arms and grippers, by side."""
+
+    position: dict[str, tuple[str, ...]]
+    velocity: dict[str, tuple[str, ...]]
+    torque: dict[str, tuple[str, ...]]
+    gripper: dict[str, str]
+
+
 def add_actuators(
     spec: mujoco.MjSpec, desc: BaxterDescription, realism: RealismProfile
-) -> tuple[dict[str, tuple[str, ...]], dict[str, tuple[str, ...]], dict[str, str]]:
-    """Add the actuators; return the arms' position and velocity servos and the
-    grippers' motors by side."""
-    # Actuators: position + velocity servo per arm joint (velocity feed-forward),
+) -> ArmActuators:
+    """Add the actuators; return the arms' position and velocity servos, their torque
+    motors and the grippers' motors by side."""
+    # Actuators: position + velocity servo per arm joint (velocity feed-forward) and a
+    # torque motor (the inverse-dynamics feed-forward, sim/feedforward.py), each
     # torque-limited to the URDF effort; head pan and nod; one motor per gripper.
     arm_act: dict[str, tuple[str, ...]] = {}
     arm_vel: dict[str, tuple[str, ...]] = {}
+    arm_ff: dict[str, tuple[str, ...]] = {}
     grip: dict[str, str] = {}
     for side, arm in desc.arms.items():
-        pos_names, vel_names = [], []
+        pos_names, vel_names, ff_names = [], [], []
         for j in arm.joints:
             kp, kv = ARM_GAINS[j.split("_")[1][0]]
             kp *= realism.tracking_stiffness_scale
@@ -150,10 +163,14 @@ def add_actuators(
                    forcerange=[-effort, effort], forcelimited=True)  # fmt: skip
             _servo(spec, f"{j}_vel", j, kv, (0.0, kv),
                    forcerange=[-effort, effort], forcelimited=True)  # fmt: skip
+            _servo(spec, f"{j}_ff", j, 1.0, (0.0, 0.0),
+                   forcerange=[-effort, effort], forcelimited=True)  # fmt: skip
             pos_names.append(f"{j}_pos")
             vel_names.append(f"{j}_vel")
+            ff_names.append(f"{j}_ff")
         arm_act[side] = tuple(pos_names)
         arm_vel[side] = tuple(vel_names)
+        arm_ff[side] = tuple(ff_names)
         driver = arm.gripper.finger_joints[0]
         lo, hi = arm.gripper.opening_range
         effort = desc.joints[driver].effort
@@ -173,7 +190,7 @@ def add_actuators(
     for name, gains in (("head_pan", HEAD_GAINS), ("head_nod", HEAD_GAINS)):
         kp, kv = gains
         _servo(spec, f"{name}_pos", name, kp, (kp, kv))
-    return arm_act, arm_vel, grip
+    return ArmActuators(arm_act, arm_vel, arm_ff, grip)
 
 
 def _servo(

@@ -167,7 +167,11 @@ class FocusState(TaskState):
     hide it (thesis figure 31), and looks until its estimate is steady (see
     :func:`~rapidbaxter.perception.look_until_steady`; ``look`` s at most); if the
     estimate moved more than ``steady`` m from where the camera was aimed, it looks
-    again from above the new estimate, ``looks`` times at most. ``TARGET`` is updated."""
+    again from above the new estimate, ``looks`` times at most. ``TARGET`` is updated.
+    The first look averages what it sees afresh (``PerceptionService.restart``: the
+    search's farther view does not pull the estimate back; measured on the rainbow
+    demo, the first look took its whole 1 s in five of six grasps before, 0.4–0.8 s
+    after)."""
 
     def __init__(
         self, height: float = 0.20, steady: float = 0.002, looks: int = 3, look: float = 1.0
@@ -184,7 +188,7 @@ class FocusState(TaskState):
         table = np.array([0.0, 0.0, target.position[2] - 0.0096])
         area = SearchArea(Pose(table), 1.0, 1.0)
         last = target.position
-        for _ in range(self.looks):
+        for look in range(self.looks):
             cam_at = np.array([target.position[0], target.position[1], table[2] + self.height])
             moved = False
             with group.timeline.part(group.side, "focus_move"):
@@ -199,6 +203,9 @@ class FocusState(TaskState):
                         log.info("focus: %s", exc)
             if not moved:
                 return failed(ctx, f"No way to look at the {target.colour} piece closer")
+            if look == 0 and ctx.perception is not None:
+                # Closer than the search's view: average what this one sees afresh.
+                ctx.perception.restart(target.marker_id)
             with group.timeline.part(group.side, "focus_look"):
                 seen = look_until_steady(world, target.marker_id, ctx.robot.clock, self.look,
                                          stop=lambda: self.cancel_requested)  # fmt: skip
