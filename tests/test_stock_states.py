@@ -341,3 +341,42 @@ def test_a_search_forgets_the_views_it_looked_at_once_a_piece_may_have_moved():
         assert looked_then(event) == 0, event
     assert SearchState(AREA, remember=False)._swept(ctx) is None
     assert search._swept(ctx.fork("left")) is None  # the other arm may hide a view
+
+
+def test_a_sorting_machine_searches_with_both_cameras_and_parks_the_other_arm_first():
+    """One arm sorts; both hand cameras sweep (each its side), and the other arm turns
+    aside again before the worker takes the piece found."""
+    from rapidbaxter.tasks import StateMachine, sorting
+
+    area = SearchArea(Pose(np.array([0.3, -0.3, -0.19])), 0.5, 0.6)
+    worker = (
+        StateMachineBuilder("left_arm", outcomes=("placed", "lost", "skip", "failure"))
+        .add("x", FocusState(), success="placed", failure="failure")
+        .initial("x")
+        .build()
+    )
+    machine = sorting("sort", area, "left", worker, wider=area)
+    assert isinstance(machine, StateMachine)
+    for name in ("search", "look_further"):
+        assert machine.states[name].sides == ["left", "right"]
+        assert machine.transitions[name]["found"] == "clear"
+    assert machine.states["clear"].side == "right"
+    assert machine.transitions["clear"]["success"] == "left_arm"
+
+
+def test_parking_a_parked_arm_does_not_move_it():
+    from rapidbaxter.model import named_pose
+    from rapidbaxter.tasks.states import ParkArm
+
+    robot = SimRobot("boxes", seed=0)
+    try:
+        _, ctx = _boxes_cell(robot)
+        group = ctx.moves["right"]
+        assert ParkArm("right").handle(ctx) == "success"
+        parked = np.array(named_pose(robot.description, "parked", "right"))
+        assert np.max(np.abs(group.joint_positions - parked)) < 0.01
+        moves, t = len(group.records), robot.clock.now()
+        assert ParkArm("right").handle(ctx) == "success"
+        assert len(group.records) == moves and robot.clock.now() == t
+    finally:
+        robot.close()

@@ -38,7 +38,7 @@ def test_time_goes_to_the_innermost_part_and_the_rest_is_other():
     ]  # fmt: skip
 
 
-def test_arms_at_once_overlap_and_other_is_the_time_neither_was_busy():
+def test_arms_at_once_share_their_time_and_other_is_the_time_neither_was_busy():
     clock = FakeClock()
     timeline = Timeline(clock.now)
     with timeline.part("left", "approach"):
@@ -48,8 +48,11 @@ def test_arms_at_once_overlap_and_other_is_the_time_neither_was_busy():
         clock.t = 5.0  # the right arm's part ended at 3
     clock.t = 6.0
     parts = timeline.breakdown(run_seconds=6.0)
-    assert parts["approach"] == pytest.approx(5.0) and parts["transport"] == pytest.approx(1.0)
+    # 2–3 s, both busy: half a second each; the parts add up to the run.
+    assert parts["approach"] == pytest.approx(4.5) and parts["transport"] == pytest.approx(0.5)
     assert parts[OTHER] == pytest.approx(1.0)  # 5–6 s: nobody busy
+    assert sum(parts.values()) == pytest.approx(6.0)
+    assert timeline.totals() == pytest.approx({"approach": 5.0, "transport": 1.0})
 
 
 def test_an_unknown_part_is_refused_with_the_list_of_parts():

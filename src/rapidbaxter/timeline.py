@@ -162,11 +162,31 @@ class Timeline:
 
     def breakdown(self, run_seconds: float) -> dict[str, float]:
         """Robot seconds by part over a run of ``run_seconds``, with ``other``: the
-        run's time in no part. One arm at a time, they add up to the run; arms at once,
-        their parts overlap and add up to more."""
-        parts = self.totals()
-        parts[OTHER] = max(0.0, run_seconds - self.busy())
-        return parts
+        run's time in no part. They add up to the run: while both arms are in parts at
+        once (both cameras sweeping, two arms working), each instant is shared evenly
+        between the parts it is in (:meth:`totals` counts each arm's in full)."""
+        with self._lock:
+            spans = [s for s in self.spans if s.end > s.start]
+        # A sweep over the spans' ends (an end before a start at the same instant).
+        events = sorted(
+            [(s.start, 1, i) for i, s in enumerate(spans)]
+            + [(s.end, 0, i) for i, s in enumerate(spans)]
+        )
+        parts = dict.fromkeys(PARTS, 0.0)
+        active: set[int] = set()
+        last = events[0][0] if events else 0.0
+        for t, starts, i in events:
+            if active and t > last:
+                for j in active:
+                    parts[spans[j].part] += (t - last) / len(active)
+            last = t
+            if starts:
+                active.add(i)
+            else:
+                active.discard(i)
+        out = {k: v for k, v in parts.items() if v > 0.0}
+        out[OTHER] = max(0.0, run_seconds - self.busy())
+        return out
 
 
 def _by_part(spans: Iterable[Span], value: Callable[[Span], float]) -> dict[str, float]:

@@ -9,13 +9,17 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from rapidbaxter.hri import Faces
-from rapidbaxter.model import Kinematics
+from rapidbaxter.model import Kinematics, named_pose
 from rapidbaxter.motion import MoveGroup
 from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.tasks.context import TaskContext, TaskState
 from rapidbaxter.tasks.keys import ARM, LAST_ARM, PROBLEM, TARGET
 
 log = logging.getLogger(__name__)
+
+
+PARKED = 0.01
+"""rad from the parked pose (every joint) within which an arm counts as parked."""
 
 
 class UseArm(TaskState):
@@ -31,7 +35,8 @@ class UseArm(TaskState):
 
 
 class ParkArm(TaskState):
-    """Turns the ``side`` arm aside (named pose ``parked``), out of the other's way."""
+    """Turns the ``side`` arm aside (named pose ``parked``), out of the other's way (at
+    once, when it is there already)."""
 
     def __init__(self, side: str) -> None:
         super().__init__()
@@ -39,6 +44,9 @@ class ParkArm(TaskState):
 
     def handle(self, ctx: TaskContext) -> str:
         group = ctx.moves[self.side]
+        parked = np.array(named_pose(group.scene.desc, "parked", self.side))
+        if float(np.max(np.abs(group.joint_positions - parked))) < PARKED:
+            return "success"
         with self.moving(group), group.timeline.part(self.side, "park"):
             group.move_to_named("parked")
         return "success"
