@@ -64,8 +64,12 @@ def test_an_unknown_part_is_refused_with_the_list_of_parts():
         pass
 
 
-def test_motion_is_kept_per_arm():
-    timeline = Timeline(FakeClock().now)
+def test_motion_is_kept_per_arm_and_two_arms_moving_at_once_count_once():
+    clock = FakeClock()
+    timeline = Timeline(clock.now)
     timeline.moved("left", 1.5)
+    clock.t = 1.5
     timeline.moved("left", 0.5)
     assert timeline.motion == {"left": 2.0}
+    timeline.moved("right", 1.0)  # 1.5–2.5 s, beside the left's 1.5–2.0 s
+    assert timeline.motion_union() == pytest.approx(2.5)

@@ -87,6 +87,7 @@ class Timeline:
         """Robot seconds of trajectory sent to each arm (the motion alone)."""
         self.motion_parts: dict[str, float] = {}
         """The same by the part the arm was in when it was sent (``other``: in none)."""
+        self._moving: list[tuple[float, float]] = []  # (sent, ends) of every trajectory
         self.listeners: Listeners[Span] = Listeners()
 
     @contextmanager
@@ -102,7 +103,9 @@ class Timeline:
 
     def moved(self, arm: str, seconds: float) -> None:
         """``arm`` was sent a trajectory of ``seconds``."""
+        now = self._now()
         with self._lock:
+            self._moving.append((now, now + seconds))
             self.motion[arm] = self.motion.get(arm, 0.0) + seconds
             stack = self._open.get(arm)
             part = stack[-1].name if stack else OTHER
@@ -151,14 +154,15 @@ class Timeline:
     def busy(self) -> float:
         """Robot seconds in which some arm was in some part (the union of the spans)."""
         with self._lock:
-            spans = sorted((s.start, s.end) for s in self.spans)
-        total, reach = 0.0, float("-inf")
-        for start, end in spans:
-            if end <= reach:
-                continue
-            total += end - max(start, reach)
-            reach = end
-        return total
+            spans = [(s.start, s.end) for s in self.spans]
+        return _union(spans)
+
+    def motion_union(self) -> float:
+        """Robot seconds in which some arm had a trajectory to follow (two arms moving
+        at once count once): the motion alone of a run."""
+        with self._lock:
+            moving = list(self._moving)
+        return _union(moving)
 
     def breakdown(self, run_seconds: float) -> dict[str, float]:
         """Robot seconds by part over a run of ``run_seconds``, with ``other``: the
@@ -187,6 +191,16 @@ class Timeline:
         out = {k: v for k, v in parts.items() if v > 0.0}
         out[OTHER] = max(0.0, run_seconds - self.busy())
         return out
+
+
+def _union(intervals: Iterable[tuple[float, float]]) -> float:
+    total, reach = 0.0, float("-inf")
+    for start, end in sorted(intervals):
+        if end <= reach:
+            continue
+        total += end - max(start, reach)
+        reach = end
+    return total
 
 
 def _by_part(spans: Iterable[Span], value: Callable[[Span], float]) -> dict[str, float]:

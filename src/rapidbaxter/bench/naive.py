@@ -13,7 +13,7 @@ implementation worked: a script, not a state machine, that
 
 What it shares with the framework, because the framework does not add it: the idle
 arm parked aside (as the demo's first state does), the grasp height from the table
-the piece lies on, the top grasp and the same slow straight approach
+the piece lies on, the top grasp and the same straight approach
 (:data:`~rapidbaxter.manipulation.pick.APPROACH_TIMING`).
 """
 
@@ -194,7 +194,7 @@ def naive(scenario: str, counts: list[int], seed: int, realism: str | None,
                       len(pieces_in_place(robot, sc)), len(sc.pieces),
                       len(robot.sim.audit.disallowed()),
                       len(disturbed_pieces(robot.sim.audit.disturbances)), sim, wall,
-                      timeline.breakdown(sim), sum(timeline.motion.values()),
+                      timeline.breakdown(sim), timeline.motion_union(),
                       timeline.wall().get("planning", 0.0))  # fmt: skip
         finally:
             picker.close()

@@ -165,9 +165,11 @@ class DemoResult:
     """The pieces not where their colour belongs: name, colour, where they lie (m)."""
     breakdown: dict[str, float] = field(default_factory=dict)
     """Robot seconds by part of the cycle (:data:`rapidbaxter.timeline.PARTS`, and
-    ``other``), summed over the arms: one arm at a time, they add up to ``sim_seconds``."""
+    ``other``); they add up to ``sim_seconds`` (an instant two arms spend in parts at
+    once is shared between them)."""
     motion_seconds: float = 0.0
-    """Robot seconds of trajectories sent to the arms (the motion alone)."""
+    """Robot seconds in which some arm had a trajectory to follow (the motion alone; two
+    arms moving at once count once)."""
     planning_wall_seconds: float = 0.0
     """Wall seconds spent planning (robot time in it is ``breakdown["planning"]``: none
     in the simulator, whose time stands still meanwhile)."""

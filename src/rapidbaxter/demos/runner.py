@@ -207,7 +207,7 @@ def run_demo(
                 if n not in in_place
             ],
             breakdown={k: round(v, 3) for k, v in cell.timeline.breakdown(sim_seconds).items()},
-            motion_seconds=round(sum(cell.timeline.motion.values()), 3),
+            motion_seconds=round(cell.timeline.motion_union(), 3),
             planning_wall_seconds=round(cell.timeline.wall().get("planning", 0.0), 3),
         )
         (out / "summary.json").write_text(json.dumps(asdict(result), indent=2) + "\n")
