@@ -32,12 +32,17 @@ def test_both_arms_cover_the_rectangle_each_its_own_half(setup):
     views = search.views(AREA, ("left", "right"))
     assert all(v[1] > 0 for v in views["left"]) and all(v[1] < 0 for v in views["right"])
     t0 = robot.clock.now()
+    both0 = robot.sim.motion_time["both"]
     handle = search.start(AREA)
     result = handle.wait(timeout=120)
     assert result.status is ActionStatus.SUCCEEDED, result.message
     assert handle.report.coverage > 0.99
     assert handle.report.visited == handle.report.planned
     assert robot.clock.now() - t0 > sum(handle.report.visited.values()) / 2 * 0.5  # it rested
+    # One arm moves at a time, planned against where the other rests (two at once, each
+    # planned against the other's start, met forearm to forearm on the rainbow table).
+    assert robot.sim.motion_time["both"] == both0
+    assert robot.sim.motion_time["left"] > 0 and robot.sim.motion_time["right"] > 0
 
 
 def test_one_arm_covers_a_smaller_rectangle(setup):

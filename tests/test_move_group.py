@@ -134,3 +134,19 @@ def test_a_motion_that_need_not_settle_ends_when_the_controller_reports(setup):
     report = group.execute(group.plan_to_joints(back))  # settle: the default
     assert report.ok and report.final_error < 0.002  # at rest within ~1 mrad of its goal
     assert group.timeline.totals()["settle"] > settled_before
+
+
+def test_of_poses_that_serve_alike_the_nearer_is_planned_to(setup):
+    """A view and the hand turned a half turn: the plan goes to the one nearer in joint
+    space; a pose out of reach among them is passed over; all out of reach is an error."""
+    _, _, group = setup
+    here = group.ik.fk(group.sync())
+    near = Pose(here.position + np.array([0.02, 0.0, -0.03]), here.quaternion)
+    turned = Pose.from_rotation(near.position, near.rotation @ np.diag([-1.0, -1.0, 1.0]))
+    far_away = Pose.from_rotation(np.array([2.5, 0.0, 0.0]), top_down_rotation(0.0))
+    for poses in ([turned, near], [near, turned], [far_away, near]):
+        plan = group.plan_to_any_pose(poses)
+        assert np.max(np.abs(plan.goal - group.sync())) < 0.3  # not the wrist turned round
+        assert np.linalg.norm(group.ik.fk(plan.goal).position - near.position) < 0.002
+    with pytest.raises(NoIKSolution):
+        group.plan_to_any_pose([far_away])

@@ -343,27 +343,6 @@ def test_a_search_forgets_the_views_it_looked_at_once_a_piece_may_have_moved():
     assert search._swept(ctx.fork("left")) is None  # the other arm may hide a view
 
 
-def test_a_sorting_machine_searches_with_both_cameras_and_parks_the_other_arm_first():
-    """One arm sorts; both hand cameras sweep (each its side), and the other arm turns
-    aside again before the worker takes the piece found."""
-    from rapidbaxter.tasks import StateMachine, sorting
-
-    area = SearchArea(Pose(np.array([0.3, -0.3, -0.19])), 0.5, 0.6)
-    worker = (
-        StateMachineBuilder("left_arm", outcomes=("placed", "lost", "skip", "failure"))
-        .add("x", FocusState(), success="placed", failure="failure")
-        .initial("x")
-        .build()
-    )
-    machine = sorting("sort", area, "left", worker, wider=area)
-    assert isinstance(machine, StateMachine)
-    for name in ("search", "look_further"):
-        assert machine.states[name].sides == ["left", "right"]
-        assert machine.transitions[name]["found"] == "clear"
-    assert machine.states["clear"].side == "right"
-    assert machine.transitions["clear"]["success"] == "left_arm"
-
-
 def test_parking_a_parked_arm_does_not_move_it():
     from rapidbaxter.model import named_pose
     from rapidbaxter.tasks.states import ParkArm
@@ -378,5 +357,20 @@ def test_parking_a_parked_arm_does_not_move_it():
         moves, t = len(group.records), robot.clock.now()
         assert ParkArm("right").handle(ctx) == "success"
         assert len(group.records) == moves and robot.clock.now() == t
+    finally:
+        robot.close()
+
+
+def test_a_search_that_could_not_look_does_not_report_an_empty_table():
+    """Views it could not get to (here the whole area, out of reach): "nothing found"
+    would be a guess, so the state fails and says how much it saw."""
+    from rapidbaxter.errors import PlanningFailed
+
+    robot = SimRobot("boxes", seed=0)
+    try:
+        _, ctx = _boxes_cell(robot)
+        beyond = SearchArea(Pose(np.array([1.6, -0.3, -0.19])), 0.3, 0.3)
+        with pytest.raises(PlanningFailed, match=r"saw only 0% of the table.*unreachable"):
+            SearchState(beyond, sides=["right"]).handle(ctx)
     finally:
         robot.close()

@@ -108,20 +108,16 @@ def place(
                     break  # the free ones come first
                 with allowances(also):
                     try:
-                        descent = group.plan_cartesian([down], start=q_above)
+                        group.plan_cartesian([down], start=q_above)
                     except RobotFailure as exc:
                         if exc.fatal:
                             raise
                         error = exc
                         continue
-                # The smallest swing of the arm first (a wrist turned round at speed
-                # flings the piece out of the fingers), each second of the straight way
-                # down and back up weighed as a radian of swing (measured: near the
-                # strip's near end one posture's 10 cm down took 1.4 s, another's 0.5).
-                swing = float(np.max(np.abs(q_above - q_now)))
-                ways.append(
-                    (swing + 2.0 * (descent.trajectory.duration or 0.0), down, above, q_above)
-                )
+                # The smallest swing of the arm first: a wrist turned round at speed
+                # flings the piece out of the fingers.
+                ways.append((float(np.max(np.abs(q_above - q_now))), down, above, q_above))
+                break
         return ways
 
     ways = ways_down()

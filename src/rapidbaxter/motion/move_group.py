@@ -19,6 +19,7 @@ from rapidbaxter.errors import (
     ActionCancelled,
     ConfigurationError,
     ExecutionFailed,
+    NoIKSolution,
     PlanningFailed,
 )
 from rapidbaxter.geometry import FloatArray, Pose
@@ -127,6 +128,36 @@ class MoveGroup:
         with self._planning():
             goals = self.ik_goals(pose, start, ik)
             res = self.planner.plan(start, goals, goal_label=label)
+        return self.timed(res.path, time.perf_counter() - t0, res.stage, timing=timing)
+
+    def plan_to_any_pose(
+        self,
+        poses: Sequence[Pose],
+        start: FloatArray | None = None,
+        timing: TimingOptions | None = None,
+    ) -> MotionPlan:
+        """Plan to whichever of ``poses`` (end-effector poses that serve alike, e.g. a
+        camera view and the hand turned a half turn) the planner reaches nearest: the
+        IK goals of all of them go to the planner at once. Raises :class:`NoIKSolution`
+        when none has one, and the planner's error when none is reachable."""
+        self.check_cancelled()
+        if not poses:
+            raise ConfigurationError("plan_to_any_pose needs at least one pose")
+        t0 = time.perf_counter()
+        start = self.sync() if start is None else np.asarray(start, dtype=float)
+        label = " or ".join(f"({', '.join(f'{v:.3f}' for v in p.position)})" for p in poses)
+        goals: list[FloatArray] = []
+        missing: NoIKSolution | None = None
+        with self._planning():
+            for pose in poses:
+                try:
+                    goals += self.ik_goals(pose, start)
+                except NoIKSolution as exc:
+                    missing = exc
+            if not goals:
+                assert missing is not None
+                raise missing
+            res = self.planner.plan(start, goals, goal_label=f"pose {label} m")
         return self.timed(res.path, time.perf_counter() - t0, res.stage, timing=timing)
 
     def travel_time(self, goal: FloatArray, start: FloatArray | None = None) -> float:

@@ -227,6 +227,12 @@ class BlindSearch:
         looked: Callable[[str, float], bool] | None = None,
         memory: SweepMemory | None = None,
     ) -> None:
+        """The sweep, one arm moving at a time: an arm goes on to its next view once its
+        dwell at the last one is over and no other arm is moving, so each move is
+        planned against where the other arm rests (the planning scene has it there),
+        and one arm's dwell is the other's move. Measured, rainbow seed 0: two arms
+        moving at once, each planned against the other's start, met forearm to
+        forearm."""
         report = handle.report
         report.visited = dict.fromkeys(views, 0)
         report.skipped = dict.fromkeys(views, 0)
@@ -236,80 +242,78 @@ class BlindSearch:
         timing = TimingOptions(velocity_scaling=self.options.velocity_scaling)
         status, message = ActionStatus.SUCCEEDED, ""
         met = False
+        pending = {side: list(pts) for side, pts in views.items()}
+        resting: dict[str, tuple[FloatArray, float]] = {}  # at a view: which, since when
+        dwell = self.options.dwell
 
         def stop() -> bool:
             nonlocal met
             met = met or until()
             return met or handle._cancel.is_set()
 
+        def dwelt(side: str) -> bool:
+            since = resting[side][1]
+            return self.clock.now() - since >= dwell - 1e-9 or (
+                looked is not None and looked(side, since)
+            )
+
+        def rested(side: str, whole: bool) -> None:
+            """``side``'s dwell at its view is over: what its camera saw counts."""
+            point, _ = resting.pop(side)
+            g = self.groups[side]
+            q = g.joint_positions
+            nonlocal seen
+            seen |= self.geometry.seen(side, g.ik.fk(q), cells)
+            report.coverage = float(seen.mean())
+            if memory is not None and whole:
+                memory.remember(side, point, q)
+
         parts = ExitStack()  # each sweeping arm's time is the search's
         for side in views:
             parts.enter_context(self.groups[side].timeline.part(side, "search"))
         try:
-            for step in range(max(len(v) for v in views.values())):
-                if stop():
+            while not stop() and (resting or any(pending.values())):
+                for side in [s for s in resting if dwelt(s)]:
+                    rested(side, whole=True)
+                movers = [s for s in views if pending[s] and s not in resting]
+                if not movers:  # every arm with views left is resting at one
+                    self.clock.wait_until(lambda: stop() or any(dwelt(s) for s in resting),
+                                          dwell)  # fmt: skip
+                    continue
+                side = movers[0]
+                point = pending[side].pop(0)
+                known = memory.recall(side, point) if memory is not None else None
+                if known is not None:  # looked at already, and nothing has changed
+                    report.recalled[side] += 1
+                    seen |= self.geometry.seen(side, self.groups[side].ik.fk(known), cells)
+                    report.coverage = float(seen.mean())
+                    continue
+                traj = self._plan_view(side, point, area, timing)
+                if traj is None:
+                    report.skipped[side] += 1
+                    continue
+                group = self.groups[side]
+                if not group.wait_to_start(traj, stop):  # the other arm's turn first
                     break
-                moving: dict[str, ActionHandle] = {}
-                ends: dict[str, np.ndarray] = {}
-                at: dict[str, FloatArray] = {}
-                recalled = False
-                for side, pts in views.items():
-                    if step >= len(pts):
-                        continue
-                    known = memory.recall(side, pts[step]) if memory is not None else None
-                    if known is not None:  # looked at already, and nothing has changed
-                        report.recalled[side] += 1
-                        recalled = True
-                        seen |= self.geometry.seen(side, self.groups[side].ik.fk(known), cells)
-                        continue
-                    traj = self._plan_view(side, pts[step], area, timing)
-                    if traj is None:
-                        report.skipped[side] += 1
-                        continue
-                    group = self.groups[side]
-                    if not group.wait_to_start(traj, stop):  # the other arm's turn first
-                        break
-                    group.timeline.moved(side, traj.duration or 0.0)
-                    group.sending.notify(traj)
-                    h = group.arm.follow(traj)
-                    moving[side] = h
-                    ends[side] = np.array(traj.points[-1].positions)
-                    at[side] = pts[step]
+                group.timeline.moved(side, traj.duration or 0.0)
+                group.sending.notify(traj)
+                h = group.arm.follow(traj)
                 with handle._lock:
-                    handle._active = list(moving.values())
-                if moving:
-                    self.clock.wait_until(_all_done(list(moving.values()), stop), 60.0)
+                    handle._active = [h]
+                self.clock.wait_until(_all_done([h], stop), 60.0)
                 if stop():
-                    for h in moving.values():
-                        h.cancel()
-                    for side in moving:
-                        self.groups[side].settled()
+                    h.cancel()
+                    group.settled()
                     break
+                end = np.array(traj.points[-1].positions)
+                group.settled()
                 # A view is reached when the arm is there, whatever the controller said
                 # (Baxter's controllers sometimes report a failure that did not happen).
-                reached = [
-                    side
-                    for side in moving
-                    if float(np.max(np.abs(self.groups[side].joint_positions - ends[side]))) < 0.02
-                ]
-                for side in moving:
-                    self.groups[side].settled()
-                for side in reached:
+                if float(np.max(np.abs(group.joint_positions - end))) < 0.02:
                     report.visited[side] += 1
-                if moving or not recalled:  # (no arm there: nothing to rest for)
-                    self.clock.wait_until(
-                        _dwelt(stop, looked, reached, self.clock.now()), self.options.dwell
-                    )
-                whole = not stop()  # a dwell cut short may have left a marker unaccepted
-                for side in reached:
-                    g = self.groups[side]
-                    q = g.joint_positions
-                    seen |= self.geometry.seen(side, g.ik.fk(q), cells)
-                    if memory is not None and whole:
-                        memory.remember(side, at[side], q)
-                report.coverage = float(seen.mean())
-                if not whole:
-                    break
+                    resting[side] = (point, self.clock.now())
+            for side in list(resting):  # a dwell cut short may have left a marker unaccepted
+                rested(side, whole=dwelt(side))
         except Exception as exc:  # the thread must end its handle whatever happens
             log.exception("blind search failed")
             status, message = ActionStatus.ABORTED, f"the search failed: {exc}"
@@ -337,24 +341,11 @@ class BlindSearch:
         self, side: str, point: FloatArray, area: SearchArea, timing: TimingOptions
     ) -> JointTrajectory | None:
         g = self.groups[side]
-        start = g.sync()
-        for target in self.ee_targets(side, point, area):
-            try:
-                return g.plan_to_pose(target, start, timing=timing).trajectory
-            except PlanningError as exc:
-                log.info("search: %s view at %s: %s", side, np.round(point, 3), exc)
+        try:  # the view, or the hand turned a half turn: whichever is nearer
+            return g.plan_to_any_pose(self.ee_targets(side, point, area), timing=timing).trajectory
+        except PlanningError as exc:
+            log.info("search: %s view at %s: %s", side, np.round(point, 3), exc)
         return None
-
-
-def _dwelt(
-    stop: Callable[[], bool],
-    looked: Callable[[str, float], bool] | None,
-    sides: list[str],
-    since: float,
-) -> Callable[[], bool]:
-    """Whether the dwell at a view is over: stopped, or every arm there has looked
-    enough since ``since``."""
-    return lambda: stop() or (looked is not None and all(looked(s, since) for s in sides))
 
 
 def _all_done(handles: list[ActionHandle], stop: Callable[[], bool]) -> Callable[[], bool]:

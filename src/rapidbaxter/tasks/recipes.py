@@ -90,20 +90,20 @@ def sorting(
     until none is left (thesis figure 38). With ``wider``, a piece that slipped out of
     the gripper and was not found again is looked for there (once) before the end.
 
-    Both hand cameras search, each arm its side of the table; the other arm parks
-    again before ``worker`` takes the piece (a no-op when it is parked). Measured on
-    the rainbow demo, seed 0: a sweep by one arm took 1.4–2.1 s per view."""
+    The working arm's camera searches alone. Tried (6a4cbb6 and after): both cameras,
+    each arm its side, the other arm parked again before the worker went. Searching
+    and parking took 13.0 robot s against 15.0 in the rainbow demo's seed 0, but 18.6
+    against 17.9 in the boxes demo's seed 1, where a piece then slipped out in transport
+    (6 of 6 sorted with one camera): not worth the other arm's trips."""
     other = "right" if arm == "left" else "left"
-    both = [arm, other]
     b = StateMachineBuilder(name)
     b.add("park", ParkArm(other), success="search", failure="failure")
-    b.add("search", SearchState(area, sides=both), found="clear",
+    b.add("search", SearchState(area, sides=[arm]), found=worker.name,
           not_found="lost" if wider is not None else "done")  # fmt: skip
     if wider is not None:
         b.add("lost", LostPieces(), lost="look_further", none="done")
-        b.add("look_further", SearchState(wider, sides=both), found="clear",
+        b.add("look_further", SearchState(wider, sides=[arm]), found=worker.name,
               not_found="done")  # fmt: skip
-    b.add("clear", ParkArm(other), success=worker.name, failure="failure")
     b.add("done", Done(), success="success", failure="failure")
     b.add(worker.name, worker, placed="search", lost="search", skip="skip", failure="failure")
     b.add("skip", SkipTargetState(), success="search", failure="failure")

@@ -8,11 +8,12 @@ from typing import Any
 
 import numpy as np
 
-from rapidbaxter.errors import ActionCancelled, RobotFailure
+from rapidbaxter.errors import ActionCancelled, PlanningFailed, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
 from rapidbaxter.motion import BlindSearch, SearchArea, SearchOptions
 from rapidbaxter.perception import PerceivedObject, look_until_steady
+from rapidbaxter.robot import ActionStatus
 from rapidbaxter.tasks.context import TaskContext, TaskState
 from rapidbaxter.tasks.keys import DONE, SKIPPED, SWEPT, TARGET, Swept
 from rapidbaxter.tasks.log import Event
@@ -25,6 +26,11 @@ from rapidbaxter.tasks.states.support import (
 )
 
 log = logging.getLogger(__name__)
+
+
+COVERED = 0.98
+"""Share of the area a sweep with unreachable views must still have seen for "nothing
+found" to mean nothing is there (the views overlap: a missing corner view is covered)."""
 
 
 class SearchState(TaskState):
@@ -112,6 +118,16 @@ class SearchState(TaskState):
             if swept is not None:
                 swept.mark = len(ctx.log.events())
         if not found:
+            if result.status is ActionStatus.FAILED and report.coverage < COVERED:
+                # Views it could not get to: what it did not see may hold a piece, so
+                # "nothing found" would not mean an empty table (measured: two arms
+                # that met stayed in contact, no view was reachable, 0 % covered, and
+                # the demo ended "All done!" with a piece on the table).
+                raise PlanningFailed(
+                    f"the search saw only {report.coverage:.0%} of the table "
+                    f"({result.message}) and found nothing there: the rest may hold "
+                    "pieces; check what blocks the arms"
+                )
             return "not_found"
         target = min(found, key=self.order)
         ctx.blackboard.set(TARGET, target)
@@ -192,15 +208,15 @@ class FocusState(TaskState):
             cam_at = np.array([target.position[0], target.position[1], table[2] + self.height])
             moved = False
             with group.timeline.part(group.side, "focus_move"):
-                for ee in search.ee_targets(group.side, cam_at, area):
-                    try:
-                        self.wait(group.execute(group.plan_to_pose(ee), wait=False))  # type: ignore[arg-type]
-                        moved = True
-                        break
-                    except RobotFailure as exc:
-                        if exc.fatal:
-                            raise
-                        log.info("focus: %s", exc)
+                # The view or the hand turned a half turn, whichever is nearer.
+                try:
+                    plan = group.plan_to_any_pose(search.ee_targets(group.side, cam_at, area))
+                    self.wait(group.execute(plan, wait=False))  # type: ignore[arg-type]
+                    moved = True
+                except RobotFailure as exc:
+                    if exc.fatal:
+                        raise
+                    log.info("focus: %s", exc)
             if not moved:
                 return failed(ctx, f"No way to look at the {target.colour} piece closer")
             if look == 0 and ctx.perception is not None:
