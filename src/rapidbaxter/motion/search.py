@@ -341,10 +341,16 @@ class BlindSearch:
         self, side: str, point: FloatArray, area: SearchArea, timing: TimingOptions
     ) -> JointTrajectory | None:
         g = self.groups[side]
-        try:  # the view, or the hand turned a half turn: whichever is nearer
-            return g.plan_to_any_pose(self.ee_targets(side, point, area), timing=timing).trajectory
-        except PlanningError as exc:
-            log.info("search: %s view at %s: %s", side, np.round(point, 3), exc)
+        start = g.sync()
+        # The view as the sweep's footprints were laid out, else the hand turned a half
+        # turn. (The nearer of the two for every view, plan_to_any_pose, was tried: the
+        # moves between views were no shorter, 1.4–1.65 s a view against 1.4–1.5, and
+        # the rainbow demo's seed 0 took 58.1 robot s with it, 58.5 without.)
+        for target in self.ee_targets(side, point, area):
+            try:
+                return g.plan_to_pose(target, start, timing=timing).trajectory
+            except PlanningError as exc:
+                log.info("search: %s view at %s: %s", side, np.round(point, 3), exc)
         return None
 
 
