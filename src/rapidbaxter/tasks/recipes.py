@@ -93,8 +93,8 @@ def sorting(
     The working arm's camera searches alone. Tried (6a4cbb6 and after): both cameras,
     each arm its side, the other arm parked again before the worker went. Searching
     and parking took 13.0 robot s against 15.0 in the rainbow demo's seed 0, but 18.6
-    against 17.9 in the boxes demo's seed 1, where a piece then slipped out in transport
-    (6 of 6 sorted with one camera): not worth the other arm's trips."""
+    against 17.9 in the boxes demo's seed 1: not worth the other arm's trips (and two
+    arms sweeping at once had met, see ``BlindSearch``)."""
     other = "right" if arm == "left" else "left"
     b = StateMachineBuilder(name)
     b.add("park", ParkArm(other), success="search", failure="failure")
