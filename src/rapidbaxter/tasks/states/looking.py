@@ -41,7 +41,9 @@ class SearchState(TaskState):
     for later (``DEFERRED``) until another piece has been placed. The cameras sweep
     ``sweep`` (default: ``area``; e.g. only an arm's own half of the table, while the
     area takes in the middle too). Outcomes: ``found``, ``not_found`` (the sweep ended
-    without one).
+    without one); a sweep that could not get to some views (or failed) and saw less
+    than :data:`COVERED` of the area raises ``PlanningFailed``: "nothing found" would
+    not mean nothing is there.
 
     With ``remember`` (the default), a sweep does not look again where an earlier one
     of the machine rested to the end of its dwell, while nothing has happened since
@@ -118,7 +120,8 @@ class SearchState(TaskState):
             if swept is not None:
                 swept.mark = len(ctx.log.events())
         if not found:
-            if result.status is ActionStatus.FAILED and report.coverage < COVERED:
+            failed_sweep = result.status in (ActionStatus.FAILED, ActionStatus.ABORTED)
+            if failed_sweep and report.coverage < COVERED:
                 # Views it could not get to: what it did not see may hold a piece, so
                 # "nothing found" would not mean an empty table (measured: two arms
                 # that met stayed in contact, no view was reachable, 0 % covered, and
