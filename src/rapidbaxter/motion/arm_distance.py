@@ -69,6 +69,14 @@ class ArmGeometry:
         }
         self._ee_frame = scene.state.ee_frames
         self._q_index = scene.state.arm_index
+        # The fingers wide open: the widest the hand gets, whatever the gripper does
+        # during a motion (measured: with the URDF's neutral, closed fingers, the
+        # coordinator's 3 cm left a real 1.7 cm between an open finger tip and the
+        # other gripper in the parallel dual demo).
+        self._fingers = {
+            side: (scene.state.finger_index[side], scene.desc.arms[side].gripper.opening_range[1])
+            for side in SIDES
+        }
 
     def bodies(self, side: str) -> list[Body]:
         bodies = list(self._arm_bodies[side])
@@ -95,6 +103,8 @@ class ArmGeometry:
         which = np.array([slot[b.joint] for b in bodies for _ in b.centres])
         pts = np.array([b.placement.act(c) for b in bodies for c in b.centres])  # joint frames
         full = pin.neutral(self.model)
+        fingers, opening = self._fingers[side]
+        full[fingers] = [opening, -opening]
         frames = np.empty((len(Q), len(joints), 4, 4))
         for i, q in enumerate(Q):
             full[self._q_index[side]] = q

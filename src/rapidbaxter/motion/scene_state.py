@@ -56,6 +56,11 @@ class RobotConfiguration:
             if gripper_opening is not None:
                 self._q[self._finger_index[side]] = [gripper_opening, -gripper_opening]
 
+    @property
+    def finger_index(self) -> dict[str, np.ndarray]:
+        """Each arm's two finger joints in the configuration (opening, −opening)."""
+        return self._finger_index
+
     def arm_joints(self, side: str) -> FloatArray:
         return np.array(self._q[self.arm_index[checked_side(side)]])
 
