@@ -90,11 +90,19 @@ def test_a_search_with_a_memory_does_not_look_again_where_the_last_one_rested(se
     memory = SweepMemory()
     planned = len(search.views(area, ("left",))["left"])
     assert planned >= 3
-    # The first sweep is stopped while it rests at its third view: the two before it
-    # were looked at to the end of their dwell, the third was not.
-    first = search.start(area, ("left",), until=lambda: first.report.visited["left"] >= 3,
-                         memory=memory)  # fmt: skip
+    # The first sweep's condition holds as it comes to rest at its second view: it
+    # stops there, after the dwell at that view (so both views are remembered).
+    arrived: list[float] = []
+
+    def at_second() -> bool:
+        if first.report.visited["left"] >= 2 and not arrived:
+            arrived.append(robot.clock.now())
+        return bool(arrived)
+
+    first = search.start(area, ("left",), until=at_second, memory=memory)
     assert first.wait(timeout=120).message.startswith("stopped")
+    assert first.report.visited["left"] == 2
+    assert robot.clock.now() >= arrived[0] + search.options.dwell - 1e-6
     assert len(memory) == 2
     t0 = robot.clock.now()
     second = search.start(area, ("left",), memory=memory)

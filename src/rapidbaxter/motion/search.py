@@ -182,7 +182,12 @@ class BlindSearch:
         handle at once. ``until``: a condition the search checks at each step of the
         robot's time (from the thread that moves the robot, so it must be quick and
         must not command the robot); once it holds, the arms stop where they are and
-        the search ends ``SUCCEEDED`` ("stopped: …"). ``looked(side, since)``: whether
+        the search ends ``SUCCEEDED`` ("stopped: …"); with a ``memory``, an arm resting
+        at a view then finishes its dwell there first, so that the view joins the
+        memory (measured, realistic profile: the rainbow demo's seed 0 took 57.6 robot
+        s instead of 58.5 and the boxes demo's seed 1 58.5 instead of 60.9, the next
+        sweeps no longer coming back to the view where a piece was found).
+        ``looked(side, since)``: whether
         that arm's camera, at its view since ``since``, has nothing more to find there
         (e.g. :meth:`PerceptionService.looked`); the dwell at a view ends when every
         arm's has, ``dwell`` at most. ``memory``: views it holds are not looked at
@@ -312,6 +317,13 @@ class BlindSearch:
                 if float(np.max(np.abs(group.joint_positions - end))) < 0.02:
                     report.visited[side] += 1
                     resting[side] = (point, self.clock.now())
+            if met and memory is not None and not handle._cancel.is_set():
+                # Found while resting at a view: the dwell there ends first (a piece is
+                # accepted after 0.6 s of a 0.8 s dwell), so the view joins the memory
+                # and the next sweep need not come back to it.
+                self.clock.wait_until(
+                    lambda: handle._cancel.is_set() or all(dwelt(s) for s in resting), dwell
+                )
             for side in list(resting):  # a dwell cut short may have left a marker unaccepted
                 rested(side, whole=dwelt(side))
         except Exception as exc:  # the thread must end its handle whatever happens
