@@ -185,15 +185,25 @@ class FocusState(TaskState):
     """Moves a hand camera above ``TARGET`` at ``height``, offset so the fingers do not
     hide it (thesis figure 31), and looks until its estimate is steady (see
     :func:`~rapidbaxter.perception.look_until_steady`; ``look`` s at most); if the
-    estimate moved more than ``steady`` m from where the camera was aimed, it looks
-    again from above the new estimate, ``looks`` times at most. ``TARGET`` is updated.
+    estimate moved more than ``steady`` m across the table from where the camera was
+    aimed, it looks again from above the new estimate, ``looks`` times at most.
+    ``TARGET`` is updated.
     The first look averages what it sees afresh (``PerceptionService.restart``: the
     search's farther view does not pull the estimate back; measured on the rainbow
     demo, the first look took its whole 1 s in five of six grasps before, 0.4–0.8 s
-    after)."""
+    after).
+
+    ``steady`` is 1.5 cm across the table (the height comes from the table): a view
+    that far off centre sees the piece as well as one above it. Measured with 2 mm in
+    3-D (realistic profile, rainbow seed 0 and boxes seed 1, 12 grasps): after first
+    looks that moved the estimate 1.1–12.1 mm across the table, the second look from
+    above the new estimate moved it 0.06–0.17 mm more. With 1.5 cm neither run looked
+    twice, the true offset across the fingers as they closed was within 0.5 mm of
+    what it was (4.4 mm at most, 4.6 before), and the runs took 53.2 and 55.7 robot s
+    instead of 57.6 and 58.5."""
 
     def __init__(
-        self, height: float = 0.20, steady: float = 0.002, looks: int = 3, look: float = 1.0
+        self, height: float = 0.20, steady: float = 0.015, looks: int = 3, look: float = 1.0
     ) -> None:
         super().__init__()
         self.height, self.steady, self.looks, self.look = height, steady, looks, look
@@ -234,7 +244,7 @@ class FocusState(TaskState):
                 return failed(ctx, f"Lost sight of the {target.colour} piece")
             target = seen
             ctx.blackboard.set(TARGET, target)
-            if float(np.linalg.norm(target.position - last)) < self.steady:
+            if float(np.linalg.norm((target.position - last)[:2])) < self.steady:
                 break
             last = target.position
         return "success"
