@@ -40,16 +40,14 @@ class InverseDynamics:
         self._iq = {
             s: np.array([m.idx_qs[m.getJointId(j)] for j in desc.arms[s].joints]) for s in SIDES
         }
-        self._iv = {
-            s: np.array([m.idx_vs[m.getJointId(j)] for j in desc.arms[s].joints]) for s in SIDES
-        }
+        iv = {s: np.array([m.idx_vs[m.getJointId(j)] for j in desc.arms[s].joints]) for s in SIDES}
+        # crba fills the upper triangle: an arm's block read from it, (row ≤ column).
+        self._block = {s: (np.minimum.outer(v, v), np.maximum.outer(v, v)) for s, v in iv.items()}
 
     def torques(self, side: str, q: FloatArray, qdd: FloatArray) -> FloatArray:
         """τ = (M(q) + armature) · q̈ for ``side``'s seven joints (N·m)."""
         self._q[self._iq[side]] = q
         full = pin.crba(self._model, self._data, self._q)
-        iv = self._iv[side]
-        inertia = np.triu(full) + np.triu(full, 1).T  # crba fills the upper triangle
-        block = inertia[np.ix_(iv, iv)]
+        block = full[self._block[side]]
         qdd = np.asarray(qdd, dtype=float)
         return np.asarray(self.scale * (block @ qdd + ARM_ARMATURE * qdd), dtype=float)
