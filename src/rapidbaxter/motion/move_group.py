@@ -121,20 +121,14 @@ class MoveGroup:
     ) -> MotionPlan:
         """Plan to an end-effector pose: goals from IK (nearest the start first, then
         others from restarts), the planner takes the nearest one it can reach."""
-        self.check_cancelled()
-        t0 = time.perf_counter()
-        start = self.sync() if start is None else np.asarray(start, dtype=float)
-        label = f"pose ({', '.join(f'{v:.3f}' for v in pose.position)}) m"
-        with self._planning():
-            goals = self.ik_goals(pose, start, ik)
-            res = self.planner.plan(start, goals, goal_label=label)
-        return self.timed(res.path, time.perf_counter() - t0, res.stage, timing=timing)
+        return self.plan_to_any_pose([pose], start, timing, ik)
 
     def plan_to_any_pose(
         self,
         poses: Sequence[Pose],
         start: FloatArray | None = None,
         timing: TimingOptions | None = None,
+        ik: IKOptions | None = None,
     ) -> MotionPlan:
         """Plan to whichever of ``poses`` (end-effector poses that serve alike, e.g. a
         camera view and the hand turned a half turn) the planner reaches nearest: the
@@ -151,7 +145,7 @@ class MoveGroup:
         with self._planning():
             for pose in poses:
                 try:
-                    goals += self.ik_goals(pose, start)
+                    goals += self.ik_goals(pose, start, ik)
                 except NoIKSolution as exc:
                     missing = exc
             if not goals:
