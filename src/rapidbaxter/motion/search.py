@@ -187,10 +187,10 @@ class BlindSearch:
         memory (measured, realistic profile: the rainbow demo's seed 0 took 57.6 robot
         s instead of 58.5 and the boxes demo's seed 1 58.5 instead of 60.9, the next
         sweeps no longer coming back to the view where a piece was found).
-        ``looked(side, since)``: whether
-        that arm's camera, at its view since ``since``, has nothing more to find there
-        (e.g. :meth:`PerceptionService.looked`); the dwell at a view ends when every
-        arm's has, ``dwell`` at most. ``memory``: views it holds are not looked at
+        ``looked(side, since)``: whether that arm's camera, at its view since
+        ``since``, has nothing more to find there (e.g.
+        :meth:`PerceptionService.looked`); the dwell at a view ends when every arm's
+        has, ``dwell`` at most. ``memory``: views it holds are not looked at
         again (their footprints count as seen), and the views this search rests at to
         the end join it."""
         sides = tuple(sides or self.groups)
