@@ -113,11 +113,6 @@ def test_a_blocked_motion_is_reported_as_an_execution_failure(setup):
             Pose.from_rotation(np.array([0.6, 0.3, -0.30]), top_down_rotation(0.0)),
             group.joint_positions,
         )
-        # What was to start as the arm arrives does not: the arm is held back short.
-        started = []
-        report = group.execute(group.plan_to_joints(q), before_end=(0.3, lambda: started.append(1)))
-        assert not report.ok and started == []
-        group.move_to_named("untucked")
         with pytest.raises(
             ExecutionFailed, match=r"left arm: the motion ended aborted .*final joint error"
         ):
@@ -155,26 +150,3 @@ def test_of_poses_that_serve_alike_the_nearer_is_planned_to(setup):
         assert np.linalg.norm(group.ik.fk(plan.goal).position - near.position) < 0.002
     with pytest.raises(NoIKSolution):
         group.plan_to_any_pose([far_away])
-
-
-def test_an_action_starts_a_set_time_before_the_motion_ends(setup):
-    """``before_end``: the gripper can start closing while the arm arrives."""
-    robot, _, group = setup
-    target = Pose.from_rotation(np.array([0.60, 0.25, -0.05]), top_down_rotation(0.0))
-    plan = group.plan_to_pose(target)
-    duration = plan.trajectory.duration
-    assert duration is not None and duration > 0.5
-    started: list[float] = []
-    t0 = robot.clock.now()
-    report = group.execute(
-        plan, settle=False, before_end=(0.2, lambda: started.append(robot.clock.now()))
-    )
-    assert report.ok
-    assert len(started) == 1  # once
-    assert abs(started[0] - (t0 + duration - 0.2)) <= 2 * robot.sim.timestep
-    # A lead longer than the motion: it starts with it.
-    back = group.plan_to_joints(group.sync() + np.array([0.02, 0, 0, 0, 0, 0, 0]))
-    started.clear()
-    t0 = robot.clock.now()
-    assert group.execute(back, before_end=(60.0, lambda: started.append(robot.clock.now()))).ok
-    assert len(started) == 1 and started[0] - t0 <= 2 * robot.sim.timestep

@@ -25,9 +25,7 @@ from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger, Faces
 from rapidbaxter.manipulation.grasp import TABLE, Grasp, GraspChoice, GraspGenerator, TopGrasp
 from rapidbaxter.motion import ExecutionReport, MotionPlan, MoveGroup, TimingOptions
-from rapidbaxter.motion.execution import BeforeEnd
 from rapidbaxter.perception import PerceivedObject, PerceptionService, look_until_steady
-from rapidbaxter.robot import ActionHandle
 
 log = logging.getLogger(__name__)
 
@@ -89,11 +87,6 @@ def pick(
         )
     with part("last_look"):
         looked = _looked_again(group, obj, grasp, perception) if perception is not None else grasp
-    closing: list[ActionHandle] = []  # the gripper's close, once it started
-
-    def close_now() -> None:
-        closing.append(gripper.close())
-
     # The last centimetres: the fingers may touch the piece and the table surface.
     with scene.allow(f"{side}_fingers", obj.name), scene.allow(f"{side}_fingers", TABLE):
         try:
@@ -113,23 +106,23 @@ def pick(
                     ),
                     # The fingers close while the arm's last millimetre settles
                     # (measured: 1.4 mrad left as the trajectory ends, 0.19 s to come
-                    # within 1 mrad; the fingers take 0.4 s to close), and they start
-                    # as the arm arrives (see CLOSE_LEAD).
+                    # within 1 mrad; the fingers take 0.4 s to close). Tried: closing
+                    # from 0.2 s before the approach ends (rainbow seed 0: 53.2 -> 51.4
+                    # robot s), but the first finger then met a piece 5.5 mm off
+                    # centre while the arm still settled, and pushed it 4.9 mm (3.9 mm
+                    # closing on arrival): disturbed (parallel dual demo, seed 0).
                     settle=False,
-                    before_end=(CLOSE_LEAD, close_now),
                 )
         except RobotFailure as exc:
             if exc.fatal:
                 raise
             with part("retreat"):
-                if closing:  # the fingers open again on the way back up
-                    gripper.open()
                 _back_off(group, grasp)
             raise
         with part("close"):
             # Done when gripping or closed (as Baxter's gripper reports); the report
             # may be false: the state decides.
-            (closing[-1] if closing else gripper.close()).wait(timeout=3.0)
+            gripper.close().wait(timeout=3.0)
             gripping = gripper.is_gripping
         if not gripping:
             with part("retreat"):
@@ -180,18 +173,6 @@ realistic profile): without the controller's inverse-dynamics feed-forward the
 fingertips dipped 4.9 mm below their goal as the arm stopped (a finger touched the
 table), and the approach ran at 30 % (0.95 s, 2.0 mm); with it, 0.9 mm at full speed
 (0.52 s)."""
-
-
-CLOSE_LEAD = 0.2
-"""s before the straight approach's planned end that the fingers start closing (0.2 s
-of the 0.4 s they take to reach the piece). The open fingers leave about 16 mm each
-side of a Duplo piece; at full speed the fingertips pass the piece's top in the
-approach's last ~0.1 s (as the close starts, 13–43 mm above it), so they have
-closed about 4 mm by then and some 12 mm of room is left each side for the
-estimate's error (under 6 mm). Measured, realistic profile: on the rainbow demo's
-seed 0 the piece moved 0.6–3.5 mm as the fingers closed on it (0.5–4.5 mm closing
-on arrival), no piece disturbed; the run took 51.4 robot s instead of 53.2 (boxes
-seed 1: 54.4 instead of 55.7)."""
 
 
 LAST_LOOK = 0.8
@@ -260,29 +241,17 @@ def run_stage(
     plan: Callable[[], MotionPlan],
     adjusted: Callable[[], MotionPlan] | None = None,
     settle: bool = True,
-    before_end: BeforeEnd | None = None,
 ) -> int:
     """Plan and execute one stage, transactionally (thesis §4.4): a stage that fails is
     retried once (planning draws new samples); if it fails again, ``adjusted`` (the
     stage with its pose changed slightly) is tried once more. Returns the retries used;
     raises the last failure when every try failed. ``settle``: whether the arm must
-    come to rest at the stage's end (see :meth:`MoveGroup.execute`). ``before_end``:
-    ``(lead, action)``, started ``lead`` s before the stage's motion ends; a try that
-    fails after it started is not retried (what it started is under way)."""
+    come to rest at the stage's end (see :meth:`MoveGroup.execute`)."""
     tries = [plan, plan] + ([adjusted] if adjusted is not None else [])
     error: RobotFailure | None = None
-    started = False
-
-    def start() -> None:
-        nonlocal started
-        started = True
-        assert before_end is not None
-        before_end[1]()
-
-    ending = (before_end[0], start) if before_end is not None else None
     for attempt, make in enumerate(tries):
         try:
-            report = group.execute(make(), settle=settle, before_end=ending)
+            report = group.execute(make(), settle=settle)
             assert isinstance(report, ExecutionReport)
             if report.ok:
                 return attempt
@@ -293,7 +262,5 @@ def run_stage(
         except (PlanningError, ExecutionFailed) as exc:
             error = exc
         log.info("%s arm: stage try %d failed (%s)", group.side, attempt + 1, error)
-        if started:
-            break
     assert error is not None
     raise error

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import logging
 import threading
-from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -46,29 +45,11 @@ class MotionScope:
             self._group.stop()
 
 
-BeforeEnd = tuple[float, Callable[[], None]]
-"""``(lead, action)``: ``action()`` is called once, ``lead`` s of robot time before a
-trajectory's planned end while the arm is on its way as planned (within
-:data:`ON_TRACK` of the trajectory), else as soon as it is, or as the controller reports
-the motion over; never for a motion stopped, aborted or cancelled before."""
-
-ON_TRACK = 0.05
-"""rad: how far each joint may be from the trajectory for the arm to count as on its
-way as planned: a fifth of the controller's path tolerance, which a blocked or
-overloaded arm soon passes; at full speed a free arm lags by about 0.012 rad
-(measured on a 1.2 s move)."""
-
-
 def monitor(
-    group: MoveGroup,
-    handle: ActionHandle,
-    traj: JointTrajectory,
-    settle: bool = True,
-    before_end: BeforeEnd | None = None,
+    group: MoveGroup, handle: ActionHandle, traj: JointTrajectory, settle: bool = True
 ) -> ExecutionReport:
     """Wait for ``handle`` while comparing the arm with ``traj`` every 0.1 s (and,
-    with a coordinator, checking every 0.05 s that the other arm keeps its promise);
-    ``before_end``: what to start while the arm arrives (see :data:`BeforeEnd`)."""
+    with a coordinator, checking every 0.05 s that the other arm keeps its promise)."""
     times = np.array([p.time_from_start or 0.0 for p in traj.points])
     pos = np.array([p.positions for p in traj.points])
     clock = group.robot.clock
@@ -79,32 +60,11 @@ def monitor(
     stopped = (lambda: scope.cancelled) if scope is not None else (lambda: False)
     coordinator = group.coordinator
     period = 0.1 if coordinator is None else coordinator.options.step
-    pending = before_end
-    due_at = t_start + duration - (before_end[0] if before_end is not None else 0.0)
-    behind = False  # due, but the arm was not on track: checked each period from then
-
-    def due() -> bool:
-        return pending is not None and clock.now() >= due_at - 1e-9
-
-    def fire() -> None:
-        nonlocal pending
-        if pending is not None:
-            action, pending = pending[1], None
-            action()
-
-    def wake() -> bool:
-        return handle.done or stopped() or (due() and not behind)
-
     while not handle.done and not stopped():
-        clock.wait_until(wake, period)
+        clock.wait_until(lambda: handle.done or stopped(), period)
         t = min(clock.now() - t_start, duration)
         ref = np.array([np.interp(t, times, pos[:, j]) for j in range(pos.shape[1])])
-        error = float(np.max(np.abs(group.joint_positions - ref)))
-        deviation = max(deviation, error)
-        if due() and not stopped() and not handle.done:
-            behind = error > ON_TRACK
-            if not behind:
-                fire()
+        deviation = max(deviation, float(np.max(np.abs(group.joint_positions - ref))))
         if coordinator is not None and not handle.done:
             other = group.robot.arm("right" if group.side == "left" else "left")
             why = coordinator.check(group.side, group.joint_positions, other.joint_positions)
@@ -123,8 +83,6 @@ def monitor(
     result = handle.result
     assert result is not None
     reported = result.status in (ActionStatus.SUCCEEDED, ActionStatus.FAILED)
-    if result.status is ActionStatus.SUCCEEDED or (reported and not behind):
-        fire()  # the motion is over, sooner than planned or not yet on track
     there = result.status is ActionStatus.SUCCEEDED and (
         float(np.max(np.abs(group.joint_positions - pos[-1]))) <= group.options.goal_tolerance
     )

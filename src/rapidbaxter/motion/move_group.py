@@ -27,7 +27,7 @@ from rapidbaxter.listeners import Listeners
 from rapidbaxter.model import SIDES, named_pose
 from rapidbaxter.motion.cartesian import CartesianOptions, cartesian_path
 from rapidbaxter.motion.coordination import ArmCoordinator
-from rapidbaxter.motion.execution import BeforeEnd, MotionScope, monitor
+from rapidbaxter.motion.execution import MotionScope, monitor
 from rapidbaxter.motion.ik import ArmIK, IKOptions
 from rapidbaxter.motion.ik_goals import ik_goals
 from rapidbaxter.motion.planner import JointPlanner
@@ -267,21 +267,15 @@ class MoveGroup:
             raise ActionCancelled(f"{self.side} arm: cancelled")
 
     def execute(
-        self,
-        plan: MotionPlan | JointTrajectory,
-        wait: bool = True,
-        settle: bool = True,
-        before_end: BeforeEnd | None = None,
+        self, plan: MotionPlan | JointTrajectory, wait: bool = True, settle: bool = True
     ) -> ExecutionReport | ActionHandle:
         """Send the plan's trajectory to the arm. With ``wait``, follow it to the end and
         report how the real motion compared with the plan; else return the handle.
         With ``settle`` the arm is let come to rest at the goal before it is judged
         (what a grasp or a release needs); without, a motion the controller reports
         done within the goal tolerance is over at once (the next one starts from
-        there). ``before_end`` (with ``wait``): ``(lead, action)``, the action started
-        ``lead`` s before the motion's planned end (e.g. the gripper closing while the
-        arm arrives). In a cancelled :meth:`scope` it raises :class:`ActionCancelled`
-        (the arm stopped where it was)."""
+        there). In a cancelled :meth:`scope` it raises :class:`ActionCancelled` (the
+        arm stopped where it was)."""
         self.check_cancelled()
         traj = plan.trajectory if isinstance(plan, MotionPlan) else plan
         checked = 0.0
@@ -298,7 +292,7 @@ class MoveGroup:
         self._active = handle
         if not wait:
             return handle
-        return self.monitor(handle, traj, settle, before_end)
+        return self.monitor(handle, traj, settle)
 
     def _wait_for_the_other_arm(self, traj: JointTrajectory) -> None:
         """Commit ``traj`` with the coordinator and wait (cancellably) for the start it
@@ -331,16 +325,12 @@ class MoveGroup:
             self.coordinator.settle(self.side, self.joint_positions)
 
     def monitor(
-        self,
-        handle: ActionHandle,
-        traj: JointTrajectory,
-        settle: bool = True,
-        before_end: BeforeEnd | None = None,
+        self, handle: ActionHandle, traj: JointTrajectory, settle: bool = True
     ) -> ExecutionReport:
         """Wait for ``handle`` while comparing the arm with ``traj`` every 0.1 s (and,
         with a coordinator, checking every 0.05 s that the other arm keeps its promise);
         see :func:`rapidbaxter.motion.execution.monitor`."""
-        return monitor(self, handle, traj, settle, before_end)
+        return monitor(self, handle, traj, settle)
 
     def move_to_joints(self, goal: FloatArray) -> ExecutionReport:
         """Plan and move to joint values; raises a :class:`PlanningError` when there is
