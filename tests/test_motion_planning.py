@@ -290,3 +290,42 @@ def test_time_parameterization_respects_the_limits():
     assert slow > 1.8 * fast
     with pytest.raises(ConfigurationError, match="velocity_scaling"):
         TimingOptions(velocity_scaling=1.5)
+
+
+def test_allow_near_checks_a_pair_at_a_smaller_padding_and_is_scoped(scene, ik):
+    """The fingers' straight approach between pieces: a piece beside the open fingers,
+    inside its 1 cm padding but clear of them, is allowed near (5 mm), for the fingers
+    only and until revoked; a piece that the fingers truly touch is still a collision."""
+    q = _top_down(ik, 0.6, 0.3, -0.12)
+    scene.set_arm("left", q, gripper_opening=DESC.arms["left"].gripper.opening_range[1])
+    ee = scene.ee_pose("left")
+    across = ee.rotation[:, 1]  # the fingers' closing axis
+
+    def beside(d):
+        """A piece lying along the jaws, ``d`` from the hand's centre across them;
+        whether the arm is free of it."""
+        if "n" in scene.objects():
+            scene.remove("n")
+        scene.add(WorldObject("n", Box((0.0636, 0.0318, 0.0192)), Pose(ee.position + across * d)))
+        return scene.is_free("left", q)
+
+    free_at = next(d for d in np.arange(0.04, 0.1, 0.001) if beside(d))
+    beside(free_at - 0.004)  # the fingers 6-7 mm from it: inside its padding only
+    assert {a for a, _ in scene.collisions("left", q)} == {"l_gripper_l_finger"}
+    with scene.allow_near("left_fingers", "world", 0.005):
+        assert scene.is_free("left", q)
+    assert not scene.is_free("left", q)  # revoked on leaving the block
+    with (
+        scene.allow_near("right_fingers", "world", 0.005),
+        scene.allow_near("left_fingers", "table_top", 0.0),
+    ):
+        assert not scene.is_free("left", q)  # another arm's fingers, another object
+    with scene.allow_near("left_fingers", "n", 0.005):
+        assert scene.is_free("left", q)
+    beside(free_at - 0.014)  # the finger 3-4 mm into it
+    with scene.allow_near("left_fingers", "world", 0.0):
+        assert ("l_gripper_l_finger", "n") in scene.collisions("left", q)
+    with pytest.raises(ConfigurationError, match="padding"):
+        scene.allow_near("left_fingers", "world", -0.001)
+    with pytest.raises(ConfigurationError, match="'world'"):
+        scene.add_box("world", (0.1, 0.1, 0.1), Pose(np.zeros(3)))

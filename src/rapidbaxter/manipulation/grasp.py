@@ -13,6 +13,7 @@ depends on the object to subclasses (a template method, thesis §4.1).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -34,6 +35,21 @@ PRE_POSTURES = 4
 ADJUST_YAW = np.radians(8.0)
 """rad a grasp is turned when it has no IK solution (the pads still cover the piece)."""
 UP = -DOWN
+APPROACH_PADDING = 0.005
+"""m the fingers keep from what lies beside the piece (its neighbours, a box's wall) on
+the straight approach and the lift, instead of the scene's 1 cm. The 1 cm covers what
+moves between the checks of a joint path (2 cm apart); a straight line is checked every
+5 mm of the hand's travel, and straight down a neighbour's distance from the fingers
+does not change: what is left is the few millimetres a neighbour's estimate is off (as
+:data:`~rapidbaxter.motion.scene.HELD_PADDING` for the piece in the hand). Measured: the
+open fingers' collision boxes (the URDF's, which the simulator collides too) reach
+27-28 mm beyond the long side of the piece they are centred on; at 1 cm, a piece nearer
+than 38 mm beside it left it no top grasp."""
+
+
+def approaching(scene: PlanningScene, side: str) -> AbstractContextManager[object]:
+    """``side``'s fingers allowed within :data:`APPROACH_PADDING` of the world's objects."""
+    return scene.allow_near(f"{side}_fingers", "world", APPROACH_PADDING)
 
 
 @dataclass(frozen=True)
@@ -187,6 +203,7 @@ class GraspGenerator(ABC):
                 with (
                     group.scene.allow(f"{side}_fingers", obj.name),
                     group.scene.allow(f"{side}_fingers", TABLE),
+                    approaching(group.scene, side),
                 ):
                     try:
                         approach = group.plan_cartesian([variant.pose], start=q_pre)

@@ -23,7 +23,14 @@ from rapidbaxter.errors import (
 )
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger, Faces
-from rapidbaxter.manipulation.grasp import TABLE, Grasp, GraspChoice, GraspGenerator, TopGrasp
+from rapidbaxter.manipulation.grasp import (
+    TABLE,
+    Grasp,
+    GraspChoice,
+    GraspGenerator,
+    TopGrasp,
+    approaching,
+)
 from rapidbaxter.motion import ExecutionReport, MotionPlan, MoveGroup, TimingOptions
 from rapidbaxter.perception import PerceivedObject, PerceptionService, look_until_steady
 
@@ -87,8 +94,13 @@ def pick(
         )
     with part("last_look"):
         looked = _looked_again(group, obj, grasp, perception) if perception is not None else grasp
-    # The last centimetres: the fingers may touch the piece and the table surface.
-    with scene.allow(f"{side}_fingers", obj.name), scene.allow(f"{side}_fingers", TABLE):
+    # The last centimetres: the fingers may touch the piece and the table surface, and
+    # come nearer its neighbours than elsewhere (the line is straight, checked finely).
+    with (
+        scene.allow(f"{side}_fingers", obj.name),
+        scene.allow(f"{side}_fingers", TABLE),
+        approaching(scene, side),
+    ):
         try:
             with part("approach"):
                 retries += run_stage(

@@ -99,6 +99,7 @@ class PlanningScene:
         self._world: dict[str, WorldObject] = {}
         self._attached: dict[str, AttachedObject] = {}
         self._allowed: dict[int, tuple[str, str]] = {}
+        self._near: dict[int, tuple[str, str, float]] = {}
         self._keys = itertools.count()
         self.state = RobotConfiguration(self.model, self.desc)
         """The robot's joint values as this scene knows them."""
@@ -266,9 +267,27 @@ class PlanningScene:
             self._allowed[key] = (a, b)
         return Allowance(self, key, a, b)
 
+    def allow_near(self, a: str, b: str, padding: float) -> Allowance:
+        """Let ``a`` come nearer the world objects ``b`` names than their padding, until
+        the allowance is revoked: the pair is still checked, with ``b`` padded by
+        ``padding`` (m) instead, when that is less. ``a`` names robot parts as in
+        :meth:`allow`; ``b`` a world object, or ``world`` (every world object). For
+        motions checked finely where what is near them lies, such as the fingers'
+        straight approach between pieces on the table."""
+        for n in (a, b):
+            if not isinstance(n, str) or not n:
+                raise ConfigurationError(f"allow_near() takes two names, got {a!r} and {b!r}")
+        if not 0.0 <= padding < 0.2:
+            raise ConfigurationError(f"allow_near() padding must be in [0, 0.2) m, got {padding}")
+        with self._writing():
+            key = next(self._keys)
+            self._near[key] = (a, b, float(padding))
+        return Allowance(self, key, a, b)
+
     def _revoke(self, key: int) -> None:
         with self._writing():
             self._allowed.pop(key, None)
+            self._near.pop(key, None)
 
     def allowed(self) -> list[tuple[str, str]]:
         with self._lock.gen_rlock():
@@ -300,8 +319,9 @@ class PlanningScene:
         # before them makes the next checker() compile again if it did.
         version = self._version
         world, attached, allowances = dict(self._world), dict(self._attached), dict(self._allowed)
+        near = dict(self._near)
         compiler = SceneCompiler(self.robot, self.state.ee_frames, self.padding, self.arm_padding)
-        return compiler.compile(version, world, attached, allowances)
+        return compiler.compile(version, world, attached, allowances, near)
 
     def _world_object(self, name: str) -> WorldObject:
         obj = self._world.get(name)
@@ -310,9 +330,10 @@ class PlanningScene:
         return obj
 
     def _check_object(self, obj: WorldObject) -> None:
-        if not obj.name or obj.name in self.robot.links:
+        if not obj.name or obj.name in self.robot.links or obj.name == "world":
             raise ConfigurationError(
-                f"world object name {obj.name!r} is empty or names a robot link; choose another"
+                f"world object name {obj.name!r} is empty, names a robot link or is "
+                "'world' (every world object, for allow_near); choose another"
             )
         if not np.all(np.isfinite(obj.pose.position)):
             raise ConfigurationError(f"world object {obj.name!r}: its pose is not finite")

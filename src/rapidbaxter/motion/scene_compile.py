@@ -94,14 +94,19 @@ class SceneCompiler:
         world_objs: Mapping[str, WorldObject],
         attached: Mapping[str, AttachedObject],
         allowances: Mapping[int, tuple[str, str]],
+        near: Mapping[int, tuple[str, str, float]] | None = None,
     ) -> CompiledScene:
+        """``near``: pairs allowed nearer (:meth:`PlanningScene.allow_near`): each checked
+        against a copy of the world object padded less."""
         rg = self.robot
         model = rg.model
         objects: list[pin.GeometryObject] = list(rg.objects)
         owners: list[str] = list(rg.links)
         world_idx: dict[str, int] = {}
+        pads: dict[int, float] = {}
         for obj in world_objs.values():
             pad = self.padding if obj.padding is None else obj.padding
+            pads[len(objects)] = pad
             world_idx[obj.name] = len(objects)
             objects.append(
                 pin.GeometryObject(obj.name, 0, 0, se3(obj.pose), obj.shape.collision_geometry(pad))
@@ -125,6 +130,19 @@ class SceneCompiler:
             owners.append(att.name)
 
         allowed = self._allowed_index_pairs(allowances, world_idx, attached_idx)
+        nearer = self._near_index_pairs(near or {}, world_idx, attached_idx, pads)
+        copies: dict[tuple[int, float], int] = {}
+
+        def less_padded(w: int, pad: float) -> int:
+            """The index of world object ``w`` padded by ``pad`` (added once)."""
+            if (w, pad) not in copies:
+                obj = world_objs[owners[w]]
+                copies[w, pad] = len(objects)
+                objects.append(pin.GeometryObject(
+                    obj.name, 0, 0, se3(obj.pose), obj.shape.collision_geometry(pad)))  # fmt: skip
+                owners.append(obj.name)
+            return copies[w, pad]
+
         world = list(world_idx.values())
         models: dict[str, pin.GeometryModel] = {}
         for group in GROUPS:
@@ -154,6 +172,11 @@ class SceneCompiler:
                         pairs.add((min(i, j), max(i, j)))
             if group != "both":
                 pairs = {self._near_at_rest(a, b, moving, objects, owners) for a, b in pairs}
+            for pair, pad in nearer.items():
+                if pair in pairs and frozenset(pair) not in allowed:
+                    pairs.discard(pair)
+                    r, w = pair
+                    pairs.add((r, less_padded(w, pad)))
             gm = pin.GeometryModel()
             for i, o in enumerate(objects):
                 if group != "both" and i < len(rg.objects) and i not in moving:
@@ -221,6 +244,23 @@ class SceneCompiler:
                         out.add(frozenset((i, j)))
         return out
 
+    def _near_index_pairs(
+        self,
+        near: Mapping[int, tuple[str, str, float]],
+        world_idx: Mapping[str, int],
+        attached_idx: Mapping[str, tuple[int, str]],
+        pads: Mapping[int, float],
+    ) -> dict[tuple[int, int], float]:
+        """(robot or held object, world object) index pairs → the padding to check them
+        at, where that is less than the world object's own (the least asked for)."""
+        out: dict[tuple[int, int], float] = {}
+        for a, b, pad in near.values():
+            for i in self._resolve(a, world_idx, attached_idx):
+                for w in self._resolve(b, world_idx, attached_idx):
+                    if w in pads and i not in pads and pad < min(pads[w], out.get((i, w), 1.0)):
+                        out[i, w] = pad
+        return out
+
     def _resolve(
         self,
         name: str,
@@ -230,6 +270,8 @@ class SceneCompiler:
         rg = self.robot
         if name in world_idx:
             return {world_idx[name]}
+        if name == "world":
+            return set(world_idx.values())
         if name in attached_idx:
             return {attached_idx[name][0]}
         for side in SIDES:
