@@ -13,6 +13,8 @@ from rapidbaxter.scenario.layout import (
     CROWDED_GAP,
     CROWDED_MAX,
     EDGE_STEP,
+    FINGER_REACH,
+    FINGER_ROOM,
     _blocks,
     _deadlocked,
 )
@@ -63,6 +65,42 @@ def test_two_pieces_side_by_side_block_each_other_both_ways():
     assert _blocks(a, b) and _blocks(b, a) and _deadlocked([a, b])
     c = PieceSpec("red", 0.0, 0.075, math.pi / 2)  # end to end: the fingers are free
     assert not _deadlocked([a, c])
+
+
+def test_the_finger_room_is_what_the_open_fingers_take_beside_a_piece():
+    """The open fingers' collision geometry (the URDF's, which the simulator collides),
+    centred on a piece from above, reaches FINGER_REACH beyond its long sides; the room
+    the layout keeps free there is more (until 3949b70 it was 25 mm: less than the
+    fingers, so pieces called takeable in turn were not)."""
+    from rapidbaxter.geometry import Pose
+    from rapidbaxter.model import load_description, named_pose
+    from rapidbaxter.model.reach import top_down_rotation
+    from rapidbaxter.motion import ArmIK, Box, PlanningScene, WorldObject
+
+    desc = load_description()
+    scene = PlanningScene(padding=0.0)
+    ik = ArmIK("left")
+    q = ik.solve(Pose.from_rotation(np.array([0.6, 0.3, -0.12]), top_down_rotation(0.0)),
+                 np.array(named_pose(desc, "untucked", "left")))  # fmt: skip
+    scene.set_arm("left", q, gripper_opening=desc.arms["left"].gripper.opening_range[1])
+    ee = scene.ee_pose("left")
+    across = ee.rotation[:, 1]  # the closing axis
+    half = DUPLO_SIZE[0] / 2  # the held piece's half width across the fingers
+
+    def free_beyond(gap):
+        """Whether a neighbour ``gap`` beyond the held piece's long side is clear."""
+        if "n" in scene.objects():
+            scene.remove("n")
+        d = half + gap + DUPLO_SIZE[0] / 2
+        scene.add(WorldObject("n", Box((DUPLO_SIZE[1], DUPLO_SIZE[0], DUPLO_SIZE[2])),
+                              Pose(ee.position + across * d)))  # fmt: skip
+        return scene.is_free("left", q)
+
+    reach = next(g for g in np.arange(0.0, 0.05, 0.0005) if free_beyond(g))
+    assert FINGER_REACH - 0.001 <= reach <= FINGER_REACH + 0.0005
+    assert reach < FINGER_ROOM
+    a, b = PieceSpec("red", 0.0, 0.0), PieceSpec("red", DUPLO_SIZE[0] + 0.03, 0.0)
+    assert _deadlocked([a, b])  # 3 cm apart side by side: each in the other's fingers
 
 
 def test_cross_puts_most_pieces_on_the_side_away_from_their_box():

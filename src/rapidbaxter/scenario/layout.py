@@ -69,9 +69,16 @@ CROWDED_GAP = 0.015
 CROWDED_PATCH = 0.20
 """m: the side of the square patch crowded pieces start packed into (grown by 5 cm
 while they do not fit)."""
-FINGER_ROOM = 0.025
-"""m beside a piece's long sides that the closing fingers need: a 6.5 mm pad, outside
-the 13 mm a side the 57.7 mm opening leaves around the 31.8 mm piece, and 5 mm more."""
+FINGER_REACH = 0.028
+"""m beyond the long side of the piece they are centred on that the open fingers'
+collision boxes reach (the URDF's, which the simulator collides): 13 mm of the 57.7 mm
+opening, then the 13.5 mm finger."""
+FINGER_ROOM = FINGER_REACH + 0.005 + 0.002
+"""m beside a piece's long sides that the closing fingers need: :data:`FINGER_REACH`,
+the 5 mm the approach keeps from a neighbour
+(:data:`~rapidbaxter.manipulation.grasp.APPROACH_PADDING`) and 2 mm for the
+neighbour's estimate. (Until 3949b70: 25 mm, from a 6.5 mm pad the fingers are not:
+pieces the layout called takeable in turn blocked one another in truth.)"""
 FINGER_WIDTH = 0.03
 """m along the piece's long side that a finger covers (its pad, with margin)."""
 CROSS_SHARE = 0.8
