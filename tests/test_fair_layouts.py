@@ -24,7 +24,9 @@ def _events(result):
 @pytest.mark.slow
 def test_a_piece_crowded_by_its_neighbour_is_taken_once_the_neighbour_is_gone(tmp_path):
     # The red piece lies 1.2 cm from the blue one's end, across its short side, where
-    # the closing fingers go; it is the nearer the robot, so it is chosen first.
+    # the closing fingers go; it is the nearer the robot. Until 3949b70 it was chosen
+    # first, found no grasp and was left for later (a failed attempt); now the blue one,
+    # with room beside it, is taken first, and the red one after it.
     scenario = {
         "name": "crowded_pair", "arms": ["right"], "realism": "realistic", "boxes": BOXES,
         "pieces": [{"color": "red", "x": 0.0, "y": -0.15, "yaw": 0.0},
@@ -36,11 +38,9 @@ def test_a_piece_crowded_by_its_neighbour_is_taken_once_the_neighbour_is_gone(tm
     events = _events(result)
     kinds = [(e["kind"], e.get("colour"), e.get("result")) for e in events
              if e["kind"] in ("defer", "skip", "grasp", "place")]  # fmt: skip
-    # No way to the red piece while the blue one is there: left for later, not for good,
-    # and taken once the blue one is in its box.
     assert kinds == [
-        ("grasp", "red", "failure"), ("defer", "red", None), ("grasp", "blue", "success"),
-        ("place", "blue", "success"), ("grasp", "red", "success"), ("place", "red", "success"),
+        ("grasp", "blue", "success"), ("place", "blue", "success"),
+        ("grasp", "red", "success"), ("place", "red", "success"),
     ]  # fmt: skip
     assert result.outcome == "success" and result.pieces_sorted == 2, result.unsorted
     assert result.disallowed_contacts == 0 and result.disturbed_pieces == 0

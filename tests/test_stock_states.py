@@ -374,3 +374,27 @@ def test_a_search_that_could_not_look_does_not_report_an_empty_table():
             SearchState(beyond, sides=["right"]).handle(ctx)
     finally:
         robot.close()
+
+
+def test_a_search_takes_first_a_piece_with_room_for_the_fingers_beside_it():
+    """Of two pieces side by side (2 cm apart across their short sides, where the
+    fingers close) and one with room, the one with room is taken first though it lies
+    further from the table's edge; with only the two left, the nearer. A piece higher
+    up (held, in a box) takes no room on the table."""
+    from rapidbaxter.manipulation.grasp import crowded
+
+    def at(marker, x, y, z=-0.18):
+        return dataclasses.replace(_piece(marker), pose=Pose(np.array([x, y, z])))
+
+    a, b, free = at(1, 0.30, -0.25), at(2, 0.35, -0.25), at(3, 0.45, -0.30)
+    world = KnownEnvironment()
+    world.replace([a, b, free])
+    ctx = TaskContext(_Robot(), world=world, attach_face=False)
+    assert crowded(a, [b]) and crowded(b, [a]) and not crowded(free, [a, b])
+    assert not crowded(a, [at(2, 0.35, -0.25, z=-0.08)])  # above it: held, or in a box
+    assert not crowded(a, [at(2, 0.30, -0.18)])  # end to end: the fingers close across
+    assert SearchState(AREA).handle(ctx) == "found"
+    assert ctx.blackboard.get(TARGET).marker_id == 3
+    world.replace([a, b])
+    assert SearchState(AREA).handle(ctx) == "found"
+    assert ctx.blackboard.get(TARGET).marker_id == 1

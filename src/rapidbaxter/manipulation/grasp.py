@@ -13,6 +13,7 @@ depends on the object to subclasses (a template method, thesis §4.1).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Iterable
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, replace
 
@@ -23,7 +24,9 @@ from rapidbaxter.geometry import FloatArray, Pose, rz, yaw_of
 from rapidbaxter.model.reach import top_down_rotation
 from rapidbaxter.motion import MoveGroup, PlanningScene
 from rapidbaxter.perception import PerceivedObject
+from rapidbaxter.scenario.checks import corners, rects_overlap
 from rapidbaxter.scenario.fixed import TABLE_TOP
+from rapidbaxter.scenario.layout import FINGER_REACH, FINGER_WIDTH
 
 TABLE = TABLE_TOP  # the planning scene's name of the table top
 """The planning scene's name for the table surface."""
@@ -50,6 +53,23 @@ than 38 mm beside it left it no top grasp."""
 def approaching(scene: PlanningScene, side: str) -> AbstractContextManager[object]:
     """``side``'s fingers allowed within :data:`APPROACH_PADDING` of the world's objects."""
     return scene.allow_near(f"{side}_fingers", "world", APPROACH_PADDING)
+
+
+def crowded(obj: PerceivedObject, others: Iterable[PerceivedObject]) -> bool:
+    """Whether another object on the table lies where the fingers closing on ``obj``
+    from above go (:data:`~rapidbaxter.scenario.layout.FINGER_REACH` beyond its long
+    sides, and :data:`APPROACH_PADDING`), as perception has them: its top grasps wait
+    for that one to go. (The side grasp's fingers close across the same sides.)"""
+    x, y, z = (float(v) for v in obj.position)
+    room = obj.size[0] + 2 * (FINGER_REACH + APPROACH_PADDING)
+    zone = corners(x, y, yaw_of(obj.pose), room, FINGER_WIDTH)
+    for o in others:
+        ox, oy, oz = (float(v) for v in o.position)
+        if o.name == obj.name or abs(oz - z) > obj.size[2]:
+            continue  # itself, or not on the table beside it (held, in a box, stacked)
+        if rects_overlap(zone, corners(ox, oy, yaw_of(o.pose), o.size[0], o.size[1]), 0.0):
+            return True
+    return False
 
 
 @dataclass(frozen=True)

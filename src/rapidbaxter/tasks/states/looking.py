@@ -11,6 +11,7 @@ import numpy as np
 from rapidbaxter.errors import ActionCancelled, PlanningFailed, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
+from rapidbaxter.manipulation.grasp import crowded
 from rapidbaxter.motion import BlindSearch, SearchArea, SearchOptions
 from rapidbaxter.perception import PerceivedObject, look_until_steady
 from rapidbaxter.robot import ActionStatus
@@ -36,7 +37,9 @@ found" to mean nothing is there (the views overlap: a missing corner view is cov
 class SearchState(TaskState):
     """Sweeps the cameras over ``area`` until the world holds an object inside the area
     matching ``predicate``; it becomes ``TARGET``: the least by ``order`` (a sort key
-    of the object; by default the one nearest the table's near edge). Pieces already
+    of the object; by default the one nearest the table's near edge) of those with
+    room for the fingers beside them (:func:`~rapidbaxter.manipulation.grasp.crowded`),
+    if any has. Pieces already
     placed (``DONE``) or given up on (``SKIPPED``) are looked past, and so are those left
     for later (``DEFERRED``) until another piece has been placed. The cameras sweep
     ``sweep`` (default: ``area``; e.g. only an arm's own half of the table, while the
@@ -132,7 +135,10 @@ class SearchState(TaskState):
                     "pieces; check what blocks the arms"
                 )
             return "not_found"
-        target = min(found, key=self.order)
+        # A piece whose fingers' room another takes waits for that one (measured,
+        # crowded boxes layouts, seeds 0-9: ...).
+        others = world.objects()
+        target = min(found, key=lambda o: (crowded(o, others), self.order(o)))
         ctx.blackboard.set(TARGET, target)
         ctx.face.show(Faces.HAPPY, f"Found a {target.colour} piece")
         return "found"
