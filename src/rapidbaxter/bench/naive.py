@@ -125,7 +125,7 @@ class NaivePicker:
     def pick_and_place(self, obj: PerceivedObject) -> None:
         self.tries[obj.marker_id] += 1
         self.grasps += 1
-        pose, _, _ = self.grasp.poses(self.grasp.resting(obj, self.scene))[0]
+        pose, _, _ = self.grasp.poses(obj)[0]
         up = np.array([0.0, 0.0, 0.10])
         gripper = self.group.arm.gripper
         part = self.part
