@@ -19,7 +19,6 @@ the piece lies on, the top grasp and the same straight approach
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections import Counter
 from contextlib import AbstractContextManager
@@ -41,7 +40,6 @@ from rapidbaxter.perception.filters import MarkerFilterOptions
 from rapidbaxter.perception.service import PerceptionOptions
 from rapidbaxter.robot import SimRobot
 from rapidbaxter.scenario import Scenario, load_scenario
-from rapidbaxter.scenario.fixed import TABLE_TOP
 from rapidbaxter.sim.contacts import disturbed_pieces
 from rapidbaxter.timeline import Timeline
 
@@ -124,20 +122,10 @@ class NaivePicker:
             if o.marker_id not in self.placed and self.tries[o.marker_id] < MAX_TRIES
         ]  # fmt: skip
 
-    def on_the_table(self, obj: PerceivedObject) -> PerceivedObject:
-        """``obj`` with its height from the table (a script's simplest choice, and how
-        the framework grasped until 81eb738): one frame's estimate of a marker's height
-        is its least certain coordinate (the framework averages views first)."""
-        table = self.scene.objects().get(TABLE_TOP)
-        if table is None or abs(float(obj.position[2]) - table.top - obj.size[2] / 2) > 0.01:
-            return obj
-        at = np.array([obj.position[0], obj.position[1], table.top + obj.size[2] / 2])
-        return dataclasses.replace(obj, pose=Pose(at, obj.pose.quaternion))
-
     def pick_and_place(self, obj: PerceivedObject) -> None:
         self.tries[obj.marker_id] += 1
         self.grasps += 1
-        pose, _, _ = self.grasp.poses(self.on_the_table(obj))[0]
+        pose, _, _ = self.grasp.poses(self.grasp.resting(obj, self.scene))[0]
         up = np.array([0.0, 0.0, 0.10])
         gripper = self.group.arm.gripper
         part = self.part

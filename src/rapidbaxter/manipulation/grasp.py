@@ -30,6 +30,8 @@ from rapidbaxter.scenario.layout import FINGER_REACH, FINGER_WIDTH
 
 TABLE = TABLE_TOP  # the planning scene's name of the table top
 """The planning scene's name for the table surface."""
+REST_SNAP = 0.01
+"""m: an object seen within this of lying on the table is taken to lie on it."""
 DOWN = np.array([0.0, 0.0, -1.0])
 PRE_POSTURES = 4
 """Arm postures (IK samples) tried for a pre-grasp before the pose is adjusted."""
@@ -127,6 +129,20 @@ class GraspGenerator(ABC):
     def poses(self, obj: PerceivedObject) -> list[tuple[Pose, FloatArray, str]]:
         """Candidate (end-effector pose, approach direction, label), best first."""
 
+    def resting(self, obj: PerceivedObject, scene: PlanningScene) -> PerceivedObject:
+        """``obj`` with its height taken from the table it lies on: the table is a
+        measured fixture, and a marker's height from a hand camera is its least certain
+        coordinate (a few mm in the realistic profile, enough to put fingertips into
+        the table). Objects more than ``REST_SNAP`` off the table are left as seen."""
+        table = scene.objects().get(TABLE)
+        if table is None:
+            return obj
+        centre = table.top + obj.size[2] / 2
+        if abs(float(obj.position[2]) - centre) > REST_SNAP:
+            return obj
+        at = np.array([obj.position[0], obj.position[1], centre])
+        return replace(obj, pose=Pose(at, obj.pose.quaternion))
+
     def candidates(self, obj: PerceivedObject) -> list[Grasp]:
         out = []
         for pose, approach, label in self.poses(obj):
@@ -179,14 +195,7 @@ class GraspGenerator(ABC):
         0.10–0.51 s; the wrist turned by up to 2.8 rad for nothing)."""
         start = group.sync()
         best: GraspChoice | None = None
-        # At the height the hand camera measured, not the table's: the camera sits on
-        # the hand, so what the arm's model gets wrong (its joint offsets) moves the
-        # estimate as it moves the hand, and the two cancel. Measured, realistic
-        # profile, crowded boxes seed 8 (pieces at 0.56-0.79 m, the far reach): from
-        # the table's height the fingertips closed 0.7-2.0 mm above the piece's top
-        # instead of 3.8-5.3 mm below it, and 4 of 6 grasps slipped out on the lift;
-        # from the camera's, none did. Until 81eb738 the height was the table's.
-        for g in self.candidates(obj):
+        for g in self.candidates(self.resting(obj, group.scene)):
             found = self._feasible(g, obj, group, start)
             if found is None:
                 continue
