@@ -135,8 +135,9 @@ class SearchState(TaskState):
                     "pieces; check what blocks the arms"
                 )
             return "not_found"
-        # A piece whose fingers' room another takes waits for that one (measured,
-        # crowded boxes layouts, seeds 0-9: ...).
+        # A piece whose fingers' room another takes waits for that one (crowded boxes
+        # campaign, realistic, seeds 0-9: 86 planning failures at d058906, 10 at
+        # 81eb738, with the approach's 5 mm and the layouts' true finger room too).
         others = world.objects()
         target = min(found, key=lambda o: (crowded(o, others), self.order(o)))
         ctx.blackboard.set(TARGET, target)
