@@ -72,7 +72,8 @@ while they do not fit)."""
 FINGER_REACH = 0.028
 """m beyond the long side of the piece they are centred on that the open fingers'
 collision boxes reach (the URDF's, which the simulator collides): 13 mm of the 57.7 mm
-opening, then the 13.5 mm finger."""
+opening, then the finger's 13.5 mm box, set a little outward (measured on the planner's
+geometry: 27.5 mm, tests/test_layouts.py)."""
 FINGER_ROOM = FINGER_REACH + 0.005 + 0.002
 """m beside a piece's long sides that the closing fingers need: :data:`FINGER_REACH`,
 the 5 mm the approach keeps from a neighbour

@@ -39,11 +39,10 @@ class SearchState(TaskState):
     matching ``predicate``; it becomes ``TARGET``: the least by ``order`` (a sort key
     of the object; by default the one nearest the table's near edge) of those with
     room for the fingers beside them (:func:`~rapidbaxter.manipulation.grasp.crowded`),
-    if any has. Pieces already
-    placed (``DONE``) or given up on (``SKIPPED``) are looked past, and so are those left
-    for later (``DEFERRED``) until another piece has been placed. The cameras sweep
-    ``sweep`` (default: ``area``; e.g. only an arm's own half of the table, while the
-    area takes in the middle too). Outcomes: ``found``, ``not_found`` (the sweep ended
+    if any has. Pieces already placed (``DONE``) or given up on (``SKIPPED``) are
+    looked past, and so are those left for later (``DEFERRED``) until another piece
+    has been placed. The cameras sweep ``sweep`` (default: ``area``; e.g. only an
+    arm's own half of the table, while the area takes in the middle too). Outcomes: ``found``, ``not_found`` (the sweep ended
     without one); a sweep that could not get to some views (or failed) and saw less
     than :data:`COVERED` of the area raises ``PlanningFailed``: "nothing found" would
     not mean nothing is there.
