@@ -26,7 +26,7 @@ from rapidbaxter.motion import MoveGroup, PlanningScene
 from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.scenario.checks import corners, rects_overlap
 from rapidbaxter.scenario.fixed import TABLE_TOP
-from rapidbaxter.scenario.layout import FINGER_REACH, FINGER_WIDTH
+from rapidbaxter.scenario.layout import FINGER_REACH, finger_zone
 
 TABLE = TABLE_TOP  # the planning scene's name of the table top
 """The planning scene's name for the table surface."""
@@ -61,8 +61,7 @@ def crowded(obj: PerceivedObject, others: Iterable[PerceivedObject]) -> bool:
     sides, and :data:`APPROACH_PADDING`), as perception has them: its top grasps wait
     for that one to go. (The side grasp's fingers close across the same sides.)"""
     x, y, z = (float(v) for v in obj.position)
-    room = obj.size[0] + 2 * (FINGER_REACH + APPROACH_PADDING)
-    zone = corners(x, y, yaw_of(obj.pose), room, FINGER_WIDTH)
+    zone = finger_zone(x, y, yaw_of(obj.pose), FINGER_REACH + APPROACH_PADDING)
     for o in others:
         ox, oy, oz = (float(v) for v in o.position)
         if o.name == obj.name or abs(oz - z) > obj.size[2]:

@@ -52,6 +52,11 @@ resolution that :data:`DEFAULT_PADDING` covers does not matter; what is left is 
 few millimetres by which the piece's pose in the hand is uncertain."""
 
 
+def _two_names(method: str, a: object, b: object) -> None:
+    if not all(isinstance(n, str) and n for n in (a, b)):
+        raise ConfigurationError(f"{method}() takes two names, got {a!r} and {b!r}")
+
+
 class Allowance:
     """A granted contact allowance; revoke it, or use it as a context manager."""
 
@@ -259,9 +264,7 @@ class PlanningScene:
         """Allow contact between ``a`` and ``b`` until the allowance is revoked. Each is
         a world or attached object's name, a robot link, ``<side>_fingers``,
         ``<side>_gripper`` (hand and fingers), ``<side>_arm`` or ``robot``."""
-        for n in (a, b):
-            if not isinstance(n, str) or not n:
-                raise ConfigurationError(f"allow() takes two names, got {a!r} and {b!r}")
+        _two_names("allow", a, b)
         with self._writing():
             key = next(self._keys)
             self._allowed[key] = (a, b)
@@ -274,9 +277,7 @@ class PlanningScene:
         :meth:`allow`; ``b`` a world object, or ``world`` (every world object). For
         motions checked finely where what is near them lies, such as the fingers'
         straight approach between pieces on the table."""
-        for n in (a, b):
-            if not isinstance(n, str) or not n:
-                raise ConfigurationError(f"allow_near() takes two names, got {a!r} and {b!r}")
+        _two_names("allow_near", a, b)
         if not 0.0 <= padding < 0.2:
             raise ConfigurationError(f"allow_near() padding must be in [0, 0.2) m, got {padding}")
         with self._writing():

@@ -207,10 +207,16 @@ def _reachable_further(
     return reachable_by(table, x, y, p.yaw, arms)
 
 
+def finger_zone(x: float, y: float, yaw: float, room: float = FINGER_ROOM) -> np.ndarray:
+    """Where the fingers closing from above on a piece at (x, y, yaw) go: ``room``
+    beyond each long side, :data:`FINGER_WIDTH` along it (corners, as
+    :func:`~rapidbaxter.scenario.checks.corners`)."""
+    return corners(x, y, yaw, DUPLO_SIZE[0] + 2 * room, FINGER_WIDTH)
+
+
 def _blocks(a: PieceSpec, b: PieceSpec) -> bool:
     """Whether ``b`` lies where the fingers closing on ``a`` go."""
-    zone = corners(a.x, a.y, a.yaw, DUPLO_SIZE[0] + 2 * FINGER_ROOM, FINGER_WIDTH)
-    return rects_overlap(zone, piece_rect(b), 0.0)
+    return rects_overlap(finger_zone(a.x, a.y, a.yaw), piece_rect(b), 0.0)
 
 
 def _deadlocked(pieces: Sequence[PieceSpec]) -> bool:
