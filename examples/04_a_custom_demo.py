@@ -31,7 +31,13 @@ def build(cell: rb.Cell, scenario: rb.Scenario) -> rb.StateMachine:
     return (
         rb.StateMachineBuilder("warm")
         .add("park", rb.ParkArm("left"), success="search", failure="failure")
-        .add("search", rb.SearchState(area, sides=["right"]), found="choose", not_found="done")
+        .add(
+            "search",
+            rb.SearchState(area, sides=["right"]),
+            found="choose",
+            not_found="done",
+            failure="failure",
+        )
         .add("choose", OnlyWarm(), wanted=arm.name, unwanted="skip", failure="failure")
         .add(arm.name, arm, placed="search", lost="search", skip="skip", failure="failure")
         .add("skip", rb.SkipTargetState(tries=1), success="search", failure="failure")

@@ -53,7 +53,7 @@ def _sorting(area, sides, where, dual=False):
     until nothing is left; a piece that cannot be grasped is skipped."""
     b = StateMachineBuilder("sort")
     b.add("search", SearchState(area, sides=sides), found="decide" if dual else "focus",
-          not_found="success")  # fmt: skip
+          not_found="success", failure="failure")  # fmt: skip
     if dual:
         b.add("decide", DecideArmState(owner=where.arm_for), left="focus", right="focus",
               failure="failure")  # fmt: skip

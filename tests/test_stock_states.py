@@ -2,6 +2,7 @@
 
 import contextlib
 import dataclasses
+import re
 import threading
 import time
 import types
@@ -45,7 +46,13 @@ def test_one_arm_searches_focuses_picks_and_places_a_piece_in_its_box():
         perception, ctx = _boxes_cell(robot)
         machine = (
             StateMachineBuilder("sort_one")
-            .add("search", SearchState(AREA, sides=["right"]), found="focus", not_found="failure")
+            .add(
+                "search",
+                SearchState(AREA, sides=["right"]),
+                found="focus",
+                not_found="failure",
+                failure="failure",
+            )
             .add("focus", FocusState(), success="grasp", failure="search")
             .add("grasp", GraspState(), success="place", missed="search", failure="failure")
             .add(
@@ -174,7 +181,13 @@ def test_a_missed_grasp_goes_back_to_locating_the_piece_and_then_succeeds():
         perception, ctx = _boxes_cell(robot)
         machine = (
             StateMachineBuilder("sort_one")
-            .add("search", SearchState(AREA, sides=["right"]), found="focus", not_found="failure")
+            .add(
+                "search",
+                SearchState(AREA, sides=["right"]),
+                found="focus",
+                not_found="failure",
+                failure="failure",
+            )
             .add("focus", FocusState(), success="nudge", failure="search")
             .add("nudge", MovePieceOnce(robot), success="grasp", failure="failure")
             .add("grasp", GraspState(), success="place", missed="search", failure="failure")
@@ -363,15 +376,29 @@ def test_parking_a_parked_arm_does_not_move_it():
 
 def test_a_search_that_could_not_look_does_not_report_an_empty_table():
     """Views it could not get to (here the whole area, out of reach): "nothing found"
-    would be a guess, so the state fails and says how much it saw."""
-    from rapidbaxter.errors import PlanningFailed
+    would be a guess, so the state ends ``failure`` and says how much it saw — an
+    outcome, not an error, so the demo around it ends with its summary (it raised)."""
+    from rapidbaxter.tasks import PROBLEM
 
     robot = SimRobot("boxes", seed=0)
     try:
         _, ctx = _boxes_cell(robot)
         beyond = SearchArea(Pose(np.array([1.6, -0.3, -0.19])), 0.3, 0.3)
-        with pytest.raises(PlanningFailed, match=r"saw only 0% of the table.*unreachable"):
-            SearchState(beyond, sides=["right"]).handle(ctx)
+        machine = (
+            StateMachineBuilder("look")
+            .add(
+                "search",
+                SearchState(beyond, sides=["right"]),
+                found="success",
+                not_found="success",
+                failure="failure",
+            )
+            .initial("search")
+            .build()
+        )
+        assert machine.run(ctx) == "failure"
+        assert re.search(r"saw only 0% of the table.*unreachable", ctx.blackboard.get(PROBLEM))
+        assert "saw only 0% of the table" in ctx.face.current.text
     finally:
         robot.close()
 

@@ -75,12 +75,12 @@ def build(cell: Cell, scenario: Scenario) -> StateMachine:
 
     b = StateMachineBuilder("dual")
     b.add("search", SearchState(area, sides=ARMS, order=hand_overs_last), found="decide",
-          not_found="lost")  # fmt: skip
+          not_found="lost", failure="failure")  # fmt: skip
     # A piece that slipped out of a gripper and was not found again: once further out.
     b.add("lost", LostPieces(), lost="look_further", none="done")
     b.add("look_further", SearchState(around_the_work_area(t), sides=ARMS,
                                       order=hand_overs_last),
-          found="decide", not_found="done")  # fmt: skip
+          found="decide", not_found="done", failure="failure")  # fmt: skip
     b.add("done", Done(), success="success", failure="failure")
     b.add("decide", decide, left="left_arm", right="right_arm", failure="failure")
     for machine in arms.values():  # a piece one arm cannot take goes to the other
@@ -146,7 +146,7 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         )
         work = pick_and_place(side, HandOver(boxes, side, x=t.center_x), at_once=True)
         b = StateMachineBuilder(f"{side}_loop")
-        b.add("search", search, found="work", not_found="idle")
+        b.add("search", search, found="work", not_found="idle", failure="failure")
         b.add("work", Reserving(work, side, "middle", on_the_border(side)),
               placed="leave", lost="search", skip="give_up", failure="failure")  # fmt: skip
         b.add("leave", LeaveSharedAreaState(home="parked"), success="tell", failure="failure")
@@ -159,7 +159,7 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         # halves' sweeps missed, or that slipped out of a gripper there (measured).
         b.add("last_look", SearchState(area(side, MIDDLE), predicate=search.predicate,
                                        sides=[side], order=hand_overs_first),
-              found="busy", not_found="success")  # fmt: skip
+              found="busy", not_found="success", failure="failure")  # fmt: skip
         b.add("busy", Busy(team, side), success="work", failure="failure")
         loops[side] = b.initial("search").build()
     b = StateMachineBuilder("dual_parallel")

@@ -99,11 +99,11 @@ def sorting(
     b = StateMachineBuilder(name)
     b.add("park", ParkArm(other), success="search", failure="failure")
     b.add("search", SearchState(area, sides=[arm]), found=worker.name,
-          not_found="lost" if wider is not None else "done")  # fmt: skip
+          not_found="lost" if wider is not None else "done", failure="failure")  # fmt: skip
     if wider is not None:
         b.add("lost", LostPieces(), lost="look_further", none="done")
         b.add("look_further", SearchState(wider, sides=[arm]), found=worker.name,
-              not_found="done")  # fmt: skip
+              not_found="done", failure="failure")  # fmt: skip
     b.add("done", Done(), success="success", failure="failure")
     b.add(worker.name, worker, placed="search", lost="search", skip="skip", failure="failure")
     b.add("skip", SkipTargetState(), success="search", failure="failure")

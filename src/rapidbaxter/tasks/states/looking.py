@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from rapidbaxter.errors import ActionCancelled, PlanningFailed, RobotFailure
+from rapidbaxter.errors import ActionCancelled, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
 from rapidbaxter.manipulation.grasp import crowded
@@ -42,10 +42,11 @@ class SearchState(TaskState):
     if any has. Pieces already placed (``DONE``) or given up on (``SKIPPED``) are
     looked past, and so are those left for later (``DEFERRED``) until another piece
     has been placed. The cameras sweep ``sweep`` (default: ``area``; e.g. only an
-    arm's own half of the table, while the area takes in the middle too). Outcomes: ``found``, ``not_found`` (the sweep ended
-    without one); a sweep that could not get to some views (or failed) and saw less
-    than :data:`COVERED` of the area raises ``PlanningFailed``: "nothing found" would
-    not mean nothing is there.
+    arm's own half of the table, while the area takes in the middle too). Outcomes:
+    ``found``, ``not_found`` (the sweep ended without one), ``failure``: a sweep that
+    could not get to some views (or failed) and saw less than :data:`COVERED` of the
+    area, where "nothing found" would not mean nothing is there; ``PROBLEM`` and the
+    face say how much it saw and why.
 
     With ``remember`` (the default), a sweep does not look again where an earlier one
     of the machine rested to the end of its dwell, while nothing has happened since
@@ -57,7 +58,7 @@ class SearchState(TaskState):
     a view, and may put a piece down at any time. A demo whose table others add pieces
     to while it runs (visitors at a fair) wants ``remember=False``."""
 
-    outcomes = ("found", "not_found")
+    outcomes = ("found", "not_found", "failure")
 
     def __init__(
         self,
@@ -127,11 +128,14 @@ class SearchState(TaskState):
                 # Views it could not get to: what it did not see may hold a piece, so
                 # "nothing found" would not mean an empty table (measured: two arms
                 # that met stayed in contact, no view was reachable, 0 % covered, and
-                # the demo ended "All done!" with a piece on the table).
-                raise PlanningFailed(
+                # the demo ended "All done!" with a piece on the table). An outcome,
+                # not an error: the demo ends saying so, with its summary (it had
+                # raised, and a campaign recorded a crash: 9a584b9, seed 0).
+                return failed(
+                    ctx,
                     f"the search saw only {report.coverage:.0%} of the table "
                     f"({result.message}) and found nothing there: the rest may hold "
-                    "pieces; check what blocks the arms"
+                    "pieces; check what blocks the arms",
                 )
             return "not_found"
         # A piece whose fingers' room another takes waits for that one (crowded boxes
