@@ -1,6 +1,7 @@
 """Campaigns: the failure modes named from a run's log, the report's figures and
 intervals, resuming, and a small campaign on a local Ray."""
 
+import dataclasses
 import json
 import shlex
 
@@ -113,6 +114,35 @@ def test_the_replay_command_is_a_demo_command_that_runs_that_episode():
         "cross",
     )
     assert (ctx.params["name"], ctx.params["pieces"]) == ("dual_parallel", 5)
+
+
+def test_a_calibrated_episode_is_named_so_and_replays_with_its_calibration(tmp_path):
+    import typer.main
+
+    from rapidbaxter.cli import app
+
+    spec = EpisodeSpec("boxes", 8, layout="crowded", calibrate=True)
+    assert spec.key == "realistic-calibrated-crowded-00008"
+    assert EpisodeSpec("boxes", 8, layout="crowded").key == "realistic-crowded-00008"
+    folder = tmp_path / "episodes" / spec.key
+    folder.mkdir(parents=True)
+    (folder / "calibration.json").write_text("{}")  # the replay names it; not read here
+    args = shlex.split(replay_command(spec, folder))
+    demo = typer.main.get_command(app).commands["demo"]  # type: ignore[attr-defined]
+    ctx = demo.make_context("demo", args[2:])
+    assert ctx.params["calibration"] == folder / "calibration.json"
+    # Calibrated and not are two campaigns: one folder does not mix them.
+    options = CampaignOptions("boxes", 1, tmp_path, calibrate=True)
+    assert all(s.calibrate for s in options.specs())
+    (tmp_path / RECORDS).write_text(json.dumps(_record(0)) + "\n")
+    run_campaign(CampaignOptions("boxes", 1, tmp_path))
+    with pytest.raises(ConfigurationError, match=r"another campaign.*--calibrate"):
+        run_campaign(options)
+    calibrated = {**_record(0), "key": options.specs()[0].key}
+    (tmp_path / "cal").mkdir()
+    (tmp_path / "cal" / RECORDS).write_text(json.dumps(calibrated) + "\n")
+    run_campaign(dataclasses.replace(options, out=tmp_path / "cal"))
+    assert "calibrated first" in (tmp_path / "cal" / "report.md").read_text()
 
 
 def test_a_campaign_resumes_and_refuses_another_campaigns_folder(tmp_path):

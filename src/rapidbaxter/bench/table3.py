@@ -25,10 +25,8 @@ from rapidbaxter.bench.table3_chart import chart as chart
 from rapidbaxter.bench.table3_chart import columns as columns
 from rapidbaxter.bench.table3_columns import Column, Sum
 from rapidbaxter.demos import DemoOptions, run_demo
-from rapidbaxter.perception.calibration_run import calibrate_robot
-from rapidbaxter.robot import SimRobot
+from rapidbaxter.demos.calibration import calibrate_twin
 from rapidbaxter.scenario import load_scenario
-from rapidbaxter.tasks import table_area
 
 
 def episodes(grasps: int, per_episode: int) -> list[int]:
@@ -48,7 +46,8 @@ def framework(scenario: str, counts: list[int], seed: int, realism: str | None,
     for i, k in enumerate(counts):
         calibration = None
         if calibrations is not None:
-            calibration, about = calibrate_twin(scenario, seed + i, k, realism,
+            twin = load_scenario(scenario, seed=seed + i, pieces=k)
+            calibration, about = calibrate_twin(twin, seed + i, realism,
                                                 out / f"calibration_{i}.json")  # fmt: skip
             calibrations.append(about)
         options = DemoOptions(
@@ -75,30 +74,6 @@ def framework(scenario: str, counts: list[int], seed: int, realism: str | None,
                   r.wall_seconds, r.breakdown, r.motion_seconds,
                   r.planning_wall_seconds)  # fmt: skip
     return total.column()
-
-
-def calibrate_twin(
-    scenario: str, seed: int, pieces: int, realism: str | None, path: Path
-) -> tuple[Path, dict[str, Any]]:
-    """Calibrate the robot of an episode — a twin of it: the same seed, so the same
-    encoder and mount errors and the same pieces — as a user calibrates before a demo,
-    and write the calibration to ``path``; with what it measured."""
-    robot = SimRobot(load_scenario(scenario, seed=seed, pieces=pieces), seed=seed, realism=realism)
-    try:
-        t0 = robot.clock.now()
-        table = robot.sim.scenario.table
-        result = calibrate_robot(
-            robot, table_area((table.center_x, 0.0, table.top_z), table.work_area)
-        )
-        about = {
-            "seed": seed,
-            "views": len(result.views),
-            "residual_px": round(result.residual_px[1], 3),
-            "robot_s": round(robot.clock.now() - t0, 2),
-        }
-    finally:
-        robot.close()
-    return result.calibration.save(path), about
 
 
 def run(

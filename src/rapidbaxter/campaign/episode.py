@@ -7,7 +7,7 @@ import shlex
 import time
 import traceback
 from collections import Counter
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +19,8 @@ class EpisodeSpec:
     """What an episode runs: the demo (``dual_parallel`` for both arms at once), the
     scenario (None: the demo's), the layout family (None: the scenario's own random
     placement), the realism profile, the seed, the number of pieces (None: the
-    layout's) and the robot-time limit (s)."""
+    layout's), the robot-time limit (s), and whether the robot is calibrated first
+    (``rapidbaxter calibrate``, on a twin of it: the same encoder and mount errors)."""
 
     demo: str
     seed: int
@@ -28,16 +29,25 @@ class EpisodeSpec:
     scenario: str | None = None
     pieces: int | None = None
     time_limit: float = 600.0
+    calibrate: bool = False
 
     @property
     def key(self) -> str:
         """The episode's name in the campaign (its folder)."""
-        return f"{self.profile}-{self.layout or 'random'}-{self.seed:05d}"
+        calibrated = "-calibrated" if self.calibrate else ""
+        return f"{self.profile}{calibrated}-{self.layout or 'random'}-{self.seed:05d}"
 
 
-def replay_command(spec: EpisodeSpec) -> str:
-    """The command that runs the episode again alone, with a video."""
+CALIBRATION = "calibration.json"
+"""The calibration file of a calibrated episode, in its folder."""
+
+
+def replay_command(spec: EpisodeSpec, folder: Path | None = None) -> str:
+    """The command that runs the episode again alone, with a video (a calibrated one
+    with the calibration in its ``folder``)."""
     args = ["rapidbaxter", "demo", spec.demo, "--seed", str(spec.seed), "--realism", spec.profile]
+    if spec.calibrate and folder is not None:
+        args += ["--calibration", str(folder / CALIBRATION)]
     if spec.layout is not None:
         args += ["--layout", spec.layout]
     if spec.scenario is not None:
@@ -53,21 +63,31 @@ def run_episode(spec: EpisodeSpec, out: str | Path) -> dict[str, Any]:
     inside the run is recorded (mode ``crash``, with its traceback), not raised: a
     campaign loses no episode."""
     from rapidbaxter.demos import DemoOptions, run_demo
+    from rapidbaxter.demos.calibration import calibrate_twin
 
     folder = Path(out) / "episodes" / spec.key
     wall0 = time.perf_counter()
+    calibration: dict[str, Any] | None = None
     try:
         options = DemoOptions(
             spec.demo, scenario=spec.scenario, seed=spec.seed, pieces=spec.pieces,
             realism=spec.profile, out=folder, time_limit=spec.time_limit, layout=spec.layout,
         )  # fmt: skip
+        if spec.calibrate:
+            path, calibration = calibrate_twin(
+                options.loaded, spec.seed, spec.profile, folder / CALIBRATION
+            )
+            options = replace(options, calibration=path)
         result = run_demo(options)
         summary = asdict(result)
         events = [json.loads(line) for line in (folder / "events.jsonl").read_text().splitlines()]
         failures = classify(events, summary, options.loaded.table.top_z)
     except Exception as exc:  # a bug: recorded with its traceback, the campaign goes on
         return crash_record(spec, out, exc, time.perf_counter() - wall0)
-    return _record(spec, folder, summary, failures, time.perf_counter() - wall0)
+    record = _record(spec, folder, summary, failures, time.perf_counter() - wall0)
+    if calibration is not None:
+        record["calibration"] = calibration  # its own robot time is not the episode's
+    return record
 
 
 def _record(
@@ -101,7 +121,7 @@ def _head(spec: EpisodeSpec, folder: Path) -> dict[str, Any]:
         "key": spec.key,
         **asdict(spec),
         "layout": spec.layout or "random",
-        "replay": replay_command(spec),
+        "replay": replay_command(spec, folder),
         "dir": str(folder),
     }
 

@@ -115,7 +115,14 @@ def markdown(report: Mapping[str, Any]) -> str:
         f"# Campaign: {meta.get('demo')} ({meta.get('scenario') or 'its own scenario'})",
         "",
         f"{meta.get('episodes_done')} episodes, seeds from {meta.get('seed_base')}, "
-        f"at commit `{meta.get('commit') or 'unknown'}`. Intervals: Wilson 95 %.",
+        f"at commit `{meta.get('commit') or 'unknown'}`. Intervals: Wilson 95 %."
+        + (
+            " Each episode's robot was calibrated first (`rapidbaxter calibrate`, on a "
+            "twin with its encoder and mount errors); the calibration's time is not "
+            "counted."
+            if meta.get("calibrate")
+            else ""
+        ),
         "",
         "| profile | layout | episodes | all sorted | interval | grasps | reliability "
         "| interval | contacts | disturbed | s/grasp median | p95 |",

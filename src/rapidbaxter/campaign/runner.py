@@ -30,7 +30,8 @@ CAMPAIGN = "campaign.json"
 @dataclass(frozen=True)
 class CampaignOptions:
     """A campaign: ``episodes`` seeds (from ``seed_base``) for every realism profile
-    and layout family asked for, of one demo (and scenario)."""
+    and layout family asked for, of one demo (and scenario); with ``calibrate``, each
+    episode's robot calibrated first."""
 
     demo: str
     episodes: int
@@ -43,6 +44,7 @@ class CampaignOptions:
     workers: int = 2
     address: str | None = None
     time_limit: float = 600.0
+    calibrate: bool = False
 
     def __post_init__(self) -> None:
         if self.demo not in DEMOS:
@@ -61,7 +63,14 @@ class CampaignOptions:
     def specs(self) -> list[EpisodeSpec]:
         return [
             EpisodeSpec(
-                self.demo, seed, profile, layout, self.scenario, self.pieces, self.time_limit
+                self.demo,
+                seed,
+                profile,
+                layout,
+                self.scenario,
+                self.pieces,
+                self.time_limit,
+                self.calibrate,
             )
             for profile in self.profiles
             for layout in self.layouts
@@ -71,7 +80,8 @@ class CampaignOptions:
     def identity(self) -> dict[str, Any]:
         """What the episodes of the folder must share to be one campaign."""
         return {"demo": self.demo, "scenario": self.scenario, "pieces": self.pieces,
-                "time_limit": self.time_limit}  # fmt: skip
+                "time_limit": self.time_limit,
+                **({"calibrate": True} if self.calibrate else {})}  # fmt: skip
 
 
 def read_records(out: Path) -> list[dict[str, Any]]:
@@ -97,7 +107,7 @@ def check_folder(options: CampaignOptions) -> None:
         if before != options.identity():
             raise ConfigurationError(
                 f"{options.out} holds another campaign ({before}); resume it with the same "
-                "demo, scenario, pieces and time limit, or give another --out"
+                "demo, scenario, pieces, time limit and --calibrate, or give another --out"
             )
 
 

@@ -37,6 +37,14 @@ def campaign(
         str | None, typer.Option(help="an existing Ray cluster's address (ray://… or host:port)")
     ] = None,
     time_limit: Annotated[float, typer.Option(help="robot seconds per episode")] = 600.0,
+    calibrate: Annotated[
+        bool,
+        typer.Option(
+            "--calibrate",
+            help="calibrate each episode's robot first (`rapidbaxter calibrate`, on a twin "
+            "with the same encoder and mount errors), as a lab does before a fair",
+        ),
+    ] = False,
 ) -> None:
     """Many seeded episodes of a demo on Ray, each recorded as it ends (records.jsonl),
     and a report of reliability with Wilson intervals and the failure modes, each with
@@ -54,7 +62,7 @@ def campaign(
 
     options = CampaignOptions(
         demo, episodes, out, tuple(realism or ["realistic"]), tuple(layout or [None]),
-        scenario, pieces, seed_base, workers, address, time_limit,
+        scenario, pieces, seed_base, workers, address, time_limit, calibrate,
     )  # fmt: skip
     check_folder(options)  # before the progress bar: a mistake is one line
     with Progress(
