@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from rapidbaxter.demos import DemoOptions, DemoResult, run_demo
+from rapidbaxter.demos.calibration import calibrate_twin
 from rapidbaxter.errors import RobotFailure
 from rapidbaxter.model import named_pose
 from rapidbaxter.motion import MoveGroup, PlanningScene
@@ -44,7 +45,21 @@ class _Episode:
     waited: dict[str, float] = field(default_factory=dict)
 
 
-def _episode(mode: str, seed: int, scenario: str, realism: str | None, out: Path) -> _Episode:
+def _calibrate(seed: int, scenario: str, realism: str | None, out: Path) -> Path:
+    path, _ = calibrate_twin(
+        load_scenario(scenario, seed=seed), seed, realism, out / f"calibration-{seed}.json"
+    )
+    return path
+
+
+def _episode(
+    mode: str,
+    seed: int,
+    scenario: str,
+    realism: str | None,
+    out: Path,
+    calibration: Path | None = None,
+) -> _Episode:
     seen: dict[str, Any] = {}
 
     def on_end(cell: Cell, robot: Robot) -> None:
@@ -56,7 +71,7 @@ def _episode(mode: str, seed: int, scenario: str, realism: str | None, out: Path
 
     options = DemoOptions(
         "dual", scenario=scenario, seed=seed, realism=realism, out=out / f"{mode}-{seed}",
-        parallel=mode == "parallel",
+        parallel=mode == "parallel", calibration=calibration,
     )  # fmt: skip
     result = run_demo(options, on_end=on_end)
     return _Episode(result, seen["motion_time"], seen["records"], seen["waited"])
@@ -138,9 +153,11 @@ def run(
     realism: str | None = "realistic",
     out: Path | None = None,
     workers: int = 1,
+    calibrate: bool = False,
 ) -> dict[str, Any]:
     """Both modes on ``episodes`` seeded episodes (seeds ``seed`` …), ``workers``
-    episodes at a time (processes); the JSON of the issue."""
+    episodes at a time (processes); the JSON of the issue. With ``calibrate``, each
+    seed's robot is calibrated first (on a twin), and both modes run with it."""
     loaded = load_scenario(scenario, seed=seed)
     out = out or Path(tempfile.mkdtemp(prefix="bench-dual-"))
     result: dict[str, Any] = {
@@ -148,20 +165,24 @@ def run(
         "scenario": loaded.name,
         "realism": realism or str(loaded.realism),
         "seeds": list(range(seed, seed + episodes)),
+        "calibrated": calibrate,
     }
-    jobs = [(mode, s) for mode in MODES for s in result["seeds"]]
+    seeds = result["seeds"]
+    jobs = [(mode, s) for mode in MODES for s in seeds]
     if workers > 1:  # episodes are independent and seeded: the same results in any order
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            done = list(
-                pool.map(
-                    _episode, *zip(*[(m, s, scenario, realism, out) for m, s in jobs], strict=True)
-                )
-            )
+            cal: dict[int, Path] = {}
+            if calibrate:
+                twins = [(s, scenario, realism, out) for s in seeds]
+                cal = dict(zip(seeds, pool.map(_calibrate, *zip(*twins, strict=True)), strict=True))
+            args = [(m, s, scenario, realism, out, cal.get(s)) for m, s in jobs]
+            done = list(pool.map(_episode, *zip(*args, strict=True)))
     else:
-        done = [_episode(m, s, scenario, realism, out) for m, s in jobs]
+        cal = {s: _calibrate(s, scenario, realism, out) for s in seeds} if calibrate else {}
+        done = [_episode(m, s, scenario, realism, out, cal.get(s)) for m, s in jobs]
     by_job = dict(zip(jobs, done, strict=True))
     for mode in MODES:
         runs = [by_job[(mode, s)] for s in result["seeds"]]

@@ -192,6 +192,12 @@ def bench_dual(
         Path | None, typer.Option(help="folder for the episodes' runs (default: a temporary one)")
     ] = None,
     workers: Annotated[int, typer.Option(min=1, help="episodes run at a time (processes)")] = 1,
+    calibrate: Annotated[
+        bool,
+        typer.Option(
+            "--calibrate", help="each seed's robot calibrated first (on a twin), for both modes"
+        ),
+    ] = False,
 ) -> None:
     """Both arms in turn (the thesis's dual demo) against both at once (--parallel),
     on the same seeded episodes."""
@@ -199,7 +205,7 @@ def bench_dual(
 
     with console.status(f"{episodes} episodes in turn, then {episodes} at once…"):
         result = dual.run(episodes=episodes, seed=seed, scenario=scenario, realism=realism,
-                          out=out, workers=workers)  # fmt: skip
+                          out=out, workers=workers, calibrate=calibrate)  # fmt: skip
     keys = [k for k in result["sequential"] if k not in ("outcomes", "robot_seconds")]
     pairs(f"dual: in turn and at once ({result['scenario']}, {result['realism']}, "
            f"{episodes} episodes)",
