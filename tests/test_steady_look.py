@@ -57,3 +57,27 @@ def test_a_stop_ends_the_look_at_once():
     clock = SteppingClock(world, lambda t: 0.0)
     look_until_steady(world, 40, clock, at_most=1.0, stop=lambda: True)
     assert clock.t == 0.01
+
+
+def test_a_look_waits_until_the_markers_it_shows_are_accepted():
+    """A marker seen in fewer images in a row than the filter wants is in neither the
+    world model nor the planning scene; the look goes on until it is accepted."""
+    from rapidbaxter.perception import PerceptionService, look_until_accepted
+    from rapidbaxter.robot import SimRobot
+
+    robot = SimRobot("rainbow", seed=0, realism="ideal")
+    perception = PerceptionService(robot).start()
+    try:
+        cache = perception.caches["right_hand_camera"]
+        since = robot.clock.now()
+        robot.clock.wait_until(lambda: bool(cache.tracks), 2.0)
+        waiting = {m for m, t in cache.tracks.items() if not t.accepted}
+        assert waiting  # seen once: not accepted yet
+        assert not waiting & {o.marker_id for o in perception.world.objects()}
+        assert not perception.looked("right", since)
+        assert look_until_accepted(perception, "right", since, at_most=2.0)
+        assert waiting <= {o.marker_id for o in perception.world.objects()}
+        assert perception.looked("right", since)
+    finally:
+        perception.stop()
+        robot.close()

@@ -9,7 +9,7 @@ from rapidbaxter.perception.filters import (
     merge_by_distance,
 )
 from rapidbaxter.perception.service import PerceptionOptions, PerceptionService, piece_name
-from rapidbaxter.perception.steady import look_until_steady
+from rapidbaxter.perception.steady import look_until_accepted, look_until_steady
 from rapidbaxter.perception.world import (
     KnownEnvironment,
     MarkerRegistry,
@@ -32,6 +32,7 @@ __all__ = [
     "PerceptionOptions",
     "PerceptionService",
     "Track",
+    "look_until_accepted",
     "look_until_steady",
     "merge_by_distance",
     "piece_name",

@@ -12,12 +12,16 @@ come — and otherwise it goes on to ``at_most``.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rapidbaxter.errors import UnknownName
 from rapidbaxter.perception.world import KnownEnvironment, PerceivedObject
 from rapidbaxter.robot import Clock
+
+if TYPE_CHECKING:
+    from rapidbaxter.perception.service import PerceptionService
 
 
 def look_until_steady(
@@ -57,3 +61,19 @@ def look_until_steady(
         return world.get(marker_id)
     except UnknownName:
         return None
+
+
+def look_until_accepted(
+    perception: PerceptionService,
+    camera: str,
+    since: float,
+    at_most: float,
+    stop: Callable[[], bool] = lambda: False,
+) -> bool:
+    """Wait (robot time, ``at_most`` s at most) until no marker that ``camera`` (a name
+    or an arm side) has shown since ``since`` waits to be accepted — seen, but in fewer
+    images in a row than the filter wants (``add_after``) — or ``stop()``. A marker not
+    yet accepted is in neither the world model nor the planning scene: a grasp beside
+    it plans as if it were not there. Returns whether none waits."""
+    perception.robot.clock.wait_until(lambda: stop() or perception.looked(camera, since), at_most)
+    return perception.looked(camera, since)

@@ -13,7 +13,7 @@ from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
 from rapidbaxter.manipulation.grasp import crowded
 from rapidbaxter.motion import BlindSearch, SearchArea, SearchOptions
-from rapidbaxter.perception import PerceivedObject, look_until_steady
+from rapidbaxter.perception import PerceivedObject, look_until_accepted, look_until_steady
 from rapidbaxter.robot import ActionStatus
 from rapidbaxter.tasks.context import TaskContext, TaskState
 from rapidbaxter.tasks.keys import DONE, SKIPPED, SWEPT, TARGET, Swept
@@ -197,7 +197,10 @@ class FocusState(TaskState):
     :func:`~rapidbaxter.perception.look_until_steady`; ``look`` s at most); if the
     estimate moved more than ``steady`` m across the table from where the camera was
     aimed, it looks again from above the new estimate, ``looks`` times at most.
-    ``TARGET`` is updated.
+    ``TARGET`` is updated. Then it looks on (``look`` s at most) until no other marker
+    the view shows waits to be accepted by the filter: a neighbour not yet accepted is
+    not in the planning scene, and the grasp beside it would plan as if it were not
+    there (:func:`~rapidbaxter.perception.look_until_accepted`).
     The first look averages what it sees afresh (``PerceptionService.restart``: the
     search's farther view does not pull the estimate back; measured on the rainbow
     demo, the first look took its whole 1 s in five of six grasps before, 0.4–0.8 s
@@ -245,6 +248,7 @@ class FocusState(TaskState):
             if look == 0 and ctx.perception is not None:
                 # Closer than the search's view: average what this one sees afresh.
                 ctx.perception.restart(target.marker_id)
+            looked_from = ctx.robot.clock.now()
             with group.timeline.part(group.side, "focus_look"):
                 seen = look_until_steady(world, target.marker_id, ctx.robot.clock, self.look,
                                          stop=lambda: self.cancel_requested)  # fmt: skip
@@ -257,4 +261,15 @@ class FocusState(TaskState):
             if float(np.linalg.norm((target.position - last)[:2])) < self.steady:
                 break
             last = target.position
+        if ctx.perception is not None:
+            # The neighbours this view shows, into the planning scene before the grasp
+            # beside them (measured: crowded boxes, seed 3, calibrated: a neighbour seen
+            # in 5 images of the focus, one short of the filter's 6, was never
+            # accepted; the fingers planned past it, turned it over, and the demo ended
+            # "All done!" without it).
+            with group.timeline.part(group.side, "focus_look"):
+                look_until_accepted(ctx.perception, group.side, looked_from, self.look,
+                                    stop=lambda: self.cancel_requested)  # fmt: skip
+            if self.cancel_requested:
+                raise ActionCancelled(f"{type(self).__name__} was cancelled")
         return "success"
