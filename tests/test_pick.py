@@ -11,6 +11,7 @@ from rapidbaxter.hri import FaceLogger
 from rapidbaxter.manipulation import MissedGrasp, SideGrasp, TopGrasp, pick
 from rapidbaxter.motion import MoveGroup
 from rapidbaxter.robot import SimRobot
+from rapidbaxter.workpieces import DUPLO_SIZE
 from tests.helpers import scene_from_truth
 
 
@@ -87,6 +88,53 @@ def test_a_grasp_lifts_the_piece_without_touching_anything_else(generator):
         assert _height(robot, obj.marker_id) > obj.position[2] + 0.08
     finally:
         FaceLogger.get().detach()
+        robot.close()
+
+
+def _grip_and_clearance(robot, side, piece):
+    """Of the piece ``side``'s fingers hold: how far down its side they touch it (from
+    its top, m), and how far the fingers' lowest colliding point is above its bottom
+    face (where the table was when they closed)."""
+    import mujoco
+
+    m, d = robot.sim.model, robot.sim.data
+    centre = robot.sim.piece_poses()[piece].position[2]
+    half = DUPLO_SIZE[2] / 2
+    fingers = {g for g in range(m.ngeom)
+               if m.body(m.geom_bodyid[g]).name.startswith(f"{side[0]}_gripper_")
+               and (m.geom_contype[g] or m.geom_conaffinity[g])}  # fmt: skip
+    touches = [c.pos[2] - centre for c in d.contact[: d.ncon]
+               if {m.body(m.geom_bodyid[g]).name for g in (c.geom1, c.geom2)} & {piece}
+               and {c.geom1, c.geom2} & fingers]  # fmt: skip
+    low = np.inf
+    for g in fingers:
+        R, size = d.geom_xmat[g].reshape(3, 3), m.geom_size[g]
+        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+            reach = float(np.abs(R[2]) @ size)
+        else:  # a cylinder: radius, half-length
+            az = abs(R[2, 2])
+            reach = az * size[1] + size[0] * np.sqrt(max(0.0, 1 - az * az))
+        low = min(low, d.geom_xpos[g][2] - reach)
+    return half - min(touches), low - (centre - half)
+
+
+@pytest.mark.slow
+def test_a_top_grasp_holds_the_piece_below_its_middle_and_clears_the_table():
+    """The fingers close low enough to hold the brick over more than half its height,
+    and high enough to clear the table by more than the arm's height error. Measured
+    at 5 mm above the piece's centre (the old height): they held the top 8.1 mm and
+    cleared the table by 9.4 mm; the realistic profile's uncalibrated arm puts the hand
+    -6.0 to +9.1 mm off the height planned (30 seeds, grasp points over the boxes
+    table, the encoder bias less the told table's error), and a piece held by its top
+    1.4 mm (crowded boxes seed 8, the far reach: +6.7 mm) slipped out on the lift."""
+    robot = SimRobot("boxes", seed=2, realism="ideal")
+    try:
+        _, group, obj, names = _right_arm_on_the_first_piece(robot)
+        pick(group, obj, TopGrasp())
+        grip, clearance = _grip_and_clearance(robot, "right", names[obj.marker_id])
+        assert grip > DUPLO_SIZE[2] / 2, grip
+        assert clearance > 0.006, clearance
+    finally:
         robot.close()
 
 

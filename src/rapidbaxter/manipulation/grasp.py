@@ -239,15 +239,19 @@ class TopGrasp(GraspGenerator):
 
     interchangeable = True
 
-    def __init__(self, height: float = 0.005, **kwargs: float) -> None:
+    def __init__(self, height: float = 0.002, **kwargs: float) -> None:
         super().__init__(**kwargs)
         # m above the piece's centre for the end-effector frame: low enough for the pads
-        # to hold the brick, high enough that the fingers clear the table (measured in
-        # the simulation: at the centre they graze it by 0.2 mm; 3 mm above cleared it
-        # with an ideal arm). Before the controller's inverse-dynamics feed-forward, a
-        # full-speed approach grazed it even at 8 mm (the arm dipped below the pose as
-        # it stopped), and at 8 mm a piece slipped out on the way; now it stops within
-        # 1 mm (pick's APPROACH_TIMING).
+        # to hold the brick, high enough that the fingers clear the table, with the
+        # margins balanced against the arm's height error. Measured with an ideal arm
+        # at 5 mm (the height until fe66709): the fingers held the top 8.1 mm of the
+        # 19.2 mm brick and cleared the table by 9.4 mm. An uncalibrated realistic arm
+        # puts the hand -6.0 to +9.1 mm off the height planned (30 seeds, grasp points
+        # over the boxes table: the encoder bias less the told table's error; 1st-99th
+        # percentile -5.5 to +8.4), and a brick held by its top 1.4 mm (+6.7 mm, the
+        # far reach of crowded boxes seed 8) slipped out on the lift. At 2 mm: 11.1 mm
+        # held, 6.4 mm clear. The approach stops within 1 mm of its pose (pick's
+        # APPROACH_TIMING; before the controller's feed-forward it dipped by more).
         self.height = height
 
     def poses(self, obj: PerceivedObject) -> list[tuple[Pose, FloatArray, str]]:
