@@ -21,7 +21,7 @@ from rapidbaxter.manipulation.grasp import PRE_POSTURES, TABLE, TopGrasp
 from rapidbaxter.manipulation.pick import run_stage
 from rapidbaxter.manipulation.place_strategies import PlaceGenerator
 from rapidbaxter.model.reach import top_down_rotation
-from rapidbaxter.motion import MoveGroup, PlanningScene
+from rapidbaxter.motion import MoveGroup, PlanningScene, TimingOptions
 from rapidbaxter.perception import PerceivedObject, PerceptionService, look_until_steady
 from rapidbaxter.scenario.layout import FINGER_ROOM
 
@@ -33,6 +33,17 @@ class DroppedPiece(RobotFailure):
 
 
 RELEASE_GAP = 0.01  # m between the piece's bottom and the surface when the gripper opens
+
+CARRY_SWING = 1.5
+"""rad: a joint turning further than this on the way to the spot (the arm turning
+round to reach it, when no posture near its own can go straight down there) carries
+the piece at :data:`CARRY_TIMING`. Measured (crowded boxes, seed 3, the red box by the
+robot's body): a transport whose elbow and wrist turned 2.2 and 2.3 rad at full speed
+(4.8 s) swung the brick round in the fingers by 80° and threw it 0.5 m; transports of
+up to 1.24 rad held."""
+
+CARRY_TIMING = TimingOptions(velocity_scaling=0.5)
+"""Half the velocity and acceleration limits, for a transport that turns the arm round."""
 
 
 def place(
@@ -134,11 +145,13 @@ def place(
             f"{side} arm: no way to put the {obj.colour} piece down at "
             f"({', '.join(f'{v:.3f}' for v in target.position)}) m ({error})"
         )
-    _, down, above, q_above = min(ways, key=lambda w: w[0])
+    swing, down, above, q_above = min(ways, key=lambda w: w[0])
+    timing = CARRY_TIMING if swing > CARRY_SWING else None
     parts = group.timeline
     with parts.part(side, "transport"):
         # Not settled above the spot (unless it looks): the descent starts from there.
-        run_stage(group, partial(group.plan_to_joints, q_above), settle=look_first)
+        run_stage(group, partial(group.plan_to_joints, q_above, timing=timing),
+                  settle=look_first)  # fmt: skip
 
     def look_beside() -> None:
         """Look at the pieces beside the spot from above it, still, until their
