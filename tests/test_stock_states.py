@@ -425,3 +425,27 @@ def test_a_search_takes_first_a_piece_with_room_for_the_fingers_beside_it():
     world.replace([a, b])
     assert SearchState(AREA).handle(ctx) == "found"
     assert ctx.blackboard.get(TARGET).marker_id == 1
+
+
+def test_a_focus_that_sees_a_neighbour_where_the_fingers_go_takes_that_one_first():
+    """Crowded boxes, seed 3: the search chose the green piece 31 with room, before the
+    yellow 20 beside it was seen; the focus view shows it where the fingers go, so the
+    focus fails (the piece is left for later) instead of a grasp attempt that cannot
+    plan. Chosen without room (no other piece had it), the focus goes on."""
+    from rapidbaxter.scenario import load_scenario
+    from rapidbaxter.tasks import PROBLEM
+    from rapidbaxter.tasks.keys import TARGET_ROOM
+
+    robot = SimRobot(load_scenario("boxes", seed=3, layout="crowded"), seed=3, realism="ideal")
+    try:
+        perception, ctx = _boxes_cell(robot)
+        world = perception.world
+        robot.clock.wait_until(lambda: 31 in world.snapshot(), 5.0)
+        for room, outcome in ((True, "failure"), (False, "success")):
+            ctx.blackboard.set(TARGET, world.get(31))
+            ctx.blackboard.set(TARGET_ROOM, room)
+            assert FocusState().handle(ctx) == outcome
+        assert 20 in world.snapshot()
+        assert "yellow piece beside the green one" in ctx.blackboard.get(PROBLEM)
+    finally:
+        robot.close()

@@ -23,6 +23,10 @@ class Swept:
 
 TARGET = BlackboardKey("target", PerceivedObject)
 """The object the next states work on."""
+TARGET_ROOM = BlackboardKey("target_room", bool)
+"""Whether the search chose ``TARGET`` as having room for the fingers beside it, as far
+as it then knew (``FocusState`` reads it: a neighbour its closer view shows there
+leaves the piece for later; the next search sets it again)."""
 HELD = BlackboardKey("held", PerceivedObject)
 """The object in a gripper."""
 ARM = BlackboardKey("arm", str)

@@ -16,7 +16,7 @@ from rapidbaxter.motion import BlindSearch, SearchArea, SearchOptions
 from rapidbaxter.perception import PerceivedObject, look_until_accepted, look_until_steady
 from rapidbaxter.robot import ActionStatus
 from rapidbaxter.tasks.context import TaskContext, TaskState
-from rapidbaxter.tasks.keys import DONE, SKIPPED, SWEPT, TARGET, Swept
+from rapidbaxter.tasks.keys import DONE, SKIPPED, SWEPT, TARGET, TARGET_ROOM, Swept
 from rapidbaxter.tasks.log import Event
 from rapidbaxter.tasks.states.support import (
     Predicate,
@@ -144,6 +144,7 @@ class SearchState(TaskState):
         others = world.objects()
         target = min(found, key=lambda o: (crowded(o, others), self.order(o)))
         ctx.blackboard.set(TARGET, target)
+        ctx.blackboard.set(TARGET_ROOM, not crowded(target, others))
         ctx.face.show(Faces.HAPPY, f"Found a {target.colour} piece")
         return "found"
 
@@ -200,7 +201,9 @@ class FocusState(TaskState):
     ``TARGET`` is updated. Then it looks on (``look`` s at most) until no other marker
     the view shows waits to be accepted by the filter: a neighbour not yet accepted is
     not in the planning scene, and the grasp beside it would plan as if it were not
-    there (:func:`~rapidbaxter.perception.look_until_accepted`).
+    there (:func:`~rapidbaxter.perception.look_until_accepted`). A piece the search
+    chose as having room for the fingers (``TARGET_ROOM``) that has, by what this view
+    shows, a neighbour where they go leaves through ``failure``, that neighbour first.
     The first look averages what it sees afresh (``PerceptionService.restart``: the
     search's farther view does not pull the estimate back; measured on the rainbow
     demo, the first look took its whole 1 s in five of six grasps before, 0.4–0.8 s
@@ -272,4 +275,15 @@ class FocusState(TaskState):
                                     stop=lambda: self.cancel_requested)  # fmt: skip
             if self.cancel_requested:
                 raise ActionCancelled(f"{type(self).__name__} was cancelled")
+        chosen_with_room = ctx.blackboard.get(TARGET_ROOM, False)
+        blocking = [o for o in world.objects() if crowded(target, [o])]
+        if chosen_with_room and blocking:
+            # Chosen before that neighbour was seen (measured: crowded boxes, 5 of 108
+            # grasp attempts failed to plan, each the fingers' way down blocked by a
+            # piece the focus view had just shown): another piece first, no attempt.
+            return failed(
+                ctx,
+                f"The {blocking[0].colour} piece beside the {target.colour} one is where "
+                "the fingers go: that one first",
+            )
         return "success"
