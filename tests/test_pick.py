@@ -344,14 +344,38 @@ def test_a_hand_over_goes_further_into_the_other_arms_side_when_the_border_is_ta
 
 
 @pytest.mark.slow
+def test_a_piece_lost_as_it_is_lifted_is_a_missed_grasp():
+    """A post the robot does not know of, just beside the piece where a finger comes
+    down: the finger presses on it, the fingers hold the piece as they close and lose it
+    on the lift. The pick says so (it had returned as if it held the piece)."""
+    from tests.helpers import one_piece_scenario
+
+    c, s = np.cos(0.3), np.sin(0.3)
+    post = {"x": 0.05 + 0.030 * c, "y": 0.15 + 0.030 * s, "yaw": 0.3, "size": [0.012, 0.012, 0.05]}
+    robot = SimRobot(one_piece_scenario(obstacles=[post]), seed=0, realism="ideal")
+    try:
+        scene, objs = scene_from_truth(robot)
+        scene.remove(next(n for n in scene.objects() if "obstacle" in n))
+        group = MoveGroup(robot, "left", scene)
+        with pytest.raises(MissedGrasp, match="as they lifted it"):
+            pick(group, objs[0], TopGrasp())
+        assert not robot.left.gripper.is_gripping
+        assert objs[0].name not in scene.attached()
+    finally:
+        robot.close()
+
+
+@pytest.mark.slow
 def test_an_approach_blocked_on_the_way_down_backs_off_so_the_arm_can_plan_again():
     from rapidbaxter.errors import RobotFailure
     from tests.helpers import one_piece_scenario
 
     # A post beside the piece, where a finger comes down, that the robot does not know
     # of (it is taken out of the planning scene): the approach is blocked on the way.
+    # (16 mm wide: a 12 mm one let the retried approach, 2 mm above the piece's centre,
+    # slide past its edge.)
     c, s = np.cos(0.3), np.sin(0.3)
-    post = {"x": 0.05 + 0.034 * c, "y": 0.15 + 0.034 * s, "yaw": 0.3, "size": [0.012, 0.012, 0.05]}
+    post = {"x": 0.05 + 0.034 * c, "y": 0.15 + 0.034 * s, "yaw": 0.3, "size": [0.016, 0.016, 0.05]}
     robot = SimRobot(one_piece_scenario(obstacles=[post]), seed=0, realism="ideal")
     try:
         scene, objs = scene_from_truth(robot)

@@ -176,6 +176,21 @@ def pick(
             if perception is not None:
                 perception.include(obj.marker_id)
             raise
+    if not gripper.is_gripping:
+        # Held as the fingers closed, not once lifted: the piece stayed on the table
+        # or fell back (measured: a finger pressed against a post beside the piece held
+        # it at the close and lost it on the lift; the pick had reported success).
+        with part("release"):
+            gripper.open().wait(timeout=3.0)
+        if obj.name in scene.attached():
+            scene.detach(obj.name, keep=False)
+        if perception is not None:
+            perception.include(obj.marker_id)
+        face.failure(f"Missed the {obj.colour} piece", Faces.CONFUSED)
+        raise MissedGrasp(
+            f"{side} arm: the {obj.colour} piece {obj.marker_id} slipped out of the "
+            "fingers as they lifted it: locate it again"
+        )
     return PickResult(obj, choice, retries)
 
 
