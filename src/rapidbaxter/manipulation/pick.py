@@ -31,7 +31,7 @@ from rapidbaxter.manipulation.grasp import (
     TopGrasp,
     approaching,
 )
-from rapidbaxter.motion import ExecutionReport, MotionPlan, MoveGroup, TimingOptions
+from rapidbaxter.motion import ExecutionReport, MotionPlan, MoveGroup, PlanningScene, TimingOptions
 from rapidbaxter.perception import PerceivedObject, PerceptionService, look_until_steady
 
 log = logging.getLogger(__name__)
@@ -171,10 +171,7 @@ def pick(
             # agree again (the piece is where it was), and report the failure.
             with part("release"):
                 gripper.open().wait(timeout=3.0)
-            if obj.name in scene.attached():
-                scene.detach(obj.name, keep=False)
-            if perception is not None:
-                perception.include(obj.marker_id)
+            given_back(scene, obj, perception)
             raise
     if not gripper.is_gripping:
         # Held as the fingers closed, not once lifted: the piece stayed on the table
@@ -182,16 +179,24 @@ def pick(
         # it at the close and lost it on the lift; the pick had reported success).
         with part("release"):
             gripper.open().wait(timeout=3.0)
-        if obj.name in scene.attached():
-            scene.detach(obj.name, keep=False)
-        if perception is not None:
-            perception.include(obj.marker_id)
+        given_back(scene, obj, perception)
         face.failure(f"Missed the {obj.colour} piece", Faces.CONFUSED)
         raise MissedGrasp(
             f"{side} arm: the {obj.colour} piece {obj.marker_id} slipped out of the "
             "fingers as they lifted it: locate it again"
         )
     return PickResult(obj, choice, retries)
+
+
+def given_back(
+    scene: PlanningScene, obj: PerceivedObject, perception: PerceptionService | None
+) -> None:
+    """``obj`` is no longer held: out of the scene's hand (perception reports it again
+    where it lies), and its marker perceived again."""
+    if obj.name in scene.attached():
+        scene.detach(obj.name, keep=False)
+    if perception is not None:
+        perception.include(obj.marker_id)
 
 
 APPROACH_TIMING = TimingOptions()

@@ -18,7 +18,7 @@ from rapidbaxter.errors import PlanningFailed, RobotFailure
 from rapidbaxter.geometry import Pose, yaw_of
 from rapidbaxter.hri import FaceLogger, Faces
 from rapidbaxter.manipulation.grasp import PRE_POSTURES, TABLE, TopGrasp
-from rapidbaxter.manipulation.pick import run_stage
+from rapidbaxter.manipulation.pick import given_back, run_stage
 from rapidbaxter.manipulation.place_strategies import PlaceGenerator
 from rapidbaxter.model.reach import top_down_rotation
 from rapidbaxter.motion import MoveGroup, PlanningScene, TimingOptions
@@ -169,10 +169,7 @@ def place(
     if look_first:
         look_beside()
     if not group.arm.gripper.is_gripping:  # it slipped out on the way
-        if obj.name in scene.attached():
-            scene.detach(obj.name, keep=False)
-        if perception is not None:
-            perception.include(obj.marker_id)
+        given_back(scene, obj, perception)
         face.failure(f"I dropped the {obj.colour} piece", Faces.SURPRISED)
         raise DroppedPiece(
             f"{side} arm: the {obj.colour} piece {obj.marker_id} slipped out of the "
