@@ -244,7 +244,7 @@ class TopGrasp(GraspGenerator):
         # m above the piece's centre for the end-effector frame: low enough for the pads
         # to hold the brick, high enough that the fingers clear the table, with the
         # margins balanced against the arm's height error. Measured with an ideal arm
-        # at 5 mm (the height until fe66709): the fingers held the top 8.1 mm of the
+        # at 5 mm (the old height): the fingers held the top 8.1 mm of the
         # 19.2 mm brick and cleared the table by 9.4 mm. An uncalibrated realistic arm
         # puts the hand -6.0 to +9.1 mm off the height planned (30 seeds, grasp points
         # over the boxes table: the encoder bias less the told table's error; 1st-99th

@@ -278,9 +278,10 @@ class FocusState(TaskState):
         chosen_with_room = ctx.blackboard.get(TARGET_ROOM, False)
         blocking = [o for o in world.objects() if crowded(target, [o])]
         if chosen_with_room and blocking:
-            # Chosen before that neighbour was seen (measured: crowded boxes, 5 of 108
-            # grasp attempts failed to plan, each the fingers' way down blocked by a
-            # piece the focus view had just shown): another piece first, no attempt.
+            # Chosen before that neighbour was seen (measured: crowded boxes at f578050,
+            # 4 of the 5 planning failures, seeds 3 and 5, were the fingers' way down
+            # blocked by a piece the focus view had just shown): that one first, no
+            # attempt.
             return failed(
                 ctx,
                 f"The {blocking[0].colour} piece beside the {target.colour} one is where "
