@@ -130,3 +130,63 @@ def test_a_search_with_a_memory_does_not_look_again_where_the_last_one_rested(se
 def test_bad_areas_are_refused():
     with pytest.raises(ConfigurationError, match="width, height"):
         SearchArea(Pose(np.zeros(3)), 0.0, 0.5)
+
+
+def test_a_search_of_another_area_does_not_look_where_earlier_views_saw_all(setup):
+    _, groups = setup
+    search = BlindSearch([groups["left"]])
+    memory = SweepMemory()
+    inner = SearchArea(Pose(np.array([0.40, 0.10, -0.19])), 0.30, 0.30)
+    wider = SearchArea(Pose(np.array([0.40, -0.02, -0.19])), 0.30, 0.42)  # 12 cm more
+    first = search.start(inner, ("left",), memory=memory)
+    first.wait(timeout=120)
+    held = len(memory)
+    planned = len(search.views(wider, ("left",))["left"])
+    second = search.start(wider, ("left",), memory=memory)
+    second.wait(timeout=120)
+    report = second.report
+    # The area's own grid would look again where the first sweep did (other views,
+    # each partly seen): it looks only over the strip the first did not see.
+    assert report.planned["left"] == report.visited["left"] + report.recalled["left"]
+    assert 1 <= report.visited["left"] < planned
+    assert report.coverage > 0.99
+    assert len(memory) == held + report.visited["left"]
+
+
+def test_a_view_the_other_arm_stands_in_is_not_remembered():
+    from rapidbaxter.tasks import open_cell
+
+    robot = SimRobot("rainbow", seed=0, realism="ideal")
+    cell = open_cell(robot, coordinate=True)
+    try:
+        left, right = cell.ctx.moves["left"], cell.ctx.moves["right"]
+        area = SearchArea(Pose(np.array([0.45, -0.05, -0.19])), 0.30, 0.45)
+        # The right hand 4 cm above the table, 10 cm into the left's half, under one of
+        # the left camera's views (and in the way of another).
+        assert left.move_to_named("parked").ok
+        reach = Pose(np.array([0.70, 0.10, -0.15]), np.array([0.0, 1.0, 0.0, 0.0]))
+        assert right.execute(right.plan_to_pose(reach)).ok
+        search, memory = BlindSearch([left]), SweepMemory()
+        planned = len(search.views(area, ("left",))["left"])
+        first = search.start(area, ("left",), memory=memory)
+        first.wait(timeout=120)
+        report = first.report
+        # One view the right hand stands under: looked from once more at the end (after
+        # the other arm's next motion, or a few seconds), hidden again. One in its way:
+        # tried once more too, and skipped.
+        assert report.hidden["left"] == 2 and report.skipped["left"] == 1
+        assert report.visited["left"] + report.skipped["left"] == planned + 1
+        # The views it hid part of are not held, and what it hid is not counted seen.
+        assert len(memory) == report.visited["left"] - report.hidden["left"]
+        assert report.coverage < 0.99
+        held = len(memory)
+        assert right.move_to_named("parked").ok  # out of the way …
+        second = search.start(area, ("left",), memory=memory)
+        second.wait(timeout=120)
+        # … the next sweep looks again from every view not held, and sees all.
+        assert second.report.visited["left"] == planned - held
+        assert second.report.recalled["left"] == held and second.report.hidden["left"] == 0
+        assert second.report.coverage > 0.99
+    finally:
+        cell.close()
+        robot.close()

@@ -162,6 +162,36 @@ def test_commitments_hold_their_ends():
     assert np.allclose(got[0], q0) and np.allclose(got[1], 0.5) and np.allclose(got[2], q1)
 
 
+def test_an_arm_s_past_promises_say_where_it_was():
+    from rapidbaxter.motion import PlanningScene
+    from rapidbaxter.robot import JointTrajectory
+
+    class Clock:
+        t = 0.0
+
+        def now(self) -> float:
+            return self.t
+
+    clock = Clock()
+    coordinator = ArmCoordinator(PlanningScene(), clock)
+    q0, q1 = np.full(7, 0.1), np.full(7, 0.5)
+    clock.t = 1.0
+    coordinator.settle("right", q0)  # at rest at q0 from 1 s …
+    clock.t = 2.0  # … then a motion to q1 from 2 s to 4 s, promised at 2 s …
+    traj = JointTrajectory.from_arrays([f"j{i}" for i in range(7)], np.stack([q0, q1]),
+                                       np.array([0.0, 2.0]))  # fmt: skip
+    assert coordinator.schedule("right", traj, 2.0) == 2.0
+    clock.t = 3.0
+    coordinator.settle("right", np.full(7, 0.3))  # … stopped half way, at 3 s
+    rows = coordinator.promised("right", 1.0, 4.0, step=0.5)
+    assert rows.shape == (7, 7)
+    # The promise in force at each time, though a later one replaced it.
+    assert np.allclose(rows[:, 0], [0.1, 0.1, 0.1, 0.2, 0.3, 0.3, 0.3])
+    # An arm that promised nothing is where the planning scene has it.
+    scene_left = coordinator.scene.arm_joints("left")
+    assert np.allclose(coordinator.promised("left", 0.0, 1.0), scene_left[None, :])
+
+
 def test_bad_options_are_clear():
     with pytest.raises(ConfigurationError, match="stop_margin"):
         CoordinationOptions(margin=0.02, stop_margin=0.03)
@@ -195,5 +225,38 @@ def test_a_region_is_held_by_one_arm_at_a_time_first_come_first_served():
     assert all(b1 <= a2 + 1e-9 for (_, b1), (a2, _) in itertools.pairwise(spans))  # never both
     assert c.stats["right"].reserve_waits == 1 and c.stats["left"].reserve_waits == 1
     assert c.holder("middle") is None
+    cell.close()
+    robot.close()
+
+
+def test_a_region_released_early_goes_to_the_arm_waiting_for_it():
+    robot = SimRobot("rainbow", seed=0)
+    cell = open_cell(robot, coordinate=True)
+    c, clock = cell.coordinator, robot.clock
+    got: dict[str, float] = {}
+
+    def left():
+        with c.reserve("left", "middle"):
+            clock.sleep(1.0)
+            assert c.release("left", "middle")  # done with it, though the work goes on
+            assert not c.release("left", "middle")  # released once
+            clock.sleep(2.0)
+        return "left"
+
+    def right():
+        clock.sleep(0.5)
+        t0 = clock.now()
+        with c.reserve("right", "middle"):
+            got["right"] = clock.now() - t0
+            assert not c.release("left", "middle")  # not the left's to free now
+            clock.sleep(3.0)  # still holding it as the left's block ends
+            assert c.holder("middle") == "right"
+        return "right"
+
+    t0 = clock.now()
+    _at_once(robot, {"left": left, "right": right})
+    assert got["right"] == pytest.approx(0.5, abs=0.06)  # not the left's whole 3 s
+    assert c.holder("middle") is None
+    assert clock.now() - t0 == pytest.approx(4.0, abs=0.1)  # the right: 1 s + its 3 s
     cell.close()
     robot.close()

@@ -353,7 +353,14 @@ def test_a_search_forgets_the_views_it_looked_at_once_a_piece_may_have_moved():
     ]:
         assert looked_then(event) == 0, event
     assert SearchState(AREA, remember=False)._swept(ctx) is None
-    assert search._swept(ctx.fork("left")) is None  # the other arm may hide a view
+    # Machines run at once remember each its own arm's views; the run's events are
+    # both arms' (a hand-over the other arm puts down forgets them too).
+    forked = ctx.fork("left")
+    theirs = search._swept(forked)
+    assert theirs is not None and theirs is not search._swept(ctx)
+    theirs.memory.remember("left", np.array([0.5, 0.1, 0.1]), np.zeros(7))
+    ctx.fork("right").record("place", marker=2, result="success", final=False)  # a hand-over
+    assert len(search._swept(forked).memory) == 0
 
 
 def test_parking_a_parked_arm_does_not_move_it():

@@ -8,7 +8,8 @@ work, and before the other works if it still reaches into the middle.
 At once, each arm runs its own loop — search its side, take a piece, put it in its box
 or down on the border for the other arm, again — in a :class:`Concurrence`; an
 :class:`ArmCoordinator` keeps their motions apart in time, and the middle of the table
-is held by one arm at a time for work on the border (a hand-over put down or taken up).
+is held by one arm at a time for work on the border (a hand-over put down or taken up),
+until the arm carries its piece off the border to its own box.
 An arm with nothing left waits for the other's hand-overs; both done, all is done."""
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import functools
 from collections.abc import Callable
 
 from rapidbaxter.errors import ConfigurationError
+from rapidbaxter.geometry import Pose
 from rapidbaxter.manipulation import BoxPlace, HandOver
 from rapidbaxter.motion import SearchArea
 from rapidbaxter.perception import PerceivedObject
@@ -42,6 +44,7 @@ from rapidbaxter.tasks.states import (
     LeaveSharedAreaState,
     LostPieces,
     OtherArmState,
+    ParkArm,
     Reserving,
     SearchState,
     SkipTargetState,
@@ -127,6 +130,19 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
 
         return needs_middle
 
+    def off_the_border(side: str) -> Callable[[TaskContext, Pose], bool]:
+        def leaves(ctx: TaskContext, ee: Pose) -> bool:
+            # The piece in the hand, bound for this arm's own box, and the motion
+            # taking it further than the reserved band from the border: the rest of
+            # the work (the carry's end, the place) is the box's, far from the middle.
+            if HELD not in ctx.blackboard:
+                return False
+            piece = ctx.blackboard.get(HELD)
+            own_box = boxes.arm_for(piece, decide.border) == side
+            return own_box and abs(float(ee.position[1]) - decide.border) > RESERVED
+
+        return leaves
+
     def hand_overs_first(o: PerceivedObject) -> tuple[bool, float]:
         # At once, the other arm should get its hand-overs while it still has work of
         # its own (measured: the receiving arm idle 21 s for a hand-over made last).
@@ -147,7 +163,7 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         work = pick_and_place(side, HandOver(boxes, side, x=t.center_x), at_once=True)
         b = StateMachineBuilder(f"{side}_loop")
         b.add("search", search, found="work", not_found="idle", failure="failure")
-        b.add("work", Reserving(work, side, "middle", on_the_border(side)),
+        b.add("work", Reserving(work, side, "middle", on_the_border(side), off_the_border(side)),
               placed="leave", lost="search", skip="give_up", failure="failure")  # fmt: skip
         b.add("leave", LeaveSharedAreaState(home="parked"), success="tell", failure="failure")
         b.add("tell", TellTheOtherArm(team), success="search", failure="failure")
@@ -156,9 +172,19 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         b.add("idle", WaitForWork(team, search, side), work="search", done="last_look",
               failure="failure")  # fmt: skip
         # Before it ends, a sweep of the middle too: a piece by the border that the
-        # halves' sweeps missed, or that slipped out of a gripper there (measured).
-        b.add("last_look", SearchState(area(side, MIDDLE), predicate=search.predicate,
-                                       sides=[side], order=hand_overs_first),
+        # halves' sweeps missed, or that slipped out of a gripper there (measured). It
+        # looks only where its arm's last sweeps did not (the sweep memory), and holds
+        # the middle: both arms' last looks over the border at once found its views in
+        # each other's way (measured, seed 3: 55 % seen, and the demo failed).
+        # Nothing found, it turns aside before it lets the middle go (measured: an arm
+        # that ended at its last view by the border left the other's views unreachable).
+        last = StateMachineBuilder(f"{side}_last_look", outcomes=("found", "not_found", "failure"))
+        last.add("look", SearchState(area(side, MIDDLE), predicate=search.predicate,
+                                     sides=[side], order=hand_overs_first),
+                 found="found", not_found="park", failure="failure")  # fmt: skip
+        last.add("park", ParkArm(side), success="not_found", failure="failure")
+        b.add("last_look", Reserving(last.initial("look").build(), side, "middle",
+                                     lambda ctx: True),
               found="busy", not_found="success", failure="failure")  # fmt: skip
         b.add("busy", Busy(team, side), success="work", failure="failure")
         loops[side] = b.initial("search").build()

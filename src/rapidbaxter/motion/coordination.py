@@ -44,6 +44,10 @@ from rapidbaxter.motion.arm_distance import ArmGeometry, box_gap, clearance
 from rapidbaxter.motion.scene import PlanningScene
 from rapidbaxter.robot import Clock, JointTrajectory
 
+HISTORY = 30.0
+"""s of robot time each arm's past promises are kept for (:meth:`ArmCoordinator.promised`;
+a search's dwell at a view, the longest while asked about, is about a second)."""
+
 
 class ArmsConflict(PlanningFailed):
     """No start of the motion within ``max_delay`` keeps the arms ``margin`` apart."""
@@ -157,6 +161,9 @@ class ArmCoordinator:
         self.options = options or CoordinationOptions()
         self.geometry = ArmGeometry(scene)
         self._commitments: dict[str, Commitment] = {}
+        # Each arm's promises as they were made (robot time made, the promise), for
+        # where the arm was over a past while (:meth:`promised`).
+        self._history: dict[str, list[tuple[float, Commitment]]] = {s: [] for s in SIDES}
         self._regions: dict[str, str] = {}
         self._queues: dict[str, list[str]] = {}
         self._lock = threading.RLock()
@@ -172,6 +179,32 @@ class ArmCoordinator:
         if c is None:
             return Commitment.rest(side, self.scene.arm_joints(side), self.clock.now())
         return c
+
+    def promised(self, side: str, t0: float, t1: float, step: float = 0.1) -> FloatArray:
+        """Where ``side``'s arm was (or will be) by its promises over robot times
+        ``t0``..``t1``, a row of joints every ``step`` s: at each time, the promise made
+        last before it (the promises of the last :data:`HISTORY` s are kept)."""
+        times = np.arange(t0, max(t0, t1) + 1e-9, step)
+        with self._lock:
+            history = list(self._history[side])
+        if not history:
+            return self.commitment(side).at(times)
+        made = np.array([m for m, _ in history])
+        which = np.clip(np.searchsorted(made, times, side="right") - 1, 0, len(history) - 1)
+        rows = np.empty((len(times), 7))
+        for k in np.unique(which):
+            at = which == k
+            rows[at] = history[int(k)][1].at(times[at])
+        return rows
+
+    def _promise(self, commitment: Commitment) -> None:
+        """Make ``commitment`` ``side``'s promise from now (the lock held)."""
+        now = self.clock.now()
+        self._commitments[commitment.side] = commitment
+        history = self._history[commitment.side]
+        history.append((now, commitment))
+        while len(history) > 1 and history[1][0] < now - HISTORY:
+            history.pop(0)
 
     def goal_of(self, side: str) -> FloatArray:
         """Where ``side``'s arm will be when its committed motion ends."""
@@ -228,7 +261,7 @@ class ArmCoordinator:
                     f"(until {horizon:.1f} s); plan it again from where the other arm will be"
                 )
             start = now + chosen * o.step
-            self._commitments[side] = Commitment.of(side, traj, start)
+            self._promise(Commitment.of(side, traj, start))
             stats.moves += 1
             stats.delayed += chosen > 0
             stats.min_planned = min(stats.min_planned, least)
@@ -274,8 +307,24 @@ class ArmCoordinator:
             yield
         finally:
             if not mine:
-                with self._lock:
-                    del self._regions[region]
+                self.release(side, region)
+
+    def release(self, side: str, region: str) -> bool:
+        """Free ``region`` if ``side`` holds it (before the end of its ``reserve``
+        block: the rest of its work needs the place no more); whether it held it."""
+        with self._lock:
+            if self._regions.get(region) != side:
+                return False
+            del self._regions[region]
+            return True
+
+    def free_for(self, side: str, region: str) -> bool:
+        """Whether ``side`` would get ``region`` at once: no other arm holds it or waits
+        for it."""
+        with self._lock:
+            holder = self._regions.get(region)
+            queue = self._queues.get(region, [])
+            return holder in (None, side) and all(s == side for s in queue)
 
     def holder(self, region: str) -> str | None:
         """The arm holding ``region`` (None: free)."""
@@ -284,7 +333,7 @@ class ArmCoordinator:
     def settle(self, side: str, q: FloatArray) -> None:
         """``side``'s arm is at rest at ``q`` (its motion ended, or it was stopped)."""
         with self._lock:
-            self._commitments[side] = Commitment.rest(side, q, self.clock.now())
+            self._promise(Commitment.rest(side, q, self.clock.now()))
 
     # ------------------------------------------------------------------ execution
 

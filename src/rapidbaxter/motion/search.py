@@ -41,6 +41,9 @@ from rapidbaxter.robot import (
 
 log = logging.getLogger(__name__)
 
+RETRY_WAIT = 3.0
+"""s of robot time at most a view put back waits for the other arm's next motion."""
+
 
 @dataclass(frozen=True)
 class SearchOptions:
@@ -79,7 +82,11 @@ class SearchReport:
         skipped: views that could not be reached (no IK or no plan), per arm.
         planned: views planned, per arm.
         recalled: views not looked at again because a :class:`SweepMemory` had them,
-            per arm (their footprints count in ``coverage``).
+            or had views that saw all they would, per arm (their footprints count in
+            ``coverage``).
+        hidden: views rested at part of which the other arm hid (moving at once), per
+            arm; the part hidden does not count in ``coverage``, and the view does not
+            join the memory.
     """
 
     coverage: float = 0.0
@@ -87,6 +94,7 @@ class SearchReport:
     skipped: dict[str, int] = field(default_factory=dict)
     planned: dict[str, int] = field(default_factory=dict)
     recalled: dict[str, int] = field(default_factory=dict)
+    hidden: dict[str, int] = field(default_factory=dict)
 
 
 class SearchHandle:
@@ -168,6 +176,76 @@ class BlindSearch:
         straight down at the table (two: the hand turned a half turn sees the same)."""
         return self.geometry.ee_targets(side, camera_position, area)
 
+    def _hidden(
+        self, side: str, ee: Pose, cells: FloatArray, view: np.ndarray, since: float
+    ) -> np.ndarray:
+        """Which of the ``view`` cells ``side``'s camera (its hand at ``ee``) saw from
+        robot time ``since`` to now the other arm stood in front of, by the other arm's
+        promises over that while (its planner geometry and what it holds, as the
+        coordinator sweeps it). None hidden without a coordinator: then only one arm
+        moves at a time, and the other is parked or sweeping its own half."""
+        hidden = np.zeros(len(cells), dtype=bool)
+        coordinator = self.groups[side].coordinator
+        if coordinator is None or not view.any():
+            return hidden
+        other = _other(side)
+        q = coordinator.promised(other, since, self.clock.now())
+        sweep = coordinator.geometry.sweep(other, q)
+        centres = sweep.centres.reshape(-1, 3)
+        radii = np.tile(sweep.radii, len(q))
+        hidden[view] = self.geometry.shadowed(side, ee, cells[view], centres, radii)
+        return hidden
+
+    def _known(self, memory: SweepMemory, cells: FloatArray) -> np.ndarray:
+        """Which ``cells`` the views ``memory`` holds saw."""
+        seen = np.zeros(len(cells), dtype=bool)
+        for s, q in memory.views():
+            if s in self.groups:
+                seen |= self.geometry.seen(s, self.groups[s].ik.fk(q), cells)
+        return seen
+
+    def _recalled(
+        self,
+        memory: SweepMemory,
+        side: str,
+        point: FloatArray,
+        area: SearchArea,
+        cells: FloatArray,
+        seen: np.ndarray,
+    ) -> bool:
+        """Whether the view at ``point`` need not be looked from: ``memory`` holds it, or
+        all it would see (the hand either way round) is ``seen``."""
+        if memory.recall(side, point) is not None:
+            return True
+        would = np.zeros(len(cells), dtype=bool)
+        for ee in self.geometry.ee_targets(side, point, area):
+            would |= self.geometry.seen(side, ee, cells)
+        return bool(would.any()) and not bool(np.any(would & ~seen))
+
+    def _views_for(
+        self, area: SearchArea, sides: Sequence[str], memory: SweepMemory | None
+    ) -> dict[str, list[FloatArray]]:
+        """The views of a sweep of ``area``: the grid over it, or — when ``memory``'s views
+        saw part of it and fewer views are then left to look from — the grid over the
+        smallest rectangle of each arm's part they did not see (measured, the parallel
+        dual demo's seed 3: the last look over an arm's half and the middle, after a
+        sweep of the half alone, recalled 2 of its views on the area's grid)."""
+        views = self.views(area, sides)
+        if memory is None or not len(memory):
+            return views
+        cells = self.geometry.cells(area)
+        seen = self._known(memory, cells)
+        if seen.all():
+            return {side: [] for side in views}
+
+        def to_look(vs: dict[str, list[FloatArray]]) -> int:
+            return sum(
+                not self._recalled(memory, s, p, area, cells, seen) for s in vs for p in vs[s]
+            )
+
+        narrower = self.geometry.views(area, sides, unseen=~seen)
+        return narrower if to_look(narrower) < to_look(views) else views
+
     # ------------------------------------------------------------------ running
 
     def start(
@@ -194,7 +272,10 @@ class BlindSearch:
         again (their footprints count as seen), and the views this search rests at to
         the end join it."""
         sides = tuple(sides or self.groups)
-        views = self.views(area, sides)
+        for s in sides:
+            if s not in self.groups:
+                raise ConfigurationError(f"no MoveGroup for the {s} arm in this search")
+        views = self._views_for(area, sides, memory)
         handle = SearchHandle(self)
         handle.report.planned = {s: len(v) for s, v in views.items()}
         # The thread is an actor of the clock, made here: simulated time then waits for
@@ -242,6 +323,7 @@ class BlindSearch:
         report.visited = dict.fromkeys(views, 0)
         report.skipped = dict.fromkeys(views, 0)
         report.recalled = dict.fromkeys(views, 0)
+        report.hidden = dict.fromkeys(views, 0)
         cells = self.geometry.cells(area)
         seen = np.zeros(len(cells), dtype=bool)
         timing = TimingOptions(velocity_scaling=self.options.velocity_scaling)
@@ -263,15 +345,53 @@ class BlindSearch:
             )
 
         def rested(side: str, whole: bool) -> None:
-            """``side``'s dwell at its view is over: what its camera saw counts."""
-            point, _ = resting.pop(side)
+            """``side``'s dwell at its view is over: what its camera saw counts, but for
+            what the other arm hid (moving at once); a view it hid none of joins the
+            memory."""
+            point, since = resting.pop(side)
             g = self.groups[side]
             q = g.joint_positions
+            ee = g.ik.fk(q)
             nonlocal seen
-            seen |= self.geometry.seen(side, g.ik.fk(q), cells)
+            view = self.geometry.seen(side, ee, cells)
+            hidden = self._hidden(side, ee, cells, view, since)
+            seen |= view & ~hidden
             report.coverage = float(seen.mean())
-            if memory is not None and whole:
+            if hidden.any():
+                report.hidden[side] += 1
+                once_more(side, point)
+            elif memory is not None and whole:
                 memory.remember(side, point, q)
+
+        again: dict[tuple[str, tuple[float, ...]], int] = {}  # views put back: see once_more
+
+        def once_more(side: str, point: FloatArray) -> bool:
+            """With the other arm moving at once: a view it stood in front of, or in the
+            way of, is looked from again once, after the arm's other views and after
+            the other arm's next motion (measured, the parallel dual demo's seed 3:
+            two last looks at once, one view in the other's way, 93 % seen, and the
+            demo ended in failure)."""
+            coordinator = self.groups[side].coordinator
+            key = (side, tuple(round(float(v), 4) for v in point))
+            if coordinator is None or key in again:
+                return False
+            again[key] = coordinator.stats[_other(side)].moves
+            pending[side].append(point)
+            return True
+
+        def after_the_other_moved(side: str, point: FloatArray) -> None:
+            """Before a view put back is tried again: the other arm's next motion (a
+            few seconds at most)."""
+            coordinator = self.groups[side].coordinator
+            before = again.get((side, tuple(round(float(v), 4) for v in point)))
+            if coordinator is None or before is None:
+                return
+            moves = coordinator.stats[_other(side)]
+            self.clock.wait_until(lambda: stop() or moves.moves > before, RETRY_WAIT)
+
+        if memory is not None:  # what the views it holds saw counts as seen
+            seen |= self._known(memory, cells)
+            report.coverage = float(seen.mean())
 
         parts = ExitStack()  # each sweeping arm's time is the search's
         for side in views:
@@ -287,15 +407,15 @@ class BlindSearch:
                     continue
                 side = movers[0]
                 point = pending[side].pop(0)
-                known = memory.recall(side, point) if memory is not None else None
-                if known is not None:  # looked at already, and nothing has changed
+                if memory is not None and self._recalled(memory, side, point, area, cells, seen):
+                    # looked at already (or all it would see), and nothing has changed
                     report.recalled[side] += 1
-                    seen |= self.geometry.seen(side, self.groups[side].ik.fk(known), cells)
-                    report.coverage = float(seen.mean())
                     continue
+                after_the_other_moved(side, point)
                 traj = self._plan_view(side, point, area, timing)
                 if traj is None:
-                    report.skipped[side] += 1
+                    if not once_more(side, point):
+                        report.skipped[side] += 1
                     continue
                 group = self.groups[side]
                 if not group.wait_to_start(traj, stop):  # the other arm's turn first
@@ -364,6 +484,10 @@ class BlindSearch:
             except PlanningError as exc:
                 log.info("search: %s view at %s: %s", side, np.round(point, 3), exc)
         return None
+
+
+def _other(side: str) -> str:
+    return "right" if side == "left" else "left"
 
 
 def _all_done(handles: list[ActionHandle], stop: Callable[[], bool]) -> Callable[[], bool]:

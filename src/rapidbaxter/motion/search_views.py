@@ -82,13 +82,23 @@ class SearchGeometry:
         h = self.height
         return k.width / k.fx * h, k.height / k.fy * h * (1.0 - FINGER_ROWS)
 
-    def views(self, area: SearchArea, sides: Sequence[str]) -> dict[str, list[FloatArray]]:
+    def views(
+        self, area: SearchArea, sides: Sequence[str], unseen: np.ndarray | None = None
+    ) -> dict[str, list[FloatArray]]:
         """Camera positions per arm: the rectangle split across the arms (each arm the
-        part on its side), each part covered by a back-and-forth grid of footprints."""
-        parts = self._split(area, sides)
+        part on its side), each part covered by a back-and-forth grid of footprints.
+        With ``unseen`` (a mask of :meth:`cells`), each part shrinks to the smallest
+        rectangle holding its cells not seen yet (none: no views for that arm)."""
+        parts: dict[str, tuple[float, float, float, float] | None] = dict(self._split(area, sides))
+        if unseen is not None:
+            parts = self._shrunk(area, parts, unseen)
         out: dict[str, list[FloatArray]] = {}
         up = area.corner.rotation[:, 2]
-        for side, (u0, u1, v0, v1) in parts.items():
+        for side, part in parts.items():
+            if part is None:
+                out[side] = []
+                continue
+            u0, u1, v0, v1 = part
             fw, fh = self.footprint(side)
             step_u, step_v = fw * (1 - self.overlap), fh * (1 - self.overlap)
             nu, nv = _count(u1 - u0, fw, step_u), _count(v1 - v0, fh, step_v)
@@ -99,6 +109,35 @@ class SearchGeometry:
                 for u in us if i % 2 == 0 else us[::-1]:
                     pts.append(area.point(u, v) + up * self.height)
             out[side] = pts
+        return out
+
+    def _shrunk(
+        self,
+        area: SearchArea,
+        parts: dict[str, tuple[float, float, float, float] | None],
+        unseen: np.ndarray,
+    ) -> dict[str, tuple[float, float, float, float] | None]:
+        """Each part shrunk to the rectangle of the centres of its ``unseen`` cells (a
+        cell is seen when its centre is), padded by a quarter of a cell for the arm's
+        own error at a view, or None when it has none. (Padded by half a cell, the band
+        of the parallel dual demo's last look, 18 cm, is 2 mm wider than a footprint, and
+        takes a second row of views 2 mm from the first.)"""
+        size = 0.01
+        pad = size / 4
+        uv = self.cell_uv(area, size)
+        u, v = uv[:, 0], uv[:, 1]
+        out: dict[str, tuple[float, float, float, float] | None] = {}
+        for side, part in parts.items():
+            if part is None:
+                out[side] = None
+                continue
+            u0, u1, v0, v1 = part
+            mine = unseen & (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1)
+            out[side] = (
+                (max(u0, float(u[mine].min()) - pad), min(u1, float(u[mine].max()) + pad),
+                 max(v0, float(v[mine].min()) - pad), min(v1, float(v[mine].max()) + pad))
+                if mine.any() else None
+            )  # fmt: skip
         return out
 
     def _split(
@@ -148,9 +187,14 @@ class SearchGeometry:
 
     def cells(self, area: SearchArea, size: float = 0.01) -> FloatArray:
         """The centres of ``size`` m cells covering ``area``."""
+        return np.array([area.point(u, v) for u, v in self.cell_uv(area, size)])
+
+    @staticmethod
+    def cell_uv(area: SearchArea, size: float = 0.01) -> FloatArray:
+        """The :meth:`cells` in the area's own coordinates (m along its sides), (n, 2)."""
         us = np.arange(size / 2, area.width, size)
         vs = np.arange(size / 2, area.height, size)
-        return np.array([area.point(u, v) for v in vs for u in us])
+        return np.array([(u, v) for v in vs for u in us])
 
     def seen(self, side: str, ee: Pose, cells: FloatArray) -> np.ndarray:
         """Which ``cells`` ``side``'s camera sees, its hand at ``ee``, clear of the
@@ -165,6 +209,25 @@ class SearchGeometry:
         inside = (z > 0.05) & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
         hidden = (v < FINGER_ROWS * k.height) & (np.abs(u / k.width - 0.5) < FINGER_HALF_WIDTH)
         return inside & ~hidden
+
+    def shadowed(
+        self, side: str, ee: Pose, cells: FloatArray, centres: FloatArray, radii: FloatArray
+    ) -> np.ndarray:
+        """Which ``cells`` (n, 3) the line of sight from ``side``'s camera, its hand at
+        ``ee``, passes through a sphere of ``centres`` (m, 3) and ``radii`` (m,) on the
+        way to: the cells something (the other arm) hides."""
+        cam = (ee @ self._ee_to_camera[side]).position
+        out = np.zeros(len(cells), dtype=bool)
+        if not len(cells) or not len(centres):
+            return out
+        ray = cells - cam  # (n, 3), the camera to each cell
+        length2 = np.einsum("na,na->n", ray, ray)
+        to_centre = centres - cam  # (m, 3)
+        # The nearest point of each sight line to each centre, along the line in [0, 1].
+        s = np.clip((ray @ to_centre.T) / length2[:, None], 0.0, 1.0)  # (n, m)
+        nearest = cam + s[:, :, None] * ray[:, None, :]
+        gap2 = np.sum((nearest - centres[None, :, :]) ** 2, axis=2)
+        return np.any(gap2 < (radii**2)[None, :], axis=1)
 
 
 def _count(extent: float, footprint: float, step: float) -> int:

@@ -16,7 +16,8 @@ class SweepMemory:
     arm's joints there, until :meth:`forget`. A view is known by its arm and its
     camera position (to the millimetre), whatever the area it was planned for; its
     footprint is worked out again from the joints for the area of the search that
-    recalls it. Safe from any thread."""
+    recalls it, and a search of another area need not look where the footprints held
+    cover what its view would see. Safe from any thread."""
 
     def __init__(self) -> None:
         self._views: dict[tuple[str, tuple[int, ...]], FloatArray] = {}
@@ -34,6 +35,11 @@ class SweepMemory:
         """The joints ``side``'s arm rested at to look from ``view``, or None."""
         with self._lock:
             return self._views.get(self._key(side, view))
+
+    def views(self) -> list[tuple[str, FloatArray]]:
+        """Every view held: the arm, and its joints there."""
+        with self._lock:
+            return [(side, q.copy()) for (side, _), q in self._views.items()]
 
     def forget(self) -> None:
         with self._lock:

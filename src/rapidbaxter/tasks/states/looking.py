@@ -53,9 +53,12 @@ class SearchState(TaskState):
     that could have moved a piece there: only grasps that took their piece and pieces
     put where they go (a miss, a drop, a put-back, a hand-over, a skipped or deferred
     piece, anything else forgets every view). So the sweep that makes sure the table is
-    empty looks only where the last one did not get to. Not with both arms at once (a
-    machine run beside another, ``ctx.actor``): the other arm may have hidden part of
-    a view, and may put a piece down at any time. A demo whose table others add pieces
+    empty looks only where the last one did not get to, whatever its area: a view all
+    of whose footprint earlier views saw is not looked from again either. With both
+    arms at once (a machine run beside another, ``ctx.actor``) each machine remembers
+    its own arm's views, but not those the other arm stood in front of, and anything
+    the other arm does that may move a piece (a hand-over put down, a drop) forgets
+    them too: the run's events are both arms'. A demo whose table others add pieces
     to while it runs (visitors at a fair) wants ``remember=False``."""
 
     outcomes = ("found", "not_found", "failure")
@@ -150,11 +153,10 @@ class SearchState(TaskState):
 
     def _swept(self, ctx: TaskContext) -> Swept | None:
         """The machine's memory of the views looked at, emptied first if anything has
-        happened since its last search that could have moved a piece. None when not
-        remembering, or when another machine runs beside this one: the other arm may
-        have stood between a camera and the table, and puts pieces down (hand-overs)
-        whenever its own work says."""
-        if not self.remember or ctx.actor:
+        happened since its last search that could have moved a piece (the events of
+        every machine of the run count: another arm working at once puts pieces down
+        whenever its own work says). None when not remembering."""
+        if not self.remember:
             return None
         if SWEPT in ctx.blackboard:
             swept = ctx.blackboard.get(SWEPT)
@@ -168,7 +170,7 @@ class SearchState(TaskState):
         return swept
 
 
-_QUIET = frozenset({"transition", "face", "part", "search", "reserve"})
+_QUIET = frozenset({"transition", "face", "part", "search", "reserve", "release", "yield"})
 """Events that move no piece."""
 
 

@@ -7,10 +7,14 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
 from rapidbaxter.errors import ActionCancelled, ConfigurationError
+from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
 from rapidbaxter.motion import MotionScope
 from rapidbaxter.perception import PerceivedObject
+from rapidbaxter.robot import JointTrajectory
 from rapidbaxter.tasks.context import TaskContext, TaskState
 from rapidbaxter.tasks.keys import ARM, DONE, HELD, PLACED, PROBLEM, TARGET
 from rapidbaxter.tasks.running import run_state
@@ -236,14 +240,24 @@ class HandToTheOtherArm(TaskState):
 class Reserving(State):
     """Runs ``child`` holding ``region`` for the arm, when ``when(ctx)`` says the work
     needs it (a piece on the border, a hand-over): the other arm's ``Reserving`` of the
-    same region waits until this one is done. Without a coordinator (one arm at a
+    same region waits until this one is done — or until ``leaves(ctx, ee)``, asked of
+    each motion the arm starts with where it takes the hand (``ee``, the end
+    effector's pose at its end), says the work is leaving the region for good (a piece
+    taken off the border and carried to a box far from it): the other arm then plans
+    against that motion's end, out of the way. Without a coordinator (one arm at a
     time) it just runs ``child``. Its outcomes are the child's."""
 
     def __init__(
-        self, child: State, side: str, region: str, when: Callable[[TaskContext], bool]
+        self,
+        child: State,
+        side: str,
+        region: str,
+        when: Callable[[TaskContext], bool],
+        leaves: Callable[[TaskContext, Pose], bool] | None = None,
     ) -> None:
         super().__init__()
         self.child, self.side, self.region, self.when = child, side, region, when
+        self.leaves = leaves
         self.outcomes = child.outcomes
         self._scope: MotionScope | None = None
 
@@ -254,11 +268,11 @@ class Reserving(State):
             return self._run(ctx)
         t0 = ctx.robot.clock.now()
         group = ctx.moves[self.side]
-        if coordinator.holder(self.region) not in (None, self.side) and reaches_into(
-            group, 0.0, 0.25
-        ):
+        if not coordinator.free_for(self.side, self.region) and reaches_into(group, 0.0, 0.25):
             # Out of the way of the arm working there, while this one waits (measured:
-            # an untucked forearm waiting by the middle blocked every put-down there).
+            # an untucked forearm waiting by the middle blocked every put-down there;
+            # and an arm that asked just as the other, already waiting, got it — seen
+            # free, it waited by the middle, and the other's last look found no way).
             with group.scope() as scope:
                 self._scope = scope
                 if self.cancel_requested:
@@ -270,7 +284,22 @@ class Reserving(State):
         with coordinator.reserve(self.side, self.region, lambda: self.cancel_requested):
             waited = ctx.robot.clock.now() - t0
             ctx.record("reserve", arm=self.side, region=self.region, waited=round(waited, 3))
-            return self._run(ctx)
+            if self.leaves is None:
+                return self._run(ctx)
+            leaves = self.leaves
+
+            def sent(traj: JointTrajectory) -> None:  # on the arm's thread, as it starts
+                if coordinator.holder(self.region) != self.side:
+                    return
+                end = group.ik.fk(np.asarray(traj.points[-1].positions, dtype=float))
+                if leaves(ctx, end) and coordinator.release(self.side, self.region):
+                    ctx.record("release", arm=self.side, region=self.region)
+
+            stop = group.sending.subscribe(sent)
+            try:
+                return self._run(ctx)
+            finally:
+                stop()
 
     def _run(self, ctx: TaskContext) -> str:
         return run_state("reserving", self.region, self.child, ctx)
