@@ -147,12 +147,14 @@ def test_a_piece_that_cannot_be_grasped_is_left_for_later_with_a_message_and_the
         i = path.index(("grasp", "failure"))
         assert path[i + 1] == ("skip", "success") and path[i + 2][0] == "search"
         assert path.count(("place", "success")) == 2
-        # Left for later (tried again only once another piece has been placed since:
-        # here none was, so it is still waiting when the search finds nothing more).
+        # Left for later (tried again once another piece has been placed since, and
+        # once more when the search finds nothing else, in the scene as it is).
         defer = ctx.log.events("defer")
-        assert len(defer) == 1 and defer[0].data["colour"] == "green"
+        assert [d.data["colour"] for d in defer] == ["green"] * len(defer)
         assert "no reachable, collision-free grasp" in defer[0].data["reason"]
-        assert ctx.blackboard.get(DEFERRED) == ((defer[0].data["marker"], defer[0].data["placed"]),)
+        marker = defer[0].data["marker"]
+        counts = [placed for m, placed in ctx.blackboard.get(DEFERRED) if m == marker]
+        assert len(counts) >= 2 and counts[-1] == counts[-2]  # the last try: nothing changed
         assert ctx.blackboard.get(SKIPPED, ()) == ()
         assert [robot.sim.layout.piece_colors[n] for n in _in_own_box(robot, boxes.boxes)] == [
             "blue", "blue"

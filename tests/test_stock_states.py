@@ -293,6 +293,28 @@ def test_a_piece_left_for_later_is_tried_again_once_another_is_placed_then_given
     ]  # fmt: skip
 
 
+def test_a_piece_left_for_later_is_tried_again_once_when_nothing_else_is_left():
+    from rapidbaxter.tasks import PROBLEM, SKIPPED
+    from rapidbaxter.tasks.states import SkipTargetState
+
+    world = KnownEnvironment()
+    world.replace([_piece(1)])
+    ctx = TaskContext(_Robot(), world=world, attach_face=False)
+    search, skip = SearchState(AREA), SkipTargetState()
+    ctx.blackboard.set(TARGET, world.get(1))
+    ctx.blackboard.set(PROBLEM, "no reachable, collision-free grasp")
+    assert skip.handle(ctx) == "success"  # left for later; nothing placed since
+    assert not search.wanted(ctx)(world.get(1))  # the others first (there are none) …
+    # … and once a sweep found nothing else, it is taken again (with a new look) …
+    assert search.wanted(ctx, later=True)(world.get(1))
+    ctx.blackboard.set(TARGET, world.get(1))
+    assert skip.handle(ctx) == "success"  # … failed again, the scene unchanged: …
+    assert not search.wanted(ctx, later=True)(world.get(1))  # … not a third time
+    assert ctx.blackboard.get(SKIPPED, ()) == ()
+    ctx.record("place", marker=2, colour="red", result="success", final=True)  # it changed
+    assert search.wanted(ctx)(world.get(1))
+
+
 def test_done_is_done_only_when_every_piece_seen_is_placed():
     from rapidbaxter.tasks import DONE, PROBLEM, Done
 

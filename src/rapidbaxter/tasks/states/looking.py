@@ -22,6 +22,7 @@ from rapidbaxter.tasks.states.support import (
     Predicate,
     arm_of,
     failed,
+    tried_again,
     waiting,
     world_of,
 )
@@ -41,8 +42,10 @@ class SearchState(TaskState):
     room for the fingers beside them (:func:`~rapidbaxter.manipulation.grasp.crowded`),
     if any has. Pieces already placed (``DONE``) or given up on (``SKIPPED``) are
     looked past, and so are those left for later (``DEFERRED``) until another piece
-    has been placed. The cameras sweep ``sweep`` (default: ``area``; e.g. only an
-    arm's own half of the table, while the area takes in the middle too). Outcomes:
+    has been placed, or until a sweep finds nothing else (then once, in a scene that has
+    not changed). The cameras sweep ``sweep``
+    (default: ``area``; e.g. only an arm's own half of the table, while the area takes
+    in the middle too). Outcomes:
     ``found``, ``not_found`` (the sweep ended without one), ``failure``: a sweep that
     could not get to some views (or failed) and saw less than :data:`COVERED` of the
     area, where "nothing found" would not mean nothing is there; ``PROBLEM`` and the
@@ -79,9 +82,11 @@ class SearchState(TaskState):
         self.sweep = sweep or area
         self.remember = remember
 
-    def wanted(self, ctx: TaskContext) -> Callable[[PerceivedObject], bool]:
+    def wanted(self, ctx: TaskContext, later: bool = False) -> Callable[[PerceivedObject], bool]:
         """Whether an object is one this search looks for (inside the area, matching
-        the predicate, neither placed nor given up on)."""
+        the predicate, neither placed nor given up on, nor left for later and still
+        waiting — unless ``later``, and it was not tried again already in a scene
+        unchanged)."""
         extra = self.predicate or (lambda o: True)
         board = ctx.blackboard
 
@@ -92,7 +97,7 @@ class SearchState(TaskState):
                 o.marker_id not in past
                 and _inside(self.area, o.position)
                 and extra(o)
-                and not waiting(ctx, o.marker_id)
+                and (not waiting(ctx, o.marker_id) or (later and not tried_again(ctx, o.marker_id)))
             )
 
         return wanted
@@ -140,7 +145,13 @@ class SearchState(TaskState):
                     f"({result.message}) and found nothing there: the rest may hold "
                     "pieces; check what blocks the arms",
                 )
-            return "not_found"
+            # Nothing else left: a piece left for later is tried again (with a new
+            # look), though no other was placed since — once in a scene unchanged
+            # (measured: the edge layout's seed 1, its last piece left for later after
+            # one grasp that found no way, was never tried again).
+            found = [o for o in world.objects() if self.wanted(ctx, later=True)(o)]
+            if not found:
+                return "not_found"
         # A piece whose fingers' room another takes waits for that one (crowded boxes
         # campaign, realistic, seeds 0-9: 86 planning failures at d058906, 10 at
         # 81eb738, with the approach's 5 mm and the layouts' true finger room too).

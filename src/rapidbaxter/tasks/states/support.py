@@ -74,6 +74,13 @@ def places_made(ctx: TaskContext) -> int:
     )
 
 
+def tried_again(ctx: TaskContext, marker: int) -> bool:
+    """Whether a piece was left for later twice with no piece placed in between: tried
+    again in a scene that had not changed, it failed again."""
+    placed = [p for m, p in ctx.blackboard.get(DEFERRED, ()) if m == marker]
+    return len(placed) >= 2 and placed[-1] == placed[-2]
+
+
 def waiting(ctx: TaskContext, marker: int) -> bool:
     """Whether a piece left for later (``DEFERRED``) still waits for the scene to
     change: no piece has been placed since it was last left."""
