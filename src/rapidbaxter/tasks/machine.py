@@ -125,10 +125,14 @@ class StateMachine(State):
         return run_state(self.name, name, state, ctx)
 
     def on_cancel(self) -> None:
+        # Not holding the lock while the state cancels: its cancel may wait (in robot
+        # time) for an action to end, and this machine's own thread needs the lock to
+        # end (measured: the parallel dual demo's seed 2 hung for good, the other
+        # arm's thread cancelling this machine's search as the machine ended).
         with self._lock:
             current = self._current
-            if current is not None:
-                self.states[current].request_cancel()
+        if current is not None:
+            self.states[current].request_cancel()
 
     # ------------------------------------------------------------------ threads
 
