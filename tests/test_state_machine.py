@@ -275,6 +275,38 @@ def test_cancel_from_another_thread_stops_the_running_state_and_runs_its_exit():
     assert machine.history[-1].target == CANCELLED and machine.history[-1].final
 
 
+def test_a_cancel_that_waits_for_the_state_to_end_lets_the_machine_end():
+    # As a search's cancel does: it waits until the action has ended, and the machine,
+    # ending meanwhile, must not wait for the cancelling thread (this hung).
+    ended = threading.Event()
+
+    class WaitsForTheEnd(State):
+        def __init__(self):
+            super().__init__()
+            self.go = threading.Event()
+
+        def handle(self, ctx):
+            assert self.go.wait(10)
+            return "success"
+
+        def on_cancel(self):
+            self.go.set()
+            if machine._finished.wait(5):
+                ended.set()
+
+    state = WaitsForTheEnd()
+    machine = (
+        StateMachineBuilder("m")
+        .add("wait", state, success="success", failure="failure")
+        .initial("wait")
+        .build()
+    )
+    machine.start()
+    machine.cancel()
+    assert ended.is_set()  # the machine ended while the cancel waited for it
+    assert machine.join(10) == CANCELLED
+
+
 def test_a_started_machine_hands_back_its_exception():
     class Bug(State):
         def handle(self, ctx):
