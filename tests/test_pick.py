@@ -392,3 +392,72 @@ def test_an_approach_blocked_on_the_way_down_backs_off_so_the_arm_can_plan_again
         assert not robot.left.gripper.is_gripping
     finally:
         robot.close()
+
+
+@pytest.mark.slow
+def test_a_lift_the_other_arm_is_in_the_way_of_waits_for_it_with_the_piece_held():
+    """Both arms at once: the way up is where the other arm promised to be (stood in
+    for by a lift that cannot plan until the other arm moves). The pick waits for the
+    other arm's next motion and lifts the piece, instead of letting go at the table."""
+    import threading
+
+    from rapidbaxter.errors import PlanningFailed
+    from rapidbaxter.model import named_pose
+    from rapidbaxter.motion import Box, WorldObject
+    from rapidbaxter.robot import JointTrajectory
+    from rapidbaxter.tasks import open_cell
+    from tests.helpers import one_piece_scenario
+
+    robot = SimRobot(one_piece_scenario(), seed=0, realism="ideal")
+    cell = open_cell(robot, coordinate=True)
+    try:
+        left = cell.ctx.moves["left"]
+        coordinator, clock = cell.coordinator, robot.clock
+        _, objs = scene_from_truth(robot)
+        piece = objs[0]
+        left.scene.add(WorldObject(piece.name, Box(DUPLO_SIZE), piece.pose))
+        closed = threading.Event()
+        plan_cartesian, plan_to_joints = left.plan_cartesian, left.plan_to_joints
+        close = robot.left.gripper.close
+        blocked = {"lifts": 0}
+
+        def in_the_way(plan):
+            def planned(*args, **kwargs):
+                if closed.is_set() and coordinator.stats["right"].moves == 0:
+                    blocked["lifts"] += 1
+                    raise PlanningFailed("left arm: the other arm's promise is in the way")
+                return plan(*args, **kwargs)
+
+            return planned
+
+        def moves_on() -> None:  # the other arm, a second after the close: a motion
+            clock.sleep(1.0)
+            q = np.array(named_pose(left.scene.desc, "parked", "right"))
+            traj = JointTrajectory.from_arrays(
+                robot.right.joint_names, np.stack([q, q]), np.array([0.0, 0.5])
+            )
+            coordinator.schedule("right", traj, clock.now())
+
+        def closing():
+            closed.set()
+            actor = clock.actor("right")
+
+            def run():
+                with actor:
+                    moves_on()
+
+            threading.Thread(target=run, daemon=True).start()
+            return close()
+
+        left.plan_cartesian = in_the_way(plan_cartesian)  # type: ignore[method-assign]
+        left.plan_to_joints = in_the_way(plan_to_joints)  # type: ignore[method-assign]
+        robot.left.gripper.close = closing  # type: ignore[method-assign]
+        with clock.actor("left"):
+            result = pick(left, piece, TopGrasp())
+        assert blocked["lifts"] >= 1  # it was in the way …
+        assert result.obj.marker_id == piece.marker_id and robot.left.gripper.is_gripping
+        assert piece.name in left.scene.attached()  # … and the piece came up with the arm
+        assert _height(robot, piece.marker_id) > piece.position[2] + 0.05
+    finally:
+        cell.close()
+        robot.close()

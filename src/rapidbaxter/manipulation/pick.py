@@ -153,25 +153,42 @@ def pick(
             scene.attach(obj.name, side)
         if perception is not None:
             perception.exclude(obj.marker_id)
-        try:
+
+        def lift() -> int:
             with scene.allow(obj.name, TABLE), part("lift"):  # the held piece leaves the table
                 # Straight up; failing that, a planned move back to the checked
                 # pre-grasp posture (measured: from where the arm stopped, the straight
                 # line up crossed a wrist flip at 20 %).
-                retries += run_stage(
+                return run_stage(
                     group,
                     lambda: group.plan_cartesian([grasp.postgrasp]),
                     lambda: group.plan_to_joints(choice.q_pregrasp),
                     settle=False,  # the transport starts from wherever it is
                 )
+
+        try:
+            try:
+                retries += lift()
+            except RobotFailure as exc:
+                # With both arms at once, the way up may cross where the other arm
+                # promised to be: once it has moved on, again, the piece still held
+                # (measured: the parallel dual demo's seed 2, no way up past the other
+                # arm's forearm).
+                if exc.fatal or not _after_the_other_arm(group):
+                    raise
+                retries += lift()
         except RobotFailure as exc:
             if exc.fatal:
                 raise
             # No way up with it: let go, so that the scene, perception and the gripper
-            # agree again (the piece is where it was), and report the failure.
+            # agree again (the piece is where it was), get the fingers off the table
+            # (left there, every later plan started in contact with it and failed: the
+            # arm was stuck), and report the failure.
             with part("release"):
                 gripper.open().wait(timeout=3.0)
             given_back(scene, obj, perception)
+            with part("retreat"):
+                _back_off(group, grasp)
             raise
     if not gripper.is_gripping:
         # Held as the fingers closed, not once lifted: the piece stayed on the table
@@ -262,6 +279,27 @@ def _back_off(group: MoveGroup, grasp: Grasp) -> None:
         if exc.fatal:
             raise
         log.warning("%s arm: no way back up after the approach failed (%s)", group.side, exc)
+
+
+OTHER_ARM_WAIT = 10.0
+"""s of robot time at most a lift blocked by the other arm waits for it to move on."""
+
+
+def _after_the_other_arm(group: MoveGroup) -> bool:
+    """With a coordinator: wait until the other arm has made a motion and come to rest
+    (:data:`OTHER_ARM_WAIT` s at most); whether it did. Without one: False at once."""
+    coordinator = group.coordinator
+    if coordinator is None:
+        return False
+    other = "right" if group.side == "left" else "left"
+    clock = group.robot.clock
+    before = coordinator.stats[other].moves
+
+    def moved_on() -> bool:
+        rest = coordinator.commitment(other)
+        return coordinator.stats[other].moves > before and rest.end <= clock.now()
+
+    return clock.wait_until(moved_on, OTHER_ARM_WAIT)
 
 
 def _raised(pose: Pose, dz: float) -> Pose:
