@@ -42,10 +42,9 @@ class SearchState(TaskState):
     room for the fingers beside them (:func:`~rapidbaxter.manipulation.grasp.crowded`),
     if any has. Pieces already placed (``DONE``) or given up on (``SKIPPED``) are
     looked past, and so are those left for later (``DEFERRED``) until another piece
-    has been placed, or until a sweep finds nothing else (then once, in a scene that has
-    not changed). The cameras sweep ``sweep``
-    (default: ``area``; e.g. only an arm's own half of the table, while the area takes
-    in the middle too). Outcomes:
+    has been placed, or until a sweep finds nothing else (then once, in a scene that
+    has not changed). The cameras sweep ``sweep`` (default: ``area``; e.g. only an
+    arm's own half of the table, while the area takes in the middle too). Outcomes:
     ``found``, ``not_found`` (the sweep ended without one), ``failure``: a sweep that
     could not get to some views (or failed) and saw less than :data:`COVERED` of the
     area, where "nothing found" would not mean nothing is there; ``PROBLEM`` and the

@@ -244,8 +244,10 @@ class Reserving(State):
     each motion the arm starts with where it takes the hand (``ee``, the end
     effector's pose at its end), says the work is leaving the region for good (a piece
     taken off the border and carried to a box far from it): the other arm then plans
-    against that motion's end, out of the way. Without a coordinator (one arm at a
-    time) it just runs ``child``. Its outcomes are the child's."""
+    against that motion's end, out of the way (should the work come back, a piece put
+    back where it was, it goes without the region: the coordinator still keeps the
+    arms apart in time). Without a coordinator (one arm at a time) it just runs
+    ``child``. Its outcomes are the child's."""
 
     def __init__(
         self,
