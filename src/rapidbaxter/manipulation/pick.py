@@ -291,7 +291,7 @@ def _after_the_other_arm(group: MoveGroup) -> bool:
     coordinator = group.coordinator
     if coordinator is None:
         return False
-    other = "right" if group.side == "left" else "left"
+    other = coordinator.other(group.side)
     clock = group.robot.clock
     before = coordinator.stats[other].moves
 

@@ -318,6 +318,11 @@ class ArmCoordinator:
             del self._regions[region]
             return True
 
+    @staticmethod
+    def other(side: str) -> str:
+        """The arm that is not ``side``."""
+        return _other(side)
+
     def free_for(self, side: str, region: str) -> bool:
         """Whether ``side`` would get ``region`` at once: no other arm holds it or waits
         for it."""

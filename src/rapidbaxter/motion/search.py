@@ -188,7 +188,7 @@ class BlindSearch:
         coordinator = self.groups[side].coordinator
         if coordinator is None or not view.any():
             return hidden
-        other = _other(side)
+        other = coordinator.other(side)
         q = coordinator.promised(other, since, self.clock.now())
         sweep = coordinator.geometry.sweep(other, q)
         centres = sweep.centres.reshape(-1, 3)
@@ -375,7 +375,7 @@ class BlindSearch:
             key = (side, tuple(round(float(v), 4) for v in point))
             if coordinator is None or key in again:
                 return False
-            again[key] = coordinator.stats[_other(side)].moves
+            again[key] = coordinator.stats[coordinator.other(side)].moves
             pending[side].append(point)
             return True
 
@@ -386,7 +386,7 @@ class BlindSearch:
             before = again.get((side, tuple(round(float(v), 4) for v in point)))
             if coordinator is None or before is None:
                 return
-            moves = coordinator.stats[_other(side)]
+            moves = coordinator.stats[coordinator.other(side)]
             self.clock.wait_until(lambda: stop() or moves.moves > before, RETRY_WAIT)
 
         if memory is not None:  # what the views it holds saw counts as seen
@@ -484,10 +484,6 @@ class BlindSearch:
             except PlanningError as exc:
                 log.info("search: %s view at %s: %s", side, np.round(point, 3), exc)
         return None
-
-
-def _other(side: str) -> str:
-    return "right" if side == "left" else "left"
 
 
 def _all_done(handles: list[ActionHandle], stop: Callable[[], bool]) -> Callable[[], bool]:
