@@ -13,6 +13,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 import trimesh
+from scipy.spatial.transform import Rotation
 
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model.description import BaxterDescription
@@ -73,16 +74,24 @@ class RobotVisuals:
         self._geom_data = pin.GeometryData(self._geom)
         self._kinematics = Kinematics(desc)
 
-    def poses(self, joints: Mapping[str, float]) -> list[Pose]:
-        """World pose of each of :attr:`parts` with ``joints`` (others at neutral)."""
+    def placements(self, joints: Mapping[str, float]) -> tuple[FloatArray, FloatArray]:
+        """World positions ((n, 3)) and orientations ((n, 4), w x y z, w ≥ 0) of
+        :attr:`parts` with ``joints`` (others at neutral), in one go: a view redraws
+        them many times a second, beside the run."""
         q = self._kinematics.configuration(joints)
         pin.forwardKinematics(self._model, self._data, q)
         pin.updateGeometryPlacements(self._model, self._data, self._geom, self._geom_data)
-        out = []
-        for index, _ in self._kept:
-            M = self._geom_data.oMg[index]
-            out.append(Pose.from_rotation(np.array(M.translation), np.array(M.rotation)))
-        return out
+        placed = [self._geom_data.oMg[index] for index, _ in self._kept]
+        positions = np.array([M.translation for M in placed])
+        xyzw = Rotation.from_matrix(np.array([M.rotation for M in placed])).as_quat()
+        wxyz = np.roll(xyzw, 1, axis=1)
+        wxyz[wxyz[:, 0] < 0] *= -1.0
+        return positions, wxyz
+
+    def poses(self, joints: Mapping[str, float]) -> list[Pose]:
+        """World pose of each of :attr:`parts` with ``joints`` (others at neutral)."""
+        positions, wxyz = self.placements(joints)
+        return [Pose(p, q) for p, q in zip(positions, wxyz, strict=True)]
 
     def positions(self, joints: Mapping[str, float]) -> FloatArray:
         """(n, 3) positions of the parts (for tests and framing a camera)."""

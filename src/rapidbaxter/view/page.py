@@ -5,6 +5,8 @@ what it draws comes from."""
 
 from __future__ import annotations
 
+import contextlib
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -39,6 +41,11 @@ PAGE_FACES = 1500
 showed 0.8 updates a second with the simulator's meshes, 1.4 with these."""
 
 
+MOVED = 1e-4
+"""m (and quaternion components, ≈ 0.01°): a part moved less than this since the page
+last placed it is not sent again."""
+
+
 def _lighter(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     if len(mesh.faces) <= PAGE_FACES:
         return mesh
@@ -54,7 +61,11 @@ class Page:
         import viser  # the view's own dependency: imported only when a view is asked for
 
         self.options = options
-        self.server = viser.ViserServer(host=options.host, port=options.port, verbose=False)
+        # viser prints its banner (and "Server stopped") to stdout whatever ``verbose``
+        # says: to stderr, so that a command printing JSON (``bench sim --view``)
+        # prints only that; the CLI prints the view's address itself.
+        with contextlib.redirect_stdout(sys.stderr):
+            self.server = viser.ViserServer(host=options.host, port=options.port, verbose=False)
         self.server.gui.configure_theme(control_width="large", dark_mode=False)
         self.url = f"http://{options.host}:{self.server.get_port()}"
         self.visuals = RobotVisuals(load_description())
@@ -65,7 +76,8 @@ class Page:
         self._paths: dict[str, Any] = {}
 
     def close(self) -> None:
-        self.server.stop()
+        with contextlib.redirect_stdout(sys.stderr):
+            self.server.stop()
 
     # ------------------------------------------------------------------ building
 
@@ -85,6 +97,10 @@ class Page:
             scene.add_box(f"/workcell/{obj.name}", color=tone, dimensions=obj.size,
                           position=obj.pose.position, wxyz=obj.pose.quaternion)  # fmt: skip
         meshes = [_lighter(p.mesh) for p in self.visuals.parts]
+        # Where the page has each part (infinitely far: not placed yet).
+        self._positions = np.full((len(meshes), 3), np.inf)
+        self._wxyz = np.full((len(meshes), 4), np.inf)
+        self._joints_drawn: dict[str, float] | None = None
         self.parts = [
             scene.add_mesh_simple(
                 f"/robot/{p.name}",
@@ -127,10 +143,19 @@ class Page:
 
     def draw(self, frame: Frame) -> None:
         """The robot and the pieces as ``frame`` has them."""
-        poses = self.visuals.poses(frame.joints)
-        for handle, pose in zip(self.parts, poses, strict=True):
-            handle.position = pose.position
-            handle.wxyz = pose.quaternion
+        if frame.joints != self._joints_drawn:
+            self._joints_drawn = dict(frame.joints)
+            positions, wxyz = self.visuals.placements(frame.joints)
+            # Only the parts that moved: an arm at rest, the torso and the head send
+            # nothing (one message per part and pose otherwise, 15 times a second).
+            moved = np.flatnonzero(
+                (np.abs(positions - self._positions) > MOVED).any(axis=1)
+                | (np.abs(wxyz - self._wxyz) > MOVED).any(axis=1)
+            )
+            for i in moved:
+                handle = self.parts[i]
+                handle.position, handle.wxyz = positions[i], wxyz[i]
+                self._positions[i], self._wxyz[i] = positions[i], wxyz[i]
         self._draw_pieces("perceived", self._pieces, frame.perceived, wireframe=False)
         truth = frame.truth if self.show_truth.value else []
         self._draw_pieces("true", self._true, truth, wireframe=True)
