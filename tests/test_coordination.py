@@ -260,3 +260,42 @@ def test_a_region_released_early_goes_to_the_arm_waiting_for_it():
     assert clock.now() - t0 == pytest.approx(4.0, abs=0.1)  # the right: 1 s + its 3 s
     cell.close()
     robot.close()
+
+
+def test_an_arm_waits_for_the_other_s_motions_and_rest_or_gives_up_when_it_makes_none():
+    from rapidbaxter.robot import JointTrajectory
+
+    robot = SimRobot("rainbow", seed=0)
+    cell = open_cell(robot, coordinate=True)
+    c, clock = cell.coordinator, robot.clock
+    q0 = robot.left.joint_positions.copy()
+    names = list(robot.left.joint_names)
+    waited: dict[str, tuple[bool, float]] = {}
+
+    def left():
+        for start in (1.0, 3.0):  # two 1-s motions, scheduled at 1 s and at 3 s
+            clock.sleep(start - clock.now())
+            traj = JointTrajectory.from_arrays(names, np.stack([q0, q0 + 0.05]),
+                                               np.array([0.0, 1.0]))  # fmt: skip
+            c.schedule("left", traj, clock.now())
+        return "left"
+
+    def right():
+        t0 = clock.now()
+        # Nothing started within 0.5 s: the left arm is not about to move away.
+        waited["idle"] = (c.wait_for_the_other("right", idle=0.5, timeout=10.0), clock.now() - t0)
+        t0 = clock.now()
+        moved = c.wait_for_the_other("right", motions=2, rest=True, timeout=10.0)
+        waited["two"] = (moved, clock.now() - t0)
+        return "right"
+
+    _at_once(robot, {"left": left, "right": right})
+    assert waited["idle"][0] is False and waited["idle"][1] == pytest.approx(0.5, abs=0.05)
+    # Its second motion started at 3 s and ended at 4 s: 3.5 s after the second wait began.
+    assert waited["two"][0] is True and waited["two"][1] == pytest.approx(3.5, abs=0.1)
+    assert c.motions("left") == 2 and c.motions("right") == 0
+    t0 = clock.now()
+    assert not c.wait_for_the_other("right", timeout=1.0)  # it moves no more
+    assert clock.now() - t0 == pytest.approx(1.0, abs=0.05)
+    cell.close()
+    robot.close()

@@ -291,15 +291,7 @@ def _after_the_other_arm(group: MoveGroup) -> bool:
     coordinator = group.coordinator
     if coordinator is None:
         return False
-    other = coordinator.other(group.side)
-    clock = group.robot.clock
-    before = coordinator.stats[other].moves
-
-    def moved_on() -> bool:
-        rest = coordinator.commitment(other)
-        return coordinator.stats[other].moves > before and rest.end <= clock.now()
-
-    return clock.wait_until(moved_on, OTHER_ARM_WAIT)
+    return coordinator.wait_for_the_other(group.side, rest=True, timeout=OTHER_ARM_WAIT)
 
 
 def _raised(pose: Pose, dz: float) -> Pose:

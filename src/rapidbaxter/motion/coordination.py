@@ -323,6 +323,42 @@ class ArmCoordinator:
         """The arm that is not ``side``."""
         return _other(side)
 
+    def motions(self, side: str) -> int:
+        """How many motions ``side``'s arm has started so far."""
+        return self.stats[side].moves
+
+    def wait_for_the_other(
+        self,
+        side: str,
+        *,
+        timeout: float,
+        motions: int = 1,
+        since: int | None = None,
+        rest: bool = False,
+        idle: float | None = None,
+        stop: Callable[[], bool] | None = None,
+    ) -> bool:
+        """Wait, in robot time, until the arm other than ``side`` has started
+        ``motions`` more motions than it had at ``since`` (its :meth:`motions`; default:
+        now) — and, with ``rest``, has come to rest after them: what is in ``side``'s
+        way may be where it was or where it went. With ``idle``, it gives up when that
+        arm starts no motion within ``idle`` s (it is not what will move away), else
+        within ``timeout`` s. ``stop`` ends the wait early. Whether the other arm did."""
+        other, clock = _other(side), self.clock
+        before = self.motions(other) if since is None else since
+        halt = stop or (lambda: False)
+        if idle is not None and not clock.wait_until(
+            lambda: halt() or self.motions(other) > before, idle
+        ):
+            return False
+
+        def moved_on() -> bool:
+            if self.motions(other) < before + motions:
+                return False
+            return not rest or self.commitment(other).end <= clock.now()
+
+        return clock.wait_until(lambda: halt() or moved_on(), timeout) and moved_on()
+
     def free_for(self, side: str, region: str) -> bool:
         """Whether ``side`` would get ``region`` at once: no other arm holds it or waits
         for it."""

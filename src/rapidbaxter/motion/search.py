@@ -375,7 +375,7 @@ class BlindSearch:
             key = (side, tuple(round(float(v), 4) for v in point))
             if coordinator is None or key in again:
                 return False
-            again[key] = coordinator.stats[coordinator.other(side)].moves
+            again[key] = coordinator.motions(coordinator.other(side))
             pending[side].append(point)
             return True
 
@@ -386,8 +386,7 @@ class BlindSearch:
             before = again.get((side, tuple(round(float(v), 4) for v in point)))
             if coordinator is None or before is None:
                 return
-            moves = coordinator.stats[coordinator.other(side)]
-            self.clock.wait_until(lambda: stop() or moves.moves > before, RETRY_WAIT)
+            coordinator.wait_for_the_other(side, since=before, timeout=RETRY_WAIT, stop=stop)
 
         if memory is not None:  # what the views it holds saw counts as seen
             seen |= self._known(memory, cells)

@@ -179,15 +179,10 @@ class YieldToTheOtherArm(TaskState):
                            duration=0.0, message=ctx.blackboard.get(PROBLEM, ""))  # fmt: skip
             return "stuck"
         self._yields[marker] = done + 1
-        other = next(s for s in ctx.moves if s != self.side)
-        moves = coordinator.stats[other]
-        before, t0 = moves.moves, ctx.robot.clock.now()
-        clock = ctx.robot.clock
+        t0 = ctx.robot.clock.now()
         # An other arm that makes no motion for a while is not what will move away.
-        if clock.wait_until(lambda: self.cancel_requested or moves.moves > before, self.idle):
-            clock.wait_until(
-                lambda: self.cancel_requested or moves.moves >= before + 2, self.timeout
-            )
+        coordinator.wait_for_the_other(self.side, motions=2, idle=self.idle, timeout=self.timeout,
+                                       stop=lambda: self.cancel_requested)  # fmt: skip
         if self.cancel_requested:
             raise ActionCancelled("YieldToTheOtherArm was cancelled")
         ctx.record(
