@@ -160,7 +160,7 @@ def test_a_view_the_other_arm_stands_in_is_not_remembered():
     cell = open_cell(robot, coordinate=True)
     try:
         left, right = cell.ctx.moves["left"], cell.ctx.moves["right"]
-        area = SearchArea(Pose(np.array([0.45, -0.05, -0.19])), 0.30, 0.45)
+        area = SearchArea(Pose(np.array([0.45, -0.034, -0.19])), 0.30, 0.39)
         # The right hand 4 cm above the table, 10 cm into the left's half, under one of
         # the left camera's views (and in the way of another).
         assert left.move_to_named("parked").ok
@@ -190,3 +190,37 @@ def test_a_view_the_other_arm_stands_in_is_not_remembered():
     finally:
         cell.close()
         robot.close()
+
+
+def test_a_view_sees_only_where_a_whole_marker_fits_in_its_image():
+    from rapidbaxter.camera_model import CameraIntrinsics
+    from rapidbaxter.model import SIDES, load_description
+    from rapidbaxter.motion.search_views import FINGER_ROWS, MARKER_REACH, SearchGeometry
+
+    k = CameraIntrinsics(640, 400, 400.0, 400.0, 320.0, 200.0)  # a hand camera's
+    geometry = SearchGeometry(load_description(), {s: k for s in SIDES}, 0.3, 0.15)
+    cam = np.array([0.6, -0.2, -0.18 + 0.3])  # 30 cm above the table, looking down
+    optical = Pose.from_rotation(cam, np.diag([1.0, -1.0, -1.0]))
+    ee = geometry.ee_of_camera("right", optical)
+
+    def at(u: float, v: float) -> np.ndarray:  # the table point imaged at pixel (u, v)
+        x, y = (u - k.cx) * 0.3 / k.fx, (v - k.cy) * 0.3 / k.fy
+        return cam + np.array([x, -y, -0.3])
+
+    reach = k.fx * MARKER_REACH / 0.3  # px: a marker's half-diagonal, 30 cm away
+    below_fingers = FINGER_ROWS * k.height + reach
+    points = {
+        "middle": (at(320, 300), True),
+        # A marker centred 10 px in from the image's right edge is cut by it.
+        "by the edge": (at(k.width - 10, 300), False),
+        "a marker in": (at(k.width - reach - 2, 300), True),
+        # A marker just below the fingers' band is partly under them.
+        "under the fingers": (at(320, FINGER_ROWS * k.height + 10), False),
+        "clear of them": (at(320, below_fingers + 2), True),
+    }
+    seen = geometry.seen("right", ee, np.array([p for p, _ in points.values()]))
+    assert dict(zip(points, seen.tolist(), strict=True)) == {n: s for n, (_, s) in points.items()}
+    # The views are laid out with the footprint where whole markers fit.
+    width, height = geometry.footprint("right")
+    assert width == pytest.approx(k.width / k.fx * 0.3 - 2 * MARKER_REACH)
+    assert height == pytest.approx(k.height / k.fy * 0.3 * (1 - FINGER_ROWS) - 2 * MARKER_REACH)

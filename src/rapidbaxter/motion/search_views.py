@@ -16,12 +16,20 @@ from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import BaxterDescription
 from rapidbaxter.model.kinematics import pinocchio_model
+from rapidbaxter.workpieces import MARKER_SIZE
 
 FINGER_ROWS = 0.40
 """Share of the hand camera image, from its top, that the gripper fingers hide (thesis
 §4.4, figure 31; on the simulated hand camera the fingers fill the top ~35 % of the
 middle of the image)."""
 FINGER_HALF_WIDTH = 0.30  # half the width of the hidden band, as a share of the image
+MARKER_REACH = MARKER_SIZE / np.sqrt(2.0)
+"""m from a marker's centre to its farthest corner, whatever its yaw: a point of the
+table counts as seen by a view only when a marker centred there would be wholly in the
+image, clear of the fingers — the detector finds no marker cut by the image's edge
+(measured: the parallel dual demo's seed 0, a piece whose centre was 23 px inside the
+image's edge counted as seen; no view found it, the sweeps reported 100 %, and the demo
+ended with it on the table)."""
 
 
 @dataclass(frozen=True)
@@ -77,10 +85,12 @@ class SearchGeometry:
 
     def footprint(self, side: str) -> tuple[float, float]:
         """Width and height (m) of the table patch one view of ``side``'s camera sees
-        clear of the fingers (the image below ``FINGER_ROWS``)."""
+        clear of the fingers (the image below ``FINGER_ROWS``), where a whole marker
+        fits (:data:`MARKER_REACH` in from each side)."""
         k = self._intrinsics[side]
         h = self.height
-        return k.width / k.fx * h, k.height / k.fy * h * (1.0 - FINGER_ROWS)
+        return (k.width / k.fx * h - 2 * MARKER_REACH,
+                k.height / k.fy * h * (1.0 - FINGER_ROWS) - 2 * MARKER_REACH)  # fmt: skip
 
     def views(
         self, area: SearchArea, sides: Sequence[str], unseen: np.ndarray | None = None
@@ -206,8 +216,11 @@ class SearchGeometry:
         with np.errstate(divide="ignore", invalid="ignore"):
             u = k.fx * p[:, 0] / z + k.cx
             v = k.fy * p[:, 1] / z + k.cy
-        inside = (z > 0.05) & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
-        hidden = (v < FINGER_ROWS * k.height) & (np.abs(u / k.width - 0.5) < FINGER_HALF_WIDTH)
+            mu, mv = k.fx * MARKER_REACH / z, k.fy * MARKER_REACH / z  # px, at that depth
+        inside = (z > 0.05) & (u >= mu) & (u < k.width - mu) & (v >= mv) & (v < k.height - mv)
+        hidden = (v < FINGER_ROWS * k.height + mv) & (
+            np.abs(u - k.width / 2) < FINGER_HALF_WIDTH * k.width + mu
+        )
         return inside & ~hidden
 
     def shadowed(
