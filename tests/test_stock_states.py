@@ -241,6 +241,28 @@ def test_a_search_stops_at_the_same_robot_time_however_late_its_watcher_looks():
     assert found_fast.marker_id == found_slow.marker_id
 
 
+def test_a_whole_search_looks_over_all_its_area_though_a_piece_is_already_known():
+    robot = SimRobot("boxes", seed=2, realism="realistic")
+    try:
+        perception, ctx = _boxes_cell(robot)
+        assert SearchState(AREA, sides=["right"]).handle(ctx) == "found"
+        first = ctx.blackboard.get(TARGET)
+        t = robot.clock.now()
+        # Found: an ordinary search goes on at once, without a look.
+        assert SearchState(AREA, sides=["right"]).handle(ctx) == "found"
+        assert robot.clock.now() == t and len(ctx.log.events("search")) == 1
+        # A whole one sweeps the rest (not the views the first one rested at).
+        known = {o.marker_id for o in perception.world.objects()}
+        assert SearchState(AREA, sides=["right"], whole=True).handle(ctx) == "found"
+        perception.stop()
+        first_look, whole = ctx.log.events("search")
+        assert first_look.data["coverage"] < 0.9 and whole.data["coverage"] >= 0.98
+        assert whole.data["recalled_views"] >= 1 and robot.clock.now() > t
+        assert {o.marker_id for o in perception.world.objects()} > known | {first.marker_id}
+    finally:
+        robot.close()
+
+
 class _Clock:
     def now(self):
         return 0.0

@@ -20,6 +20,7 @@ from collections.abc import Callable
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.geometry import Pose
 from rapidbaxter.manipulation import BoxPlace, HandOver
+from rapidbaxter.manipulation.place_strategies import HANDOVER_SPREAD
 from rapidbaxter.motion import SearchArea
 from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.scenario import Scenario
@@ -38,6 +39,7 @@ from rapidbaxter.tasks import (
     table_area,
 )
 from rapidbaxter.tasks.states import (
+    Branch,
     Busy,
     DecideArmState,
     HandToTheOtherArm,
@@ -59,6 +61,10 @@ MIDDLE = 0.10
 RESERVED = 0.15
 """m either side of the border: work on a piece this near it holds the middle (measured:
 an arm at a piece 12 cm from the border found no grasp while the other worked on it)."""
+LOOK_BEYOND = 0.06
+"""m beyond the hand-over spots the arm looks before it puts a piece down there: a
+piece centred that far from the one put down (two half-diagonals of a 2×4 piece,
+7.2 cm) touches it only with the open fingers between them."""
 
 
 def build(cell: Cell, scenario: Scenario) -> StateMachine:
@@ -130,6 +136,20 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
 
         return needs_middle
 
+    def hand_over(side: str) -> Callable[[TaskContext], bool]:
+        def to_the_other_arm(ctx: TaskContext) -> bool:
+            piece = ctx.blackboard.get(TARGET)
+            return boxes.arm_for(piece, decide.border) not in (side, None)
+
+        return to_the_other_arm
+
+    # Where a hand-over may go down (HandOver's spots, ±5 cm off the border, the
+    # nearest first) and the pieces that could be in the way of the piece or of the
+    # open fingers there.
+    lo, hi = HandOver.spots_x(t.center_x)
+    border = table_area(((lo + hi) / 2, decide.border, t.top_z),
+                        (hi - lo + 2 * LOOK_BEYOND, 2 * (HANDOVER_SPREAD + LOOK_BEYOND)))  # fmt: skip
+
     def off_the_border(side: str) -> Callable[[TaskContext, Pose], bool]:
         def leaves(ctx: TaskContext, ee: Pose) -> bool:
             # The piece in the hand, bound for this arm's own box, and the motion
@@ -161,9 +181,19 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
             order=hand_overs_first,
         )
         work = pick_and_place(side, HandOver(boxes, side, x=t.center_x), at_once=True)
+        # A hand-over goes down on the border, where neither half's sweep looks: the
+        # arm looks there first (measured, seeds 0 and 4: a piece put down beside one
+        # no camera had seen pushed it, and then neither could be grasped).
+        hand = StateMachineBuilder(f"{side}_work", outcomes=work.outcomes)
+        hand.add("hand_over", Branch(hand_over(side)), yes="look", no="work")
+        hand.add("look", SearchState(area(side, MIDDLE), sweep=border, predicate=search.predicate,
+                                     sides=[side], order=hand_overs_first, whole=True),
+                 found="work", not_found="lost", failure="failure")  # fmt: skip
+        hand.add("work", work, placed="placed", lost="lost", skip="skip", failure="failure")
         b = StateMachineBuilder(f"{side}_loop")
         b.add("search", search, found="work", not_found="idle", failure="failure")
-        b.add("work", Reserving(work, side, "middle", on_the_border(side), off_the_border(side)),
+        b.add("work", Reserving(hand.initial("hand_over").build(), side, "middle",
+                                on_the_border(side), off_the_border(side)),
               placed="leave", lost="search", skip="give_up", failure="failure")  # fmt: skip
         b.add("leave", LeaveSharedAreaState(home="parked"), success="tell", failure="failure")
         b.add("tell", TellTheOtherArm(team), success="search", failure="failure")

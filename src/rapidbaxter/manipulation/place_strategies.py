@@ -141,6 +141,12 @@ class HandOver(PlaceGenerator):
         self.boxes, self.side, self.border, self.x = boxes, side, border, x
         self.put_backs: dict[int, int] = {}
 
+    @staticmethod
+    def spots_x(x: float) -> tuple[float, float]:
+        """The distances from the robot (m) a hand-over spot lies between, for a table
+        whose middle is ``x`` m from it."""
+        return x - 0.05, x + 0.15
+
     def final(self, obj: PerceivedObject) -> bool:
         return self.boxes.arm_for(obj, self.border) in (self.side, None)
 
@@ -159,7 +165,7 @@ class HandOver(PlaceGenerator):
         # clear of other pieces), its long side across the border; but not nearer the
         # robot than 5 cm before the middle: an arm reaching the border there passes its
         # elbow by the head (measured: 14 cm nearer, no way down).
-        lo, hi = self.x - 0.05, self.x + 0.15
+        lo, hi = self.spots_x(self.x)
         x0 = float(np.clip(obj.position[0], lo, hi))
         objects = list(scene.objects().values()) if scene is not None else []
         others = [o.pose.position[:2] for o in objects if not o.fixed and o.name != obj.name]

@@ -30,6 +30,7 @@ from rapidbaxter.tasks.running import InvalidOutcome
 from rapidbaxter.tasks.state import CANCELLED, FAILURE, SUCCESS, State
 from rapidbaxter.tasks.states import (
     AimAtPlaced,
+    Branch,
     Busy,
     ClearTheWayState,
     DecideArmState,
@@ -69,6 +70,7 @@ __all__ = [
     "AimAtPlaced",
     "Blackboard",
     "BlackboardKey",
+    "Branch",
     "Busy",
     "Cell",
     "ClearTheWayState",

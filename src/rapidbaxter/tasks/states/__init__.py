@@ -22,6 +22,7 @@ from rapidbaxter.tasks.states.arms import (
     UseArm,
     reaches_into,
 )
+from rapidbaxter.tasks.states.flow import Branch
 from rapidbaxter.tasks.states.handling import (
     AimAtPlaced,
     Done,
@@ -52,6 +53,7 @@ __all__ = [
     "SKIPPED",
     "TARGET",
     "AimAtPlaced",
+    "Branch",
     "Busy",
     "ClearTheWayState",
     "DecideArmState",

@@ -61,7 +61,11 @@ class SearchState(TaskState):
     its own arm's views, but not those the other arm stood in front of, and anything
     the other arm does that may move a piece (a hand-over put down, a drop) forgets
     them too: the run's events are both arms'. A demo whose table others add pieces
-    to while it runs (visitors at a fair) wants ``remember=False``."""
+    to while it runs (visitors at a fair) wants ``remember=False``.
+
+    With ``whole``, it sweeps all of ``sweep`` even when the world already holds a
+    piece it looks for (where the memory has not seen it all): a look that must see a
+    spot clear before a piece is put down there, say."""
 
     outcomes = ("found", "not_found", "failure")
 
@@ -74,12 +78,13 @@ class SearchState(TaskState):
         order: Callable[[PerceivedObject], Any] | None = None,
         sweep: SearchArea | None = None,
         remember: bool = True,
+        whole: bool = False,
     ) -> None:
         super().__init__()
         self.area, self.predicate, self.sides, self.options = area, predicate, sides, options
         self.order = order or (lambda o: float(o.position[0]))
         self.sweep = sweep or area
-        self.remember = remember
+        self.remember, self.whole = remember, whole
 
     def wanted(self, ctx: TaskContext, later: bool = False) -> Callable[[PerceivedObject], bool]:
         """Whether an object is one this search looks for (inside the area, matching
@@ -105,7 +110,7 @@ class SearchState(TaskState):
         world = world_of(ctx)
         wanted = self.wanted(ctx)
         found = [o for o in world.objects() if wanted(o)]
-        if not found:
+        if self.whole or not found:
             ctx.face.show(Faces.SEARCHING, "Looking for pieces")
             groups = [ctx.moves[s] for s in (self.sides or ctx.moves)]
             # The search's own thread moves the robot (and the clock), and stops it at
@@ -116,7 +121,7 @@ class SearchState(TaskState):
             search = BlindSearch(groups, self.options).start(
                 self.sweep,
                 self.sides,
-                until=lambda: any(wanted(o) for o in world.objects()),
+                until=None if self.whole else lambda: any(wanted(o) for o in world.objects()),
                 memory=swept.memory if swept is not None else None,
             )
             result = self.wait(search)
