@@ -53,6 +53,7 @@ from rapidbaxter.tasks.states import (
     Team,
     TellTheOtherArm,
     WaitForWork,
+    put_down_anywhere,
 )
 
 ARMS = ("left", "right")
@@ -187,7 +188,8 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         hand = StateMachineBuilder(f"{side}_work", outcomes=work.outcomes)
         hand.add("hand_over", Branch(hand_over(side)), yes="look", no="work")
         hand.add("look", SearchState(area(side, MIDDLE), sweep=border, predicate=search.predicate,
-                                     sides=[side], order=hand_overs_first, whole=True),
+                                     sides=[side], order=hand_overs_first, whole=True,
+                                     keeps=put_down_anywhere),
                  found="work", not_found="lost", failure="failure")  # fmt: skip
         hand.add("work", work, placed="placed", lost="lost", skip="skip", failure="failure")
         b = StateMachineBuilder(f"{side}_loop")

@@ -31,7 +31,7 @@ from rapidbaxter.tasks.states.handling import (
     PlaceState,
     SkipTargetState,
 )
-from rapidbaxter.tasks.states.looking import FocusState, SearchState
+from rapidbaxter.tasks.states.looking import FocusState, SearchState, put_down_anywhere
 from rapidbaxter.tasks.states.team import (
     Busy,
     HandToTheOtherArm,
@@ -74,5 +74,6 @@ __all__ = [
     "UseArm",
     "WaitForWork",
     "YieldToTheOtherArm",
+    "put_down_anywhere",
     "reaches_into",
 ]

@@ -65,7 +65,11 @@ class SearchState(TaskState):
 
     With ``whole``, it sweeps all of ``sweep`` even when the world already holds a
     piece it looks for (where the memory has not seen it all): a look that must see a
-    spot clear before a piece is put down there, say."""
+    spot clear before a piece is put down there, say. ``keeps`` (an event → whether
+    what the views saw still holds after it) gives the state a memory of its own with
+    that rule: :func:`put_down_anywhere` for a look that only needs the pieces no
+    camera has seen (the planning scene holds every piece put down, where the hand let
+    go of it)."""
 
     outcomes = ("found", "not_found", "failure")
 
@@ -79,12 +83,14 @@ class SearchState(TaskState):
         sweep: SearchArea | None = None,
         remember: bool = True,
         whole: bool = False,
+        keeps: Callable[[Event], bool] | None = None,
     ) -> None:
         super().__init__()
         self.area, self.predicate, self.sides, self.options = area, predicate, sides, options
         self.order = order or (lambda o: float(o.position[0]))
         self.sweep = sweep or area
-        self.remember, self.whole = remember, whole
+        self.remember, self.whole, self.keeps = remember, whole, keeps
+        self._own: dict[str, Swept] = {}  # with ``keeps``: per machine (its actor)
 
     def wanted(self, ctx: TaskContext, later: bool = False) -> Callable[[PerceivedObject], bool]:
         """Whether an object is one this search looks for (inside the area, matching
@@ -173,13 +179,16 @@ class SearchState(TaskState):
         whenever its own work says). None when not remembering."""
         if not self.remember:
             return None
-        if SWEPT in ctx.blackboard:
+        if self.keeps is not None:
+            swept = self._own.setdefault(ctx.actor, Swept())
+        elif SWEPT in ctx.blackboard:
             swept = ctx.blackboard.get(SWEPT)
         else:
             swept = Swept()
             ctx.blackboard.set(SWEPT, swept)
+        keeps = self.keeps or _leaves_the_table
         events = ctx.log.events()
-        if not all(_leaves_the_table(e) for e in events[swept.mark :]):
+        if not all(keeps(e) for e in events[swept.mark :]):
             swept.memory.forget()
         swept.mark = len(events)
         return swept
@@ -202,6 +211,17 @@ def _leaves_the_table(event: Event) -> bool:
     if event.kind == "place":
         return event.data.get("result") == "success" and event.data.get("final") is True
     return False
+
+
+def put_down_anywhere(event: Event) -> bool:
+    """As what a search remembers by default holds (see ``_leaves_the_table``), and
+    also after a piece put down for later (for the other arm, back where it was): the
+    planning scene holds it where the hand let go, so that no piece a camera has not
+    seen is left on the table by it. A miss or a drop still forgets: a piece may lie
+    anywhere."""
+    if _leaves_the_table(event):
+        return True
+    return event.kind == "place" and event.data.get("result") == "success"
 
 
 def _inside(area: SearchArea, point: np.ndarray) -> bool:
