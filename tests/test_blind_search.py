@@ -134,6 +134,7 @@ def test_bad_areas_are_refused():
 
 def test_a_search_of_another_area_does_not_look_where_earlier_views_saw_all(setup):
     _, groups = setup
+    assert groups["right"].move_to_named("parked").ok  # wherever an earlier test left it
     search = BlindSearch([groups["left"]])
     memory = SweepMemory()
     inner = SearchArea(Pose(np.array([0.40, 0.10, -0.19])), 0.30, 0.30)
@@ -147,7 +148,7 @@ def test_a_search_of_another_area_does_not_look_where_earlier_views_saw_all(setu
     report = second.report
     # The area's own grid would look again where the first sweep did (other views,
     # each partly seen): it looks only over the strip the first did not see.
-    assert report.planned["left"] == report.visited["left"] + report.recalled["left"]
+    assert report.planned["left"] == report.visited["left"] + report.recalled["left"], report
     assert 1 <= report.visited["left"] < planned
     assert report.coverage > 0.99
     assert len(memory) == held + report.visited["left"]
