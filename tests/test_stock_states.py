@@ -407,6 +407,27 @@ def test_a_search_forgets_the_views_it_looked_at_once_a_piece_may_have_moved():
     assert len(search._swept(forked).memory) == 0
 
 
+def test_a_look_that_keeps_its_views_through_pieces_put_down_forgets_them_on_a_miss():
+    from rapidbaxter.tasks.states import put_down_anywhere
+
+    look = SearchState(AREA, keeps=put_down_anywhere, whole=True)
+    ctx = TaskContext(_Robot(), world=KnownEnvironment(), attach_face=False)
+    own = look._swept(ctx)
+    assert own is not None and own is not SearchState(AREA)._swept(ctx)  # its own memory
+
+    def looked_then(kind, **data):
+        own.memory.remember("left", np.array([0.5, 0.1, 0.1]), np.zeros(7))
+        ctx.record(kind, **data)
+        return len(look._swept(ctx).memory)
+
+    # A hand-over and a put-back lie where the hand let go: the planning scene has them.
+    assert looked_then("place", marker=1, result="success", final=False) == 1
+    assert looked_then("place", marker=1, result="success", final=False, back=True) == 1
+    # A miss or a drop may leave a piece anywhere.
+    assert looked_then("grasp", marker=2, result="missed") == 0
+    assert looked_then("place", marker=2, result="dropped") == 0
+
+
 def test_parking_a_parked_arm_does_not_move_it():
     from rapidbaxter.model import named_pose
     from rapidbaxter.tasks.states import ParkArm
