@@ -9,8 +9,9 @@ At once, each arm runs its own loop — search its side, take a piece, put it in
 or down on the border for the other arm, again — in a :class:`Concurrence`; an
 :class:`ArmCoordinator` keeps their motions apart in time, and the middle of the table
 is held by one arm at a time for work on the border (a hand-over put down or taken up),
-until the arm carries its piece off the border to its own box.
-An arm with nothing left waits for the other's hand-overs; both done, all is done."""
+until the arm carries its piece off the border to its own box. Before a piece goes down
+on the border, its arm looks over the hand-over spots (the halves' sweeps stop short of
+them). An arm with nothing left waits for the other's hand-overs; both done, all is done."""
 
 from __future__ import annotations
 
