@@ -191,3 +191,28 @@ def test_known_environment_readers_never_see_half_a_state_and_the_writer_is_not_
     for t in threads:
         t.join(10)
     assert env.version == 300 and not bad and reads[0] > 0
+
+
+def test_a_marker_cut_by_the_image_s_edge_or_the_fingers_could_not_have_been_seen():
+    from rapidbaxter.camera_model import CameraIntrinsics
+    from rapidbaxter.motion.search_views import FINGER_ROWS, MARKER_REACH
+    from rapidbaxter.perception.visibility import in_view
+    from rapidbaxter.robot import CameraFrame
+
+    k = CameraIntrinsics(640, 400, 400.0, 400.0, 320.0, 200.0)
+    cam = Pose.from_rotation(np.array([0.6, -0.2, TABLE + 0.3]), np.diag([1.0, -1.0, -1.0]))
+    frame = CameraFrame("right_hand_camera", np.zeros((400, 640, 3), np.uint8), 0.0, cam, k, 0)
+    visible = in_view(frame)
+
+    def at(u: float, v: float) -> np.ndarray:  # the table point imaged at pixel (u, v)
+        x, y = (u - k.cx) * 0.3 / k.fx, (v - k.cy) * 0.3 / k.fy
+        return cam.position + np.array([x, -y, -0.3])
+
+    reach = k.fx * MARKER_REACH / 0.3  # px: a marker's half-diagonal, 30 cm away (21 px)
+    assert visible(at(320, 300)) and visible(at(k.width - reach - 2, 300))
+    # Its centre 18 px in (inside the old fixed 15 px), its corner out of the image: a
+    # frame without it does not count it missing.
+    assert not visible(at(k.width - 18, 300))
+    assert not visible(at(320, FINGER_ROWS * k.height + 10))  # partly under the fingers
+    assert visible(at(320, FINGER_ROWS * k.height + reach + 2))
+    assert in_view(frame, margin=15.0)(at(k.width - 18, 300))  # a fixed margin, as asked
