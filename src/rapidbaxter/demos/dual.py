@@ -63,6 +63,12 @@ MIDDLE = 0.10
 RESERVED = 0.15
 """m either side of the border: work on a piece this near it holds the middle (measured:
 an arm at a piece 12 cm from the border found no grasp while the other worked on it)."""
+SWEEP_SHORT = 0.045
+"""m short of the border an arm's sweeps of its half stop (measured: sweeps over the
+middle blocked the other arm). Then the strip its last look has left, to
+:data:`MIDDLE` into the other half, is 14.5 cm: one row of views (the footprint is
+14.6 cm across). At 8 cm it took two rows (measured, seed 3 at once: 83.27 robot s at
+8 cm, 77.32 at 4.5 cm)."""
 LOOK_BEYOND = 0.06
 """m beyond the hand-over spots the arm looks before it puts a piece down there: a
 piece centred that far from the one put down (two half-diagonals of a 2×4 piece,
@@ -177,7 +183,7 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         # its own half only (measured: sweeps over the middle blocked the other arm).
         search = SearchState(
             area(side, MIDDLE),
-            sweep=area(side, -0.08),
+            sweep=area(side, -SWEEP_SHORT),
             predicate=functools.partial(team.takes, side),
             sides=[side],
             order=hand_overs_first,
