@@ -93,13 +93,16 @@ def test_a_search_with_a_memory_does_not_look_again_where_the_last_one_rested(se
     # The first sweep's condition holds as it comes to rest at its second view: it
     # stops there, after the dwell at that view (so both views are remembered).
     arrived: list[float] = []
+    started: list = []  # the handle, once start() has returned it
 
     def at_second() -> bool:
-        if first.report.visited["left"] >= 2 and not arrived:
+        # Asked on the search's own thread, which may ask before start() returns.
+        if started and started[0].report.visited["left"] >= 2 and not arrived:
             arrived.append(robot.clock.now())
         return bool(arrived)
 
     first = search.start(area, ("left",), until=at_second, memory=memory)
+    started.append(first)
     assert first.wait(timeout=120).message.startswith("stopped")
     assert first.report.visited["left"] == 2
     assert robot.clock.now() >= arrived[0] + search.options.dwell - 1e-6
