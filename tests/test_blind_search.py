@@ -5,7 +5,7 @@ import time
 import numpy as np
 import pytest
 
-from rapidbaxter.errors import ConfigurationError
+from rapidbaxter.errors import ConfigurationError, TrajectoryError
 from rapidbaxter.geometry import Pose
 from rapidbaxter.motion import MoveGroup, PlanningScene
 from rapidbaxter.motion.search import BlindSearch, SearchArea, SearchOptions, SweepMemory
@@ -50,6 +50,32 @@ def test_one_arm_covers_a_smaller_rectangle(setup):
     area = SearchArea(Pose(np.array([0.40, 0.05, -0.19])), 0.30, 0.35)
     report = BlindSearch([groups["left"]]).run(area)
     assert report.coverage > 0.99 and report.skipped == {"left": 0}
+
+
+def test_a_view_move_the_robot_refuses_is_planned_again_from_where_the_arm_is(setup, monkeypatch):
+    """Through ROS under load the robot refused a view's move (its start 0.086 rad from
+    the arm, read late) and the whole search failed at 22 % of the table: a refused
+    move is planned again from the arm's state now, and the search goes on."""
+    _, groups = setup
+    arm = groups["left"].arm
+    follow, calls = arm.follow, []
+
+    def refusing_once(traj):
+        calls.append(traj)
+        if len(calls) == 2:
+            raise TrajectoryError(
+                "the robot rejected the trajectory: point 0 is at t = 0 s but joint "
+                "left_e1 is 0.086 rad from where the arm is"
+            )
+        return follow(traj)
+
+    monkeypatch.setattr(arm, "follow", refusing_once)
+    area = SearchArea(Pose(np.array([0.40, 0.05, -0.19])), 0.30, 0.35)
+    handle = BlindSearch([groups["left"]]).start(area, ("left",))
+    result = handle.wait(timeout=120)
+    assert result.status is ActionStatus.SUCCEEDED, result.message
+    assert handle.report.coverage > 0.99 and handle.report.visited == handle.report.planned
+    assert len(calls) == handle.report.planned["left"] + 1
 
 
 def test_search_can_be_cancelled_mid_motion(setup):

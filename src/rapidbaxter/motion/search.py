@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rapidbaxter.errors import ActionTimeout, ConfigurationError, PlanningError
+from rapidbaxter.errors import ActionTimeout, ConfigurationError, PlanningError, TrajectoryError
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.motion.move_group import MoveGroup
 from rapidbaxter.motion.search_views import SearchArea as SearchArea
@@ -364,6 +364,7 @@ class BlindSearch:
                 memory.remember(side, point, q)
 
         again: dict[tuple[str, tuple[float, ...]], int] = {}  # views put back: see once_more
+        refused: set[tuple[str, tuple[float, ...]]] = set()  # moves the robot refused once
 
         def once_more(side: str, point: FloatArray) -> bool:
             """With the other arm moving at once: a view it stood in front of, or in the
@@ -419,9 +420,22 @@ class BlindSearch:
                 group = self.groups[side]
                 if not group.wait_to_start(traj, stop):  # the other arm's turn first
                     break
+                try:
+                    h = group.arm.follow(traj)
+                except TrajectoryError as exc:
+                    # The robot refused the move (through ROS: the arm was not where the
+                    # plan began, its state read late under load): plan it again, once,
+                    # from where the arm is now.
+                    key = (side, tuple(round(float(v), 4) for v in point))
+                    log.warning("search: %s view at %s: %s", side, np.round(point, 3), exc)
+                    group.settled()  # it did not move: its promise is where it rests
+                    if key in refused:
+                        raise
+                    refused.add(key)
+                    pending[side].insert(0, point)
+                    continue
                 group.timeline.moved(side, traj.duration or 0.0)
                 group.sending.notify(traj)
-                h = group.arm.follow(traj)
                 with handle._lock:
                     handle._active = [h]
                 self.clock.wait_until(_all_done([h], stop), 60.0)
@@ -430,10 +444,19 @@ class BlindSearch:
                     group.settled()
                     break
                 end = np.array(traj.points[-1].positions)
+
+                def there() -> bool:
+                    return float(np.max(np.abs(group.joint_positions - end))) < 0.02  # noqa: B023
+
+                # The controller reports the move over; an arm not yet there (through ROS
+                # under load, its state read late) is given the settle time to arrive
+                # before it is judged and its next move planned from it (measured: the
+                # next view planned from a state 0.086 rad from the arm's, and refused).
+                self.clock.wait_until(lambda: stop() or there(), group.options.settle_time)
                 group.settled()
                 # A view is reached when the arm is there, whatever the controller said
                 # (Baxter's controllers sometimes report a failure that did not happen).
-                if float(np.max(np.abs(group.joint_positions - end))) < 0.02:
+                if there():
                     report.visited[side] += 1
                     resting[side] = (point, self.clock.now())
             if met and memory is not None and not handle._cancel.is_set():
