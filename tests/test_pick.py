@@ -461,3 +461,66 @@ def test_a_lift_the_other_arm_is_in_the_way_of_waits_for_it_with_the_piece_held(
     finally:
         cell.close()
         robot.close()
+
+
+@pytest.mark.parametrize("in_the_way", [True, False], ids=["other-arm-in-the-way", "beyond-reach"])
+def test_with_both_arms_at_once_a_grasp_waits_for_the_other_arm_only_if_it_may_be_in_the_way(
+    in_the_way,
+):
+    """Both arms at once, a grasp that finds no way: with the other arm promised right
+    over the piece, there would be one were it parked — the arm yields to it and tries
+    again (three times); a piece beyond the arm's reach has none either way — a failed
+    grasp at once, no yielding (measured, parallel dual demo seed 5: such a piece
+    tried four times, 7.4 s of yields with the middle of the table held)."""
+    from rapidbaxter.manipulation import NoGraspReachable
+    from rapidbaxter.motion import Box, WorldObject
+    from rapidbaxter.tasks import (
+        ARM,
+        TARGET,
+        GraspState,
+        StateMachineBuilder,
+        YieldToTheOtherArm,
+        open_cell,
+    )
+    from tests.helpers import one_piece_scenario, top_down_joints
+
+    # At the table's centre both arms reach; 24 cm further and 25 cm to the left, the
+    # right arm does not.
+    x, y = (0.0, 0.0) if in_the_way else (0.24, 0.25)
+    robot = SimRobot(one_piece_scenario(x=x, y=y), seed=0, realism="ideal")
+    cell = open_cell(robot, coordinate=True)
+    try:
+        right = cell.ctx.moves["right"]
+        _, objs = scene_from_truth(robot)
+        piece = objs[0]
+        right.scene.add(WorldObject(piece.name, Box(DUPLO_SIZE), piece.pose))
+        if in_the_way:  # the left hand, promised to stay 6 cm above the piece
+            hover = top_down_joints("left", piece.position + np.array([0.0, 0.0, 0.06]), 0.3)
+            cell.coordinator.settle("left", hover)
+        with robot.clock.actor("right"), pytest.raises(NoGraspReachable) as exc:
+            pick(right, piece, TopGrasp())
+        assert exc.value.other_arm is in_the_way
+        assert ("even with the other arm parked" in str(exc.value)) is not in_the_way
+
+        machine = (
+            StateMachineBuilder("right_grasp", outcomes=("success", "lost", "skip", "failure"))
+            .add("grasp", GraspState(), success="success", missed="lost", failure="yield")
+            .add(
+                "yield", YieldToTheOtherArm("right"), again="grasp", stuck="skip", failure="failure"
+            )
+            .initial("grasp")
+            .build()
+        )
+        ctx = cell.ctx
+        ctx.blackboard.set(TARGET, piece)
+        ctx.blackboard.set(ARM, "right")
+        with robot.clock.actor("right"):
+            assert machine.run(ctx) == "skip"
+        yields = ctx.log.events("yield")
+        failed = [e for e in ctx.log.events("grasp") if e.data["result"] == "failure"]
+        assert len(yields) == (3 if in_the_way else 0)
+        assert len(failed) == 1  # one failed grasp either way, logged once
+        assert len(ctx.log.events("blocked")) == (4 if in_the_way else 0)
+    finally:
+        cell.close()
+        robot.close()

@@ -1,7 +1,7 @@
 """Manipulation: grasp and place strategies, pick and place (thesis §2.4.4, §4.1)."""
 
 from rapidbaxter.manipulation.grasp import Grasp, GraspChoice, GraspGenerator, SideGrasp, TopGrasp
-from rapidbaxter.manipulation.pick import MissedGrasp, PickResult, pick
+from rapidbaxter.manipulation.pick import MissedGrasp, NoGraspReachable, PickResult, pick
 from rapidbaxter.manipulation.place import DroppedPiece, place
 from rapidbaxter.manipulation.place_strategies import (
     BoxPlace,
@@ -19,6 +19,7 @@ __all__ = [
     "GraspGenerator",
     "HandOver",
     "MissedGrasp",
+    "NoGraspReachable",
     "PickResult",
     "PlaceGenerator",
     "PutBack",

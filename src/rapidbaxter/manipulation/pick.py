@@ -41,6 +41,16 @@ class MissedGrasp(RobotFailure):
     """The gripper closed on nothing: the object was not where it was thought to be."""
 
 
+class NoGraspReachable(PlanningFailed):
+    """No grasp of the piece is reachable and collision-free. ``other_arm``: with both
+    arms at once, whether one would be were the other arm parked (it may be what is in
+    the way: waiting for it can help); None with one arm at a time."""
+
+    def __init__(self, message: str, other_arm: bool | None = None) -> None:
+        super().__init__(message)
+        self.other_arm = other_arm
+
+
 @dataclass(frozen=True)
 class PickResult:
     """Attributes: the object; the grasp used; retries of stages that failed (each
@@ -69,9 +79,18 @@ def pick(
     scene, side = group.scene, group.side
     choice = generator.choose(obj, group)
     if choice is None:
-        raise PlanningFailed(
+        message = (
             f"{side} arm: no reachable, collision-free grasp of the {obj.colour} piece "
             f"{obj.marker_id} at ({', '.join(f'{v:.3f}' for v in obj.position)}) m"
+        )
+        if group.coordinator is None:
+            raise NoGraspReachable(message)
+        # Is it the other arm? (measured, parallel dual demo seed 5: a piece beyond the
+        # right arm's reach, tried four times, 7.4 s of yielding with the middle held.)
+        with group.the_other_arm_away():
+            other_arm = generator.choose(obj, group) is not None
+        raise NoGraspReachable(
+            message + ("" if other_arm else ", even with the other arm parked"), other_arm
         )
     grasp = choice.grasp
     face.show(Faces.CONCENTRATING, f"Picking the {obj.colour} piece")

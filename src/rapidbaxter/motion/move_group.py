@@ -9,6 +9,7 @@ actually made against the plan.
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -79,6 +80,7 @@ class MoveGroup:
         settling and waiting for the other arm are marked here."""
         self.sending: Listeners[JointTrajectory] = Listeners()
         """Hear each trajectory just before it goes to the arm (a live view draws it)."""
+        self._what_if = threading.local()
 
     # ------------------------------------------------------------------ state
 
@@ -229,11 +231,26 @@ class MoveGroup:
         return MotionPlan(self.side, path, traj, planning_time, stage, fraction)
 
     @contextmanager
+    def the_other_arm_away(self, named: str = "parked") -> Iterator[None]:
+        """In this block, on this thread only, plan as if the other arm stood at its
+        ``named`` pose and stayed there (not where its committed motion leaves it):
+        would this arm have a way, were the other out of it?"""
+        other = "right" if self.side == "left" else "left"
+        q = np.array(named_pose(self.scene.desc, named, other))
+        before = getattr(self._what_if, "away", False)
+        self._what_if.away = True
+        try:
+            with self.scene.assume(other, q):
+                yield
+        finally:
+            self._what_if.away = before
+
+    @contextmanager
     def _planning(self) -> Iterator[None]:
         """Plan (robot time marked ``planning``) with the other arm where its committed
-        motion leaves it (when both arms work at once)."""
+        motion leaves it (when both arms work at once; see :meth:`the_other_arm_away`)."""
         with self.timeline.part(self.side, "planning"):
-            if self.coordinator is None:
+            if self.coordinator is None or getattr(self._what_if, "away", False):
                 yield
             else:
                 with self.coordinator.planning(self.side):

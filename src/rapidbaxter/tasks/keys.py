@@ -44,6 +44,9 @@ DEFERRED = BlackboardKey("deferred", tuple)
 """(marker id, pieces placed by then) for each time a piece could not be taken and was
 left for later (``SkipTargetState``): a search looks past it until another piece has
 been placed since, and the scene has changed."""
+IN_THE_WAY = BlackboardKey("in_the_way", bool)
+"""After a grasp that found no way with both arms at once: whether the other arm may be
+what is in the way (``GraspState`` sets it; ``YieldToTheOtherArm`` waits only then)."""
 PROBLEM = BlackboardKey("problem", str)
 """Why the last state that failed did (for the face, the log and the user)."""
 SWEPT = BlackboardKey("swept", Swept)

@@ -14,6 +14,7 @@ from rapidbaxter.manipulation import (
     DroppedPiece,
     GraspGenerator,
     MissedGrasp,
+    NoGraspReachable,
     PlaceGenerator,
     TopGrasp,
     pick,
@@ -25,6 +26,7 @@ from rapidbaxter.tasks.keys import (
     DEFERRED,
     DONE,
     HELD,
+    IN_THE_WAY,
     LAST_ARM,
     PLACED,
     PROBLEM,
@@ -89,8 +91,13 @@ class GraspState(TaskState):
             # With both arms at once, no way to the piece may be the other arm's doing:
             # "blocked", not an attempt (the gripper never moved); the arm waits and
             # tries again, and YieldToTheOtherArm logs the failure if it never gets one.
-            kind = "blocked" if group.coordinator is not None and isinstance(
-                exc, PlanningError) else "grasp"  # fmt: skip
+            # Not when there is no grasp even with the other arm parked: a failure now.
+            in_the_way = group.coordinator is not None and isinstance(exc, PlanningError)
+            if isinstance(exc, NoGraspReachable) and exc.other_arm is False:
+                in_the_way = False
+            if group.coordinator is not None:
+                ctx.blackboard.set(IN_THE_WAY, in_the_way)
+            kind = "blocked" if in_the_way else "grasp"
             ctx.record(kind, **piece_fields(target), arm=group.side, result="failure",
                        duration=ctx.robot.clock.now() - start, message=str(exc))  # fmt: skip
             return failed(ctx, f"Cannot grasp the {target.colour} piece", exc)

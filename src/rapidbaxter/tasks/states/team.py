@@ -16,7 +16,7 @@ from rapidbaxter.motion import MotionScope
 from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.robot import JointTrajectory
 from rapidbaxter.tasks.context import TaskContext, TaskState
-from rapidbaxter.tasks.keys import ARM, DONE, HELD, PLACED, PROBLEM, TARGET
+from rapidbaxter.tasks.keys import ARM, DONE, HELD, IN_THE_WAY, PLACED, PROBLEM, TARGET
 from rapidbaxter.tasks.running import run_state
 from rapidbaxter.tasks.state import State
 from rapidbaxter.tasks.states.arms import reaches_into
@@ -156,7 +156,8 @@ class YieldToTheOtherArm(TaskState):
     works near, or its next motion ends there): wait until it has moved on — made two
     motions (within ``timeout`` s; if it makes none within ``idle`` s, it is not what
     will move away) — then try again. Outcomes: ``again``; ``stuck`` after ``tries``
-    yields for one piece (or with no other arm working at once)."""
+    yields for one piece (or with no other arm working at once), and at once after a
+    grasp that would find no way even with the other arm parked (``IN_THE_WAY``)."""
 
     outcomes = ("again", "stuck", "failure")
 
@@ -172,6 +173,8 @@ class YieldToTheOtherArm(TaskState):
             return "stuck"
         piece = ctx.blackboard.get(key)
         marker = piece.marker_id
+        if not ctx.blackboard.pop(IN_THE_WAY, True) and key == TARGET:
+            return "stuck"  # no grasp even with the other arm parked (logged as failed)
         done = self._yields.get(marker, 0)
         if done >= self.tries:
             if key == TARGET:  # the grasp that never found a way counts as a failed one
