@@ -183,6 +183,27 @@ def test_a_search_of_another_area_does_not_look_where_earlier_views_saw_all(setu
     assert len(memory) == held + report.visited["left"]
 
 
+def test_where_the_other_arms_remembered_views_saw_counts_as_seen_when_asked(setup):
+    """Both arms at once sharing one memory: the left arm's look over the middle of the
+    table need not look where the right camera's views it holds just saw (``also``);
+    a search that does not count the right arm's views looks again."""
+    _, groups = setup
+    left, right = groups["left"], groups["right"]
+    assert left.move_to_named("parked").ok  # wherever an earlier test left them
+    middle = SearchArea(Pose(np.array([0.40, -0.06, -0.19])), 0.30, 0.12)
+    memory = SweepMemory()
+    first = BlindSearch([right]).start(middle, ("right",), memory=memory)
+    assert first.wait(timeout=120).status is ActionStatus.SUCCEEDED
+    assert first.report.coverage > 0.99 and len(memory) == first.report.visited["right"]
+    assert right.move_to_named("parked").ok
+    shared = BlindSearch([left], also=[right]).start(middle, ("left",), memory=memory)
+    assert shared.wait(timeout=120).status is ActionStatus.SUCCEEDED
+    assert shared.report.visited["left"] == 0 and shared.report.coverage > 0.99
+    own = BlindSearch([left]).start(middle, ("left",), memory=memory)
+    assert own.wait(timeout=120).status is ActionStatus.SUCCEEDED
+    assert own.report.visited["left"] >= 1 and own.report.coverage > 0.99
+
+
 def test_a_view_the_other_arm_stands_in_is_not_remembered():
     from rapidbaxter.tasks import open_cell
 

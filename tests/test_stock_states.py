@@ -407,6 +407,54 @@ def test_a_search_forgets_the_views_it_looked_at_once_a_piece_may_have_moved():
     assert len(search._swept(forked).memory) == 0
 
 
+def test_machines_sharing_the_memory_forget_what_the_other_arm_changed_while_one_swept(
+    monkeypatch,
+):
+    """Two machines at once that share ``SWEPT`` hold one memory (the other arm's views
+    count). A sweep during which the other arm put a piece down for a hand-over does
+    not keep its views: the piece may lie where it had looked."""
+    from rapidbaxter.robot import ActionResult, ActionStatus
+    from rapidbaxter.tasks import SWEPT
+    from rapidbaxter.tasks.states import looking
+
+    ctx = TaskContext(_Robot(), world=KnownEnvironment(), attach_face=False)
+    left, right = ctx.fork("left", (SWEPT,)), ctx.fork("right", (SWEPT,))
+    search = SearchState(AREA, sides=[])
+    assert search._swept(left) is search._swept(right)  # one memory for both
+
+    class Sweep:  # rests at one view; meanwhile the other arm hands a piece over
+        report = types.SimpleNamespace(coverage=1.0, skipped={}, recalled={})
+        done = True
+
+        def __init__(self, groups, options=None, also=()):
+            pass
+
+        def start(self, area, sides, until=None, memory=None):
+            memory.remember("left", np.array([0.5, 0.1, 0.1]), np.zeros(7))
+            right.record("place", marker=2, result="success", final=False)
+            return self
+
+        def wait(self, timeout=None):
+            return ActionResult(ActionStatus.SUCCEEDED, "covered 100% of the area", 0.0)
+
+        def cancel(self):
+            pass
+
+    monkeypatch.setattr(looking, "BlindSearch", Sweep)
+    assert search.handle(left) == "not_found"
+    assert len(search._swept(right).memory) == 0  # its view is not trusted
+    monkeypatch.setattr(
+        Sweep,
+        "start",
+        lambda self, area, sides, until=None, memory=None: (
+            memory.remember("left", np.array([0.5, 0.1, 0.1]), np.zeros(7)),
+            self,
+        )[1],
+    )
+    assert search.handle(left) == "not_found"  # nothing happened meanwhile: it holds
+    assert len(search._swept(right).memory) == 1
+
+
 def test_a_look_that_keeps_its_views_through_pieces_put_down_forgets_them_on_a_miss():
     from rapidbaxter.tasks.states import put_down_anywhere
 

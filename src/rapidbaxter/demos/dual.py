@@ -26,7 +26,11 @@ from rapidbaxter.motion import SearchArea
 from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.scenario import Scenario
 from rapidbaxter.tasks import (
+    DEFERRED,
+    DONE,
     HELD,
+    SKIPPED,
+    SWEPT,
     TARGET,
     Cell,
     Concurrence,
@@ -228,6 +232,10 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         b.add("busy", Busy(team, side), success="work", failure="failure")
         loops[side] = b.initial("search").build()
     b = StateMachineBuilder("dual_parallel")
-    b.add("arms", Concurrence("arms", loops), success="done", failure="failure")
+    # One memory of the views looked at for both arms: the second arm's last look
+    # need not look where the first one's just did (measured, seed 5: the two last
+    # looks, one after the other with the middle held, took the run's last 12.5 s).
+    shared = (DONE, SKIPPED, DEFERRED, SWEPT)
+    b.add("arms", Concurrence("arms", loops, shared=shared), success="done", failure="failure")
     b.add("done", Done(), success="success", failure="failure")
     return b.initial("arms").build()

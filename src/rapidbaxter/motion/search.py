@@ -139,18 +139,27 @@ class SearchHandle:
 class BlindSearch:
     """Sweeps the hand cameras of one or both arms over a table rectangle."""
 
-    def __init__(self, groups: Sequence[MoveGroup], options: SearchOptions | None = None) -> None:
+    def __init__(
+        self,
+        groups: Sequence[MoveGroup],
+        options: SearchOptions | None = None,
+        also: Sequence[MoveGroup] = (),
+    ) -> None:
+        """``also``: arms that do not sweep in this search, but whose views a memory
+        holds count as seen (another arm working at once, whose last look saw the
+        middle of the table)."""
         if not groups:
             raise ConfigurationError("a blind search needs at least one MoveGroup")
         self.groups = {g.side: g for g in groups}
         if len(self.groups) != len(groups):
             raise ConfigurationError("give each arm's MoveGroup once")
+        self.also = {g.side: g for g in also if g.side not in self.groups}
         self.options = options or SearchOptions()
         first = groups[0]
         self.clock = first.robot.clock
         self.geometry = SearchGeometry(
             first.scene.desc,
-            {side: g.arm.camera.intrinsics for side, g in self.groups.items()},
+            {side: g.arm.camera.intrinsics for side, g in {**self.also, **self.groups}.items()},
             self.options.height,
             self.options.overlap,
         )
@@ -197,11 +206,13 @@ class BlindSearch:
         return hidden
 
     def _known(self, memory: SweepMemory, cells: FloatArray) -> np.ndarray:
-        """Which ``cells`` the views ``memory`` holds saw."""
+        """Which ``cells`` the views ``memory`` holds saw (those of the arms that sweep,
+        and of the arms :attr:`also` counts)."""
         seen = np.zeros(len(cells), dtype=bool)
+        arms = {**self.also, **self.groups}
         for s, q in memory.views():
-            if s in self.groups:
-                seen |= self.geometry.seen(s, self.groups[s].ik.fk(q), cells)
+            if s in arms:
+                seen |= self.geometry.seen(s, arms[s].ik.fk(q), cells)
         return seen
 
     def _recalled(

@@ -16,6 +16,7 @@ from rapidbaxter.tasks.keys import (
     PLACED,
     PROBLEM,
     SKIPPED,
+    SWEPT,
     TARGET,
 )
 from rapidbaxter.tasks.log import Event, GraspTally, TaskLog
@@ -68,6 +69,7 @@ __all__ = [
     "PROBLEM",
     "SKIPPED",
     "SUCCESS",
+    "SWEPT",
     "TARGET",
     "AimAtPlaced",
     "Blackboard",

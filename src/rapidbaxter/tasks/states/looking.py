@@ -60,8 +60,11 @@ class SearchState(TaskState):
     arms at once (a machine run beside another, ``ctx.actor``) each machine remembers
     its own arm's views, but not those the other arm stood in front of, and anything
     the other arm does that may move a piece (a hand-over put down, a drop) forgets
-    them too: the run's events are both arms'. A demo whose table others add pieces
-    to while it runs (visitors at a fair) wants ``remember=False``.
+    them too: the run's events are both arms', those made while it swept included.
+    Machines that share ``SWEPT`` (a :class:`~rapidbaxter.tasks.Concurrence`'s
+    ``shared`` keys) share the memory: where the other arm's views saw counts as seen.
+    A demo whose table others add pieces to while it runs (visitors at a fair) wants
+    ``remember=False``.
 
     With ``whole``, it sweeps all of ``sweep`` even when the world already holds a
     piece it looks for (where the memory has not seen it all): a look that must see a
@@ -124,7 +127,10 @@ class SearchState(TaskState):
             # The whole dwell at each view (not moving on once nothing waits to be
             # accepted, ``looked``): through ROS that missed a piece — 1 of 6 at 2a5da91.
             swept = self._swept(ctx)
-            search = BlindSearch(groups, self.options).start(
+            # Views of the other arms count too where the memory holds them (a memory
+            # the machines of both arms at once share, ``SWEPT``).
+            others = [g for s, g in ctx.moves.items() if s not in (self.sides or ctx.moves)]
+            search = BlindSearch(groups, self.options, also=others).start(
                 self.sweep,
                 self.sides,
                 until=None if self.whole else lambda: any(wanted(o) for o in world.objects()),
@@ -139,7 +145,9 @@ class SearchState(TaskState):
                        recalled_views=sum(report.recalled.values()),
                        message=result.message)  # fmt: skip
             if swept is not None:
-                swept.mark = len(ctx.log.events())
+                # What happened while it swept counts as after its views (another arm
+                # working at once may have put a piece down where it had looked).
+                self._check(ctx, swept)
         if not found:
             failed_sweep = result.status in (ActionStatus.FAILED, ActionStatus.ABORTED)
             if failed_sweep and report.coverage < COVERED:
@@ -181,17 +189,18 @@ class SearchState(TaskState):
             return None
         if self.keeps is not None:
             swept = self._own.setdefault(ctx.actor, Swept())
-        elif SWEPT in ctx.blackboard:
-            swept = ctx.blackboard.get(SWEPT)
-        else:
-            swept = Swept()
-            ctx.blackboard.set(SWEPT, swept)
+        else:  # atomically: machines at once sharing ``SWEPT`` may both be first
+            swept = ctx.blackboard.update(SWEPT, lambda s: s if s is not None else Swept())
+        self._check(ctx, swept)
+        return swept
+
+    def _check(self, ctx: TaskContext, swept: Swept) -> None:
+        """Forget the views if an event since ``swept``'s mark may have moved a piece."""
         keeps = self.keeps or _leaves_the_table
         events = ctx.log.events()
         if not all(keeps(e) for e in events[swept.mark :]):
             swept.memory.forget()
         swept.mark = len(events)
-        return swept
 
 
 _QUIET = frozenset({"transition", "face", "part", "search", "reserve", "release", "yield"})
