@@ -381,6 +381,9 @@ def test_a_search_forgets_the_views_it_looked_at_once_a_piece_may_have_moved():
             ("face", {"face": "happy", "text": "Found a red piece"}),
             ("grasp", {"marker": 1, "result": "success"}),
             ("place", {"marker": 1, "result": "success", "final": True}),
+            # No grasp reachable (with both arms at once: "blocked"): nothing moved.
+            ("blocked", {"marker": 2, "result": "failure", "unmoved": True}),
+            ("grasp", {"marker": 2, "result": "failure", "unmoved": True}),
         )
         == 1
     )
@@ -388,6 +391,7 @@ def test_a_search_forgets_the_views_it_looked_at_once_a_piece_may_have_moved():
     for event in [
         ("grasp", {"marker": 1, "result": "missed"}),
         ("grasp", {"marker": 1, "result": "failure"}),
+        ("blocked", {"marker": 1, "result": "failure"}),  # a lift that let go, say
         ("place", {"marker": 1, "result": "dropped"}),
         ("place", {"marker": 1, "result": "success", "final": False}),  # a hand-over
         ("place", {"marker": 1, "result": "success", "final": False, "back": True}),

@@ -98,8 +98,11 @@ class GraspState(TaskState):
             if group.coordinator is not None:
                 ctx.blackboard.set(IN_THE_WAY, in_the_way)
             kind = "blocked" if in_the_way else "grasp"
+            # No grasp reachable: the gripper never moved (the table is as it was).
+            unmoved = {"unmoved": True} if isinstance(exc, NoGraspReachable) else {}
             ctx.record(kind, **piece_fields(target), arm=group.side, result="failure",
-                       duration=ctx.robot.clock.now() - start, message=str(exc))  # fmt: skip
+                       duration=ctx.robot.clock.now() - start, message=str(exc),
+                       **unmoved)  # fmt: skip
             return failed(ctx, f"Cannot grasp the {target.colour} piece", exc)
         ctx.record(
             "grasp", **piece_fields(target), arm=group.side, result="success",

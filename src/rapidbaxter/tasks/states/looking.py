@@ -210,11 +210,13 @@ _QUIET = frozenset({"transition", "face", "part", "search", "reserve", "release"
 def _leaves_the_table(event: Event) -> bool:
     """Whether ``event`` leaves the table as the cameras last saw it but for the piece
     it names being gone: a grasp that took its piece, a piece put where it goes, and
-    the events that move nothing. A miss may have pushed a piece, a drop or a put-back
-    puts one down, a hand-over leaves one on the table; an event of a kind not known
-    here counts as a change."""
+    the events that move nothing (a grasp that found none reachable among them). A miss
+    may have pushed a piece, a drop or a put-back puts one down, a hand-over leaves one
+    on the table; an event of a kind not known here counts as a change."""
     if event.kind in _QUIET:
         return True
+    if event.kind in ("grasp", "blocked") and event.data.get("unmoved") is True:
+        return True  # no grasp was reachable: the gripper never moved
     if event.kind == "grasp":
         return event.data.get("result") == "success"
     if event.kind == "place":
