@@ -297,5 +297,23 @@ def test_an_arm_waits_for_the_other_s_motions_and_rest_or_gives_up_when_it_makes
     t0 = clock.now()
     assert not c.wait_for_the_other("right", timeout=1.0)  # it moves no more
     assert clock.now() - t0 == pytest.approx(1.0, abs=0.05)
+
+    # One motion, then none: with ``idle``, the arm has moved on once it has rested that
+    # long after it (it stays there), not after the whole timeout for a second one.
+    def once():
+        clock.sleep(0.2)
+        traj = JointTrajectory.from_arrays(names, np.stack([q0 + 0.05, q0]), np.array([0.0, 1.0]))
+        c.schedule("left", traj, clock.now())
+        return "left"
+
+    def patient():
+        t0 = clock.now()
+        moved = c.wait_for_the_other("right", motions=2, idle=0.5, timeout=10.0)
+        waited["settled"] = (moved, clock.now() - t0)
+        return "right"
+
+    _at_once(robot, {"left": once, "right": patient})
+    assert waited["settled"][0] is True  # it moved, and rests: 0.2 + 1 + 0.5 s
+    assert waited["settled"][1] == pytest.approx(1.7, abs=0.1)
     cell.close()
     robot.close()

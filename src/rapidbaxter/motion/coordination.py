@@ -342,8 +342,12 @@ class ArmCoordinator:
         ``motions`` more motions than it had at ``since`` (its :meth:`motions`; default:
         now) — and, with ``rest``, has come to rest after them: what is in ``side``'s
         way may be where it was or where it went. With ``idle``, it gives up when that
-        arm starts no motion within ``idle`` s (it is not what will move away), else
-        within ``timeout`` s. ``stop`` ends the wait early. Whether the other arm did."""
+        arm starts no motion within ``idle`` s (it is not what will move away), and it
+        is done when that arm, having moved, has rested ``idle`` s since its last
+        motion ended (it stays where it went: measured, the parallel dual demo's seed
+        2, an arm that parked and went idle, waited for 8.6 s more for a second
+        motion); else within ``timeout`` s. ``stop`` ends the wait early. Whether the
+        other arm moved on."""
         other, clock = _other(side), self.clock
         before = self.motions(other) if since is None else since
         halt = stop or (lambda: False)
@@ -357,7 +361,13 @@ class ArmCoordinator:
                 return False
             return not rest or self.commitment(other).end <= clock.now()
 
-        return clock.wait_until(lambda: halt() or moved_on(), timeout) and moved_on()
+        def settled() -> bool:
+            if idle is None or self.motions(other) <= before:
+                return False
+            return clock.now() - self.commitment(other).end >= idle
+
+        done = clock.wait_until(lambda: halt() or moved_on() or settled(), timeout)
+        return done and (moved_on() or settled())
 
     def free_for(self, side: str, region: str) -> bool:
         """Whether ``side`` would get ``region`` at once: no other arm holds it or waits
