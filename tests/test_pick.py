@@ -160,6 +160,34 @@ def test_a_missed_grasp_is_typed_and_shown_and_leaves_the_arm_clear():
         robot.close()
 
 
+def test_an_approach_with_no_straight_way_down_is_typed_as_not_tried():
+    """No straight way down from the pre-grasp (stood in for by a planner that finds
+    none for the approach): ``ApproachBlocked``, a grasp not tried — the gripper stayed
+    above the piece, which did not move."""
+    from rapidbaxter.errors import PlanningFailed
+    from rapidbaxter.manipulation import ApproachBlocked, GraspNotTried
+
+    robot, _, group, objs = _setup("ideal")
+    try:
+        obj = objs[0]
+        plan_cartesian = group.plan_cartesian
+
+        def no_way_down(waypoints, *args, **kwargs):
+            if "timing" in kwargs:  # the approach (the choice of grasp checks it from a start)
+                raise PlanningFailed("left arm: the straight line down is only 0% possible")
+            return plan_cartesian(waypoints, *args, **kwargs)
+
+        group.plan_cartesian = no_way_down  # type: ignore[method-assign]
+        with pytest.raises(ApproachBlocked, match="only 0% possible") as exc:
+            pick(group, obj, TopGrasp())
+        assert isinstance(exc.value, GraspNotTried)
+        assert group.end_effector_pose().position[2] > obj.position[2] + 0.05  # above it
+        assert abs(_height(robot, obj.marker_id) - obj.position[2]) < 0.001  # untouched
+    finally:
+        FaceLogger.get().detach()
+        robot.close()
+
+
 @pytest.mark.slow
 def test_pick_and_place_into_the_box_of_the_colour():
     from rapidbaxter.manipulation import BoxPlace, place

@@ -1,7 +1,14 @@
 """Manipulation: grasp and place strategies, pick and place (thesis §2.4.4, §4.1)."""
 
 from rapidbaxter.manipulation.grasp import Grasp, GraspChoice, GraspGenerator, SideGrasp, TopGrasp
-from rapidbaxter.manipulation.pick import MissedGrasp, NoGraspReachable, PickResult, pick
+from rapidbaxter.manipulation.pick import (
+    ApproachBlocked,
+    GraspNotTried,
+    MissedGrasp,
+    NoGraspReachable,
+    PickResult,
+    pick,
+)
 from rapidbaxter.manipulation.place import DroppedPiece, place
 from rapidbaxter.manipulation.place_strategies import (
     BoxPlace,
@@ -12,11 +19,13 @@ from rapidbaxter.manipulation.place_strategies import (
 )
 
 __all__ = [
+    "ApproachBlocked",
     "BoxPlace",
     "DroppedPiece",
     "Grasp",
     "GraspChoice",
     "GraspGenerator",
+    "GraspNotTried",
     "HandOver",
     "MissedGrasp",
     "NoGraspReachable",

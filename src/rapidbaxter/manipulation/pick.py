@@ -41,7 +41,12 @@ class MissedGrasp(RobotFailure):
     """The gripper closed on nothing: the object was not where it was thought to be."""
 
 
-class NoGraspReachable(PlanningFailed):
+class GraspNotTried(PlanningFailed):
+    """The grasp found no way before the fingers went down to the piece: nothing was
+    touched, the table is as it was."""
+
+
+class NoGraspReachable(GraspNotTried):
     """No grasp of the piece is reachable and collision-free. ``other_arm``: with both
     arms at once, whether one would be were the other arm parked (it may be what is in
     the way: waiting for it can help); None with one arm at a time."""
@@ -49,6 +54,11 @@ class NoGraspReachable(PlanningFailed):
     def __init__(self, message: str, other_arm: bool | None = None) -> None:
         super().__init__(message)
         self.other_arm = other_arm
+
+
+class ApproachBlocked(GraspNotTried):
+    """No straight way down from the pre-grasp (planned, never started): the gripper
+    stayed above the piece."""
 
 
 @dataclass(frozen=True)
@@ -120,19 +130,30 @@ def pick(
         scene.allow(f"{side}_fingers", TABLE),
         approaching(scene, side),
     ):
+        started: list[MotionPlan] = []  # approaches planned (and so sent to the arm)
+
+        def sent(plan: Callable[[], MotionPlan]) -> Callable[[], MotionPlan]:
+            def planned() -> MotionPlan:
+                started.append(plan())
+                return started[-1]
+
+            return planned
+
         try:
             with part("approach"):
                 retries += run_stage(
                     group,
-                    lambda: group.plan_cartesian([looked.pose], timing=APPROACH_TIMING),
+                    sent(lambda: group.plan_cartesian([looked.pose], timing=APPROACH_TIMING)),
                     # The grasp checked along its approach, if the looked-at one is not
                     # reachable in a straight line (measured: near the reach limit it
                     # was 90 % possible).
-                    lambda: (
-                        group.plan_cartesian([grasp.pose], timing=APPROACH_TIMING)
-                        if looked is not grasp
-                        else group.plan_cartesian(
-                            [_raised(grasp.pose, 0.002)], timing=APPROACH_TIMING
+                    sent(
+                        lambda: (
+                            group.plan_cartesian([grasp.pose], timing=APPROACH_TIMING)
+                            if looked is not grasp
+                            else group.plan_cartesian(
+                                [_raised(grasp.pose, 0.002)], timing=APPROACH_TIMING
+                            )
                         )
                     ),
                     # The fingers close while the arm's last millimetre settles
@@ -147,6 +168,8 @@ def pick(
         except RobotFailure as exc:
             if exc.fatal:
                 raise
+            if isinstance(exc, PlanningError) and not started:
+                raise ApproachBlocked(str(exc)) from exc  # it never went down
             with part("retreat"):
                 _back_off(group, grasp)
             raise

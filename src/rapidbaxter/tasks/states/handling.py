@@ -13,6 +13,7 @@ from rapidbaxter.hri import Faces
 from rapidbaxter.manipulation import (
     DroppedPiece,
     GraspGenerator,
+    GraspNotTried,
     MissedGrasp,
     NoGraspReachable,
     PlaceGenerator,
@@ -98,8 +99,9 @@ class GraspState(TaskState):
             if group.coordinator is not None:
                 ctx.blackboard.set(IN_THE_WAY, in_the_way)
             kind = "blocked" if in_the_way else "grasp"
-            # No grasp reachable: the gripper never moved (the table is as it was).
-            unmoved = {"unmoved": True} if isinstance(exc, NoGraspReachable) else {}
+            # No way before the fingers went down: nothing touched (the table is as
+            # it was).
+            unmoved = {"unmoved": True} if isinstance(exc, GraspNotTried) else {}
             ctx.record(kind, **piece_fields(target), arm=group.side, result="failure",
                        duration=ctx.robot.clock.now() - start, message=str(exc),
                        **unmoved)  # fmt: skip
