@@ -127,6 +127,7 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
     boxes = BoxPlace.from_workcell(cell.robot.workcell)
     decide = DecideArmState(owner=boxes.arm_for)
     moves = cell.ctx.moves
+    coordinator = cell.coordinator
     team = Team(ARMS, lambda o: decide.decide(o, moves))
     width, depth = t.work_area[1], t.work_area[0]
     x0 = t.center_x - depth / 2
@@ -181,6 +182,25 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         box_arm = boxes.arm_for(o, decide.border)
         return (box_arm in (team.owner(o), None), float(o.position[0]))
 
+    def middle_free(side: str) -> Callable[[TaskContext], bool]:
+        return lambda ctx: coordinator.free_for(side, "middle")
+
+    def last_look(side: str, search: SearchState, name: str) -> State:
+        # Before it ends, a sweep of the middle too: a piece by the border that the
+        # halves' sweeps missed, or that slipped out of a gripper there (measured). It
+        # looks only where no camera looked since a piece may have moved there (the
+        # sweep memory, shared), and holds the middle: both arms' last looks over the
+        # border at once found its views in each other's way (measured, seed 3: 55 %
+        # seen, and the demo failed). Nothing found, it turns aside before it lets the
+        # middle go (measured: an arm that ended at its last view by the border left
+        # the other's views unreachable).
+        last = StateMachineBuilder(f"{side}_{name}", outcomes=("found", "not_found", "failure"))
+        last.add("look", SearchState(area(side, MIDDLE), predicate=search.predicate,
+                                     sides=[side], order=hand_overs_first),
+                 found="found", not_found="park", failure="failure")  # fmt: skip
+        last.add("park", ParkArm(side), success="not_found", failure="failure")
+        return Reserving(last.initial("look").build(), side, "middle", lambda ctx: True)
+
     loops: dict[str, State] = {}
     for side in ARMS:
         # Pieces up to the middle band's far edge may be this arm's; its camera sweeps
@@ -204,7 +224,7 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
                  found="work", not_found="lost", failure="failure")  # fmt: skip
         hand.add("work", work, placed="placed", lost="lost", skip="skip", failure="failure")
         b = StateMachineBuilder(f"{side}_loop")
-        b.add("search", search, found="work", not_found="idle", failure="failure")
+        b.add("search", search, found="work", not_found="free", failure="failure")
         b.add("work", Reserving(hand.initial("hand_over").build(), side, "middle",
                                 on_the_border(side), off_the_border(side)),
               placed="leave", lost="search", skip="give_up", failure="failure")  # fmt: skip
@@ -212,22 +232,16 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         b.add("tell", TellTheOtherArm(team), success="search", failure="failure")
         b.add("give_up", HandToTheOtherArm(team), other="search", skip="skip", failure="failure")
         b.add("skip", SkipTargetState(), success="search", failure="failure")
+        # Nothing left in its half: it looks over the middle at once if the other arm
+        # does not hold it (measured, seeds 3, 4, 6: the arm idle 13-20 s, then both
+        # last looks one after the other, 12-16 s after the last piece was placed);
+        # what it saw stays in the shared memory while nothing moves a piece there.
+        b.add("free", Branch(middle_free(side)), yes="early_look", no="idle")
+        b.add("early_look", last_look(side, search, "early_look"),
+              found="work", not_found="idle", failure="failure")  # fmt: skip
         b.add("idle", WaitForWork(team, search, side), work="search", done="last_look",
               failure="failure")  # fmt: skip
-        # Before it ends, a sweep of the middle too: a piece by the border that the
-        # halves' sweeps missed, or that slipped out of a gripper there (measured). It
-        # looks only where its arm's last sweeps did not (the sweep memory), and holds
-        # the middle: both arms' last looks over the border at once found its views in
-        # each other's way (measured, seed 3: 55 % seen, and the demo failed).
-        # Nothing found, it turns aside before it lets the middle go (measured: an arm
-        # that ended at its last view by the border left the other's views unreachable).
-        last = StateMachineBuilder(f"{side}_last_look", outcomes=("found", "not_found", "failure"))
-        last.add("look", SearchState(area(side, MIDDLE), predicate=search.predicate,
-                                     sides=[side], order=hand_overs_first),
-                 found="found", not_found="park", failure="failure")  # fmt: skip
-        last.add("park", ParkArm(side), success="not_found", failure="failure")
-        b.add("last_look", Reserving(last.initial("look").build(), side, "middle",
-                                     lambda ctx: True),
+        b.add("last_look", last_look(side, search, "last_look"),
               found="busy", not_found="success", failure="failure")  # fmt: skip
         b.add("busy", Busy(team, side), success="work", failure="failure")
         loops[side] = b.initial("search").build()
