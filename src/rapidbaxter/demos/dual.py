@@ -1,9 +1,10 @@
 """The dual demo: both arms in turn (``build``) or at once (``build_parallel``), each
-with the single-arm machine of the other demos. An arm takes the pieces on its side (near the border: the arm whose box it
-is); a piece whose box is on the other side is put down on the border for the other
-arm. The pieces that need no hand-over go first, so that the border stays clear for
-those that do. An arm turns aside (parked) when it leaves the shared area after its
-work, and before the other works if it still reaches into the middle.
+with the single-arm machine of the other demos. An arm takes the pieces on its side
+(near the border: the arm whose box it is); a piece whose box is on the other side is
+put down on the border for the other arm. The pieces that need no hand-over go first,
+so that the border stays clear for those that do. An arm turns aside (parked) when it
+leaves the shared area after its work, and before the other works if it still reaches
+into the middle.
 
 At once, each arm runs its own loop — search its side, take a piece, put it in its box
 or down on the border for the other arm, again — in a :class:`Concurrence`; an
@@ -11,7 +12,10 @@ or down on the border for the other arm, again — in a :class:`Concurrence`; an
 is held by one arm at a time for work on the border (a hand-over put down or taken up),
 until the arm carries its piece off the border to its own box. Before a piece goes down
 on the border, its arm looks over the hand-over spots (the halves' sweeps stop short of
-them). An arm with nothing left waits for the other's hand-overs; both done, all is done."""
+them). An arm with nothing left in its half looks over the middle (when the other arm
+does not hold it), then waits for the other's hand-overs; both done, each looks once
+more where no camera has looked since a piece may have moved there (the arms share one
+memory of the views), and all is done."""
 
 from __future__ import annotations
 
