@@ -154,8 +154,8 @@ class Busy(TaskState):
 class YieldToTheOtherArm(TaskState):
     """A grasp or place found no way, and the other arm may be what is in the way (it
     works near, or its next motion ends there): wait until it has moved on — made two
-    motions (within ``timeout`` s; if it makes none within ``idle`` s, it is not what
-    will move away) — then try again. Outcomes: ``again``; ``stuck`` after ``tries``
+    motions, or moved and rested ``idle`` s since (within ``timeout`` s; if it makes
+    none within ``idle`` s, it is not what will move away) — then try again. Outcomes: ``again``; ``stuck`` after ``tries``
     yields for one piece (or with no other arm working at once), and at once after a
     grasp that would find no way even with the other arm parked (``IN_THE_WAY``)."""
 
