@@ -235,7 +235,7 @@ class MoveGroup:
         """In this block, on this thread only, plan as if the other arm stood at its
         ``named`` pose and stayed there (not where its committed motion leaves it):
         would this arm have a way, were the other out of it?"""
-        other = "right" if self.side == "left" else "left"
+        other = ArmCoordinator.other(self.side)
         q = np.array(named_pose(self.scene.desc, named, other))
         before = getattr(self._what_if, "away", False)
         self._what_if.away = True

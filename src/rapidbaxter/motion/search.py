@@ -153,13 +153,14 @@ class BlindSearch:
         self.groups = {g.side: g for g in groups}
         if len(self.groups) != len(groups):
             raise ConfigurationError("give each arm's MoveGroup once")
-        self.also = {g.side: g for g in also if g.side not in self.groups}
+        # The arms whose remembered views count as seen: these, and ``also``.
+        self._seers = {**{g.side: g for g in also}, **self.groups}
         self.options = options or SearchOptions()
         first = groups[0]
         self.clock = first.robot.clock
         self.geometry = SearchGeometry(
             first.scene.desc,
-            {side: g.arm.camera.intrinsics for side, g in {**self.also, **self.groups}.items()},
+            {side: g.arm.camera.intrinsics for side, g in self._seers.items()},
             self.options.height,
             self.options.overlap,
         )
@@ -207,12 +208,11 @@ class BlindSearch:
 
     def _known(self, memory: SweepMemory, cells: FloatArray) -> np.ndarray:
         """Which ``cells`` the views ``memory`` holds saw (those of the arms that sweep,
-        and of the arms :attr:`also` counts)."""
+        and of the arms given as ``also``)."""
         seen = np.zeros(len(cells), dtype=bool)
-        arms = {**self.also, **self.groups}
         for s, q in memory.views():
-            if s in arms:
-                seen |= self.geometry.seen(s, arms[s].ik.fk(q), cells)
+            if s in self._seers:
+                seen |= self.geometry.seen(s, self._seers[s].ik.fk(q), cells)
         return seen
 
     def _recalled(

@@ -99,12 +99,11 @@ class GraspState(TaskState):
             if group.coordinator is not None:
                 ctx.blackboard.set(IN_THE_WAY, in_the_way)
             kind = "blocked" if in_the_way else "grasp"
-            # No way before the fingers went down: nothing touched (the table is as
-            # it was).
-            unmoved = {"unmoved": True} if isinstance(exc, GraspNotTried) else {}
+            # ``unmoved``: no way before the fingers went down, nothing touched (the
+            # table is as it was).
             ctx.record(kind, **piece_fields(target), arm=group.side, result="failure",
                        duration=ctx.robot.clock.now() - start, message=str(exc),
-                       **unmoved)  # fmt: skip
+                       unmoved=isinstance(exc, GraspNotTried))  # fmt: skip
             return failed(ctx, f"Cannot grasp the {target.colour} piece", exc)
         ctx.record(
             "grasp", **piece_fields(target), arm=group.side, result="success",
