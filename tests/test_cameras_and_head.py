@@ -1,3 +1,5 @@
+import threading
+
 import cv2
 import numpy as np
 import pytest
@@ -72,3 +74,26 @@ def test_realtime_mode_paces_to_the_wall_clock():
     r.close()
     # Behaviour, not a timing claim: the run was held back to (at least) wall time.
     assert elapsed >= 0.25
+
+
+def test_a_frame_shows_the_world_as_it_was_when_asked_for():
+    """Frames are drawn on the render thread while the simulation steps on: a frame
+    shows the head where it was and the screen as it was when the frame was asked
+    for, not when it was drawn."""
+    r = SimRobot(one_piece_scenario(), realism="ideal")
+    try:
+        sim, cam = r.sim, r.sim.layout.scene_camera
+        before = sim.render_view(cam, 320, 240)
+        busy = threading.Event()
+        sim.cameras._thread.submit(busy.wait, 10.0)  # the render thread is held up
+        asked = sim.cameras.submit(sim.data, cam, 320, 240, noisy=False)
+        assert r.head.set_pan(0.6, speed=2.0).wait(timeout=3).ok
+        busy.set()
+        red = np.zeros((600, 1024, 3), np.uint8)
+        red[:] = (255, 0, 0)
+        r.head.display(red)
+        after = sim.render_view(cam, 320, 240)
+        assert np.array_equal(asked.result(), before)
+        assert not np.array_equal(after, before)  # the head turned and its screen is red
+    finally:
+        r.close()

@@ -1,16 +1,19 @@
-"""A simulated camera: frames rendered on the stepping thread at its rate, delivered to
-subscribers after the realism profile's latency, some lost or resent stale as the
-profile says, each stamped at capture."""
+"""A simulated camera: frames captured on the stepping thread at its rate (drawn on the
+simulator's render thread meanwhile), delivered to subscribers after the realism
+profile's latency, some lost or resent stale as the profile says, each stamped at
+capture."""
 
 from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from concurrent.futures import Future
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from rapidbaxter.camera_model import CameraIntrinsics
+from rapidbaxter.geometry import Pose
 from rapidbaxter.robot.types import CameraFrame
 from rapidbaxter.sim.cameras import FrameFate
 
@@ -29,6 +32,16 @@ class _Subscription:
                 self._camera._subscribers.remove(self._callback)
 
 
+class _InFlight(NamedTuple):
+    """A frame on its way: it arrives at ``arrival`` s, its image drawn by then."""
+
+    arrival: float
+    stamp: float
+    pose: Pose
+    sequence: int
+    image: Future[np.ndarray] | np.ndarray
+
+
 class SimCamera:
     """A camera streaming at its rate, as the realism profile says a real one does:
     each frame arrives ``frame_latency`` s after it was captured (its stamp is the
@@ -44,8 +57,8 @@ class SimCamera:
         self._latest: CameraFrame | None = None
         self._next = 0.0
         self._sequence = 0
-        self._in_flight: deque[tuple[float, CameraFrame]] = deque()  # (arrival, frame)
-        self._last_image: np.ndarray | None = None
+        self._in_flight: deque[_InFlight] = deque()
+        self._last_image: Future[np.ndarray] | np.ndarray | None = None
         self.streaming = False  # streams while subscribed or when switched on
         self._intrinsics = robot.sim.render_intrinsics(name, *size)
 
@@ -93,8 +106,10 @@ class SimCamera:
             if self._next <= now:  # fell behind (e.g. just switched on): no burst of frames
                 self._next = now + self._period
             self._shoot(now)
-        while self._in_flight and self._in_flight[0][0] <= now + 1e-9:
-            _, frame = self._in_flight.popleft()
+        while self._in_flight and self._in_flight[0].arrival <= now + 1e-9:
+            f = self._in_flight.popleft()
+            image = f.image.result() if isinstance(f.image, Future) else f.image
+            frame = CameraFrame(self._name, image, f.stamp, f.pose, self._intrinsics, f.sequence)
             self._latest = frame
             for cb in list(self._subscribers):
                 cb(frame)
@@ -107,6 +122,11 @@ class SimCamera:
         if fate is FrameFate.FROZEN and self._last_image is not None:
             image = self._last_image  # the driver sent its stale buffer again
         else:
-            image = sim.render(self._name, *self._size).image
+            image = sim.render_later(self._name, *self._size)
             self._last_image = image
-        self._in_flight.append((now + sim.realism.frame_latency, self._frame(image)))
+        self._sequence += 1
+        r = self._robot
+        self._in_flight.append(_InFlight(
+            now + sim.realism.frame_latency, sim.time, r._camera_pose(self._name),
+            self._sequence, image,
+        ))  # fmt: skip

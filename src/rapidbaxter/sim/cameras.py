@@ -1,15 +1,17 @@
 """Offscreen rendering of the workcell's cameras, with the realism profile's noise.
 
 One ``mujoco.Renderer`` per image size, created on first use (needs an OpenGL
-context: set ``MUJOCO_GL=egl`` on a machine without a display). The head screen's
-texture is uploaded to each renderer before it next draws.
+context: set ``MUJOCO_GL=egl`` on a machine without a display), all on one render
+thread. The head screen's texture is uploaded to each renderer before it next draws.
 """
 
 from __future__ import annotations
 
 import enum
 import math
-import os
+import queue
+import threading
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import mujoco
 import numpy as np
@@ -53,22 +55,99 @@ def intrinsics(model: mujoco.MjModel, camera: str, width: int, height: int) -> C
     return CameraIntrinsics(width, height, f, f, (width - 1) / 2, (height - 1) / 2)
 
 
+SCENES = 3
+"""Scenes captured and not yet drawn at most (each holds MAX_GEOM geoms); a capture
+beyond them waits for the render thread."""
+MAX_GEOM = 10000
+
+
 class CameraRenderer:
+    """Renders the workcell's cameras on a thread of its own.
+
+    A frame's scene is captured (``mjv_updateScene``: where every geom is) on the
+    caller's thread the instant it is asked for; it is drawn, read back and given the
+    realism profile's noise on the render thread, in the order asked, while the
+    simulation steps on (MuJoCo's renderer and NumPy's big loops let go of the GIL).
+    The images, and the noise drawn for them, are the same as rendering on the spot:
+    only the wall time changes. Every OpenGL context lives on the render thread.
+    """
+
     def __init__(self, model: mujoco.MjModel, realism: RealismProfile, rng: np.random.Generator):
         self.model = model
         self.realism = realism
         self.rng = rng
-        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
-        self.last_glare = False
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}  # render thread only
         self.glare_frames = 0  # frames given a glare (for the perception benchmark)
-        self._stale_textures: dict[tuple[int, int], set[int]] = {}
+        self._stale_textures: dict[tuple[int, int], set[int]] = {}  # render thread only
         self.option = mujoco.MjvOption()
         self.option.geomgroup[HEAD_SHELL_GROUP] = 1
         # The head camera looks out through the head's shell: render without it.
         self.head_option = mujoco.MjvOption()
         self.head_option.geomgroup[HEAD_SHELL_GROUP] = 0
+        self._cameras: dict[str, mujoco.MjvCamera] = {}
+        self._scenes: queue.Queue[mujoco.MjvScene] = queue.Queue()
+        self._scenes_made = 0
+        self._made_lock = threading.Lock()
+        self._thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="camera-render")
+        self._closed = False
+
+    # ------------------------------------------------------------------ any thread
+
+    def render(
+        self, data: mujoco.MjData, camera: str, width: int, height: int, *, noisy: bool = True
+    ) -> np.ndarray:
+        """``camera``'s image of ``data`` now (waits for it)."""
+        return self.submit(data, camera, width, height, noisy=noisy).result()
+
+    def submit(
+        self, data: mujoco.MjData, camera: str, width: int, height: int, *, noisy: bool = True
+    ) -> Future[np.ndarray]:
+        """``camera``'s image of ``data`` as it is now, drawn on the render thread: the
+        scene is captured before this returns, so ``data`` may step on."""
+        scene = self._free_scene()
+        option = self.head_option if camera == "head_camera" else self.option
+        mujoco.mjv_updateScene(
+            self.model, data, option, None, self._camera(camera),
+            mujoco.mjtCatBit.mjCAT_ALL.value, scene,
+        )  # fmt: skip
+        return self._thread.submit(self._draw, scene, width, height, noisy)
 
     def mark_texture_changed(self, texture_id: int) -> None:
+        """The model's texture ``texture_id`` was written: upload it before the next
+        frame (frames asked for before it, drawn after :meth:`drain`, keep the old)."""
+        self._thread.submit(self._mark_stale, texture_id)
+
+    def drain(self) -> None:
+        """Wait until every frame asked for so far is drawn (before writing a texture
+        that those frames must not see)."""
+        self._thread.submit(lambda: None).result()
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._thread.submit(self._close_renderers).result()
+        self._thread.shutdown()
+
+    def _camera(self, name: str) -> mujoco.MjvCamera:
+        cam = self._cameras.get(name)
+        if cam is None:
+            cam = mujoco.MjvCamera()
+            cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            cam.fixedcamid = self.model.camera(name).id
+            self._cameras[name] = cam
+        return cam
+
+    def _free_scene(self) -> mujoco.MjvScene:
+        with self._made_lock:
+            if self._scenes.empty() and self._scenes_made < SCENES:
+                self._scenes_made += 1
+                return mujoco.MjvScene(self.model, maxgeom=MAX_GEOM)
+        return self._scenes.get()
+
+    # ------------------------------------------------------------------ render thread
+
+    def _mark_stale(self, texture_id: int) -> None:
         for stale in self._stale_textures.values():
             stale.add(texture_id)
 
@@ -84,19 +163,18 @@ class CameraRenderer:
         self._stale_textures[key].clear()
         return r
 
-    def render(
-        self, data: mujoco.MjData, camera: str, width: int, height: int, *, noisy: bool = True
-    ) -> np.ndarray:
-        r = self._renderer(width, height)
-        option = self.head_option if camera == "head_camera" else self.option
-        r.update_scene(data, camera=camera, scene_option=option)
-        image = r.render()
-        _release_context()
+    def _draw(self, scene: mujoco.MjvScene, width: int, height: int, noisy: bool) -> np.ndarray:
+        try:
+            r = self._renderer(width, height)
+            image = np.empty((height, width, 3), np.uint8)
+            mujoco.mjr_render(r._rect, scene, r._mjr_context)
+            mujoco.mjr_readPixels(image, None, r._rect, r._mjr_context)
+        finally:
+            self._scenes.put(scene)
+        image = np.ascontiguousarray(image[::-1])  # OpenGL's rows run bottom-up
         p = self.realism
-        self.last_glare = False
         if noisy and p.glare_probability > 0 and self.rng.random() < p.glare_probability:
             image = _glare(image, self.rng)
-            self.last_glare = True
             self.glare_frames += 1
         if noisy and (p.image_noise_std > 0 or p.exposure_jitter > 0):
             gain = 1.0 + self.rng.normal(0.0, p.exposure_jitter)
@@ -104,7 +182,7 @@ class CameraRenderer:
             image = np.clip(image * gain + noise, 0, 255).astype(np.uint8)
         return image
 
-    def close(self) -> None:
+    def _close_renderers(self) -> None:
         for r in self._renderers.values():
             r.close()
         self._renderers.clear()
@@ -119,15 +197,3 @@ def _glare(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     blob = np.exp(-((xx - cx) ** 2 + (yy - cy) ** 2) / (2 * (radius / 2) ** 2))
     out = image.astype(np.float32) + 300.0 * blob[:, :, None]
     return np.clip(out, 0, 255).astype(np.uint8)
-
-
-def _release_context() -> None:
-    """Leave no OpenGL context current on this thread. An EGL context can be current on
-    one thread at a time, and the simulation is stepped (and renders) from whichever
-    thread waits — the main one, a blind search's, a state machine's."""
-    if os.environ.get("MUJOCO_GL") == "egl":
-        from OpenGL import EGL
-
-        EGL.eglMakeCurrent(
-            EGL.eglGetCurrentDisplay(), EGL.EGL_NO_SURFACE, EGL.EGL_NO_SURFACE, EGL.EGL_NO_CONTEXT
-        )

@@ -9,6 +9,7 @@ joint positions during a run: the robot moves through its actuators alone.
 from __future__ import annotations
 
 import logging
+from concurrent.futures import Future
 from dataclasses import dataclass
 
 import mujoco
@@ -269,6 +270,7 @@ class Simulation:
     def set_screen(self, image: np.ndarray) -> None:
         """Show an RGB image (any size; resized to 1024 × 600) on the head screen."""
         img = fit_to_screen(image)
+        self.cameras.drain()  # the frames asked for before show the screen as it was
         m = self.model
         adr = int(m.tex_adr[self._screen_tex])
         size = SCREEN_SIZE[0] * SCREEN_SIZE[1] * 3
@@ -303,6 +305,13 @@ class Simulation:
             @ self.desc.optical_frame(camera),
             intrinsics=intrinsics(self.model, camera, width, height),
         )
+
+    def render_later(self, camera: str, width: int, height: int) -> Future[np.ndarray]:
+        """:meth:`render`'s image of ``camera`` as the world is now, drawn on the render
+        thread while the simulation steps on."""
+        if camera not in self.layout.cameras:
+            raise UnknownName("camera", camera, self.layout.cameras)
+        return self.cameras.submit(self.data, camera, width, height)
 
     def frame_fate(self) -> FrameFate:
         """Whether the next streamed frame arrives, is lost, or repeats the last image
