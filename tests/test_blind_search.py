@@ -275,3 +275,47 @@ def test_a_view_sees_only_where_a_whole_marker_fits_in_its_image():
     width, height = geometry.footprint("right")
     assert width == pytest.approx(k.width / k.fx * 0.3 - 2 * MARKER_REACH)
     assert height == pytest.approx(k.height / k.fy * 0.3 * (1 - FINGER_ROWS) - 2 * MARKER_REACH)
+
+
+def test_a_search_the_other_arm_blocked_sweeps_again_once_that_arm_has_moved_on():
+    """Both arms at once: a search whose views the other arm's hand stood in the way of
+    (93 % seen in the parallel dual demo, and the demo ended) waits for that arm to move
+    on and sweeps again, looking only where it has not seen, instead of failing."""
+    import threading
+
+    from rapidbaxter.tasks import SearchState, open_cell
+
+    robot = SimRobot("rainbow", seed=0, realism="ideal")
+    cell = open_cell(robot, coordinate=True)
+    try:
+        left, right = cell.ctx.moves["left"], cell.ctx.moves["right"]
+        area = SearchArea(Pose(np.array([0.45, -0.034, -0.19])), 0.30, 0.39)
+        assert left.move_to_named("parked").ok
+        # The right hand 4 cm above the table, in the way of the left camera's views.
+        reach = Pose(np.array([0.70, 0.10, -0.15]), np.array([0.0, 1.0, 0.0, 0.0]))
+        assert right.execute(right.plan_to_pose(reach)).ok
+        ctx = cell.ctx
+        swept = threading.Event()
+        unsubscribe = ctx.log.subscribe(lambda e: swept.set() if e.kind == "search" else None)
+        clock = robot.clock
+        actors = clock.actor("left"), clock.actor("right")
+
+        def other_arm() -> None:  # moves on once the first sweep is over
+            with actors[1]:
+                clock.wait_until(swept.is_set, 300.0)
+                right.move_to_named("parked")
+
+        mover = threading.Thread(target=other_arm, daemon=True)
+        mover.start()
+        with actors[0]:
+            outcome = SearchState(area, predicate=lambda o: False, sides=["left"]).handle(ctx)
+        mover.join(timeout=60)
+        unsubscribe()
+        searches = ctx.log.events("search")
+        assert searches[0].data["coverage"] < 0.98  # the hand was in the way …
+        assert [e.data.get("to") for e in ctx.log.events("yield")] == ["search"]
+        assert searches[-1].data["coverage"] > 0.98  # … and the sweep again saw the rest
+        assert outcome == "not_found"
+    finally:
+        cell.close()
+        robot.close()

@@ -12,9 +12,9 @@ from rapidbaxter.errors import ActionCancelled, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
 from rapidbaxter.manipulation.grasp import crowded
-from rapidbaxter.motion import BlindSearch, SearchArea, SearchOptions
+from rapidbaxter.motion import BlindSearch, SearchArea, SearchOptions, SearchReport
 from rapidbaxter.perception import PerceivedObject, look_until_accepted, look_until_steady
-from rapidbaxter.robot import ActionStatus
+from rapidbaxter.robot import ActionResult, ActionStatus
 from rapidbaxter.tasks.context import TaskContext, TaskState
 from rapidbaxter.tasks.keys import DONE, SKIPPED, SWEPT, TARGET, TARGET_ROOM, Swept
 from rapidbaxter.tasks.log import Event
@@ -33,6 +33,21 @@ log = logging.getLogger(__name__)
 COVERED = 0.98
 """Share of the area a sweep with unreachable views must still have seen for "nothing
 found" to mean nothing is there (the views overlap: a missing corner view is covered)."""
+
+
+SWEEP_AGAIN = 2
+"""Sweeps again at most, each after the other arm moved on, when views were out of
+reach with the other arm working at once."""
+YIELD_IDLE, YIELD_TIMEOUT = 2.0, 10.0
+"""s: as :class:`~rapidbaxter.tasks.states.team.YieldToTheOtherArm` waits for the
+other arm to move on (it gives up when that arm starts no motion within the first)."""
+
+
+def _blocked(result: ActionResult, report: SearchReport) -> bool:
+    """Whether a sweep failed to get to views enough that "nothing found" does not
+    mean nothing is there."""
+    failed_sweep = result.status in (ActionStatus.FAILED, ActionStatus.ABORTED)
+    return failed_sweep and report.coverage < COVERED
 
 
 class SearchState(TaskState):
@@ -120,37 +135,19 @@ class SearchState(TaskState):
         wanted = self.wanted(ctx)
         found = [o for o in world.objects() if wanted(o)]
         if self.whole or not found:
-            ctx.face.show(Faces.SEARCHING, "Looking for pieces")
-            groups = [ctx.moves[s] for s in (self.sides or ctx.moves)]
-            # The search's own thread moves the robot (and the clock), and stops it at
-            # the step of robot time when perception has one.
-            # The whole dwell at each view (not moving on once nothing waits to be
-            # accepted, ``looked``): through ROS that missed a piece — 1 of 6 at 2a5da91.
-            swept = self._swept(ctx)
-            # Views of the other arms count too where the memory holds them (a memory
-            # the machines of both arms at once share, ``SWEPT``).
-            others = [g for s, g in ctx.moves.items() if s not in (self.sides or ctx.moves)]
-            search = BlindSearch(groups, self.options, also=others).start(
-                self.sweep,
-                self.sides,
-                until=None if self.whole else lambda: any(wanted(o) for o in world.objects()),
-                memory=swept.memory if swept is not None else None,
-            )
-            result = self.wait(search)
-            found = [o for o in world.objects() if wanted(o)]
-            # What the sweep saw (a piece not found may lie where no camera got to).
-            report = search.report
-            ctx.record("search", coverage=round(report.coverage, 3), found=len(found),
-                       unreachable_views=sum(report.skipped.values()),
-                       recalled_views=sum(report.recalled.values()),
-                       message=result.message)  # fmt: skip
-            if swept is not None:
-                # What happened while it swept counts as after its views (another arm
-                # working at once may have put a piece down where it had looked).
-                self._check(ctx, swept)
+            result, report, found = self._sweep(ctx, wanted)
+            # Views out of reach with the other arm working at once: it may be what
+            # stands in the way (measured, the parallel dual demo: a sweep by the
+            # middle, the other arm on its way to a piece there, 93 % seen, and the
+            # demo ended). Once that arm has moved on, a sweep again — the views seen
+            # are remembered — before "what it did not see may hold a piece" ends it.
+            tries = 0
+            while (not found and _blocked(result, report) and tries < SWEEP_AGAIN
+                   and self._other_arm_moved_on(ctx)):  # fmt: skip
+                tries += 1
+                result, report, found = self._sweep(ctx, wanted)
         if not found:
-            failed_sweep = result.status in (ActionStatus.FAILED, ActionStatus.ABORTED)
-            if failed_sweep and report.coverage < COVERED:
+            if _blocked(result, report):
                 # Views it could not get to: what it did not see may hold a piece, so
                 # "nothing found" would not mean an empty table (measured: two arms
                 # that met stayed in contact, no view was reachable, 0 % covered, and
@@ -179,6 +176,60 @@ class SearchState(TaskState):
         ctx.blackboard.set(TARGET_ROOM, not crowded(target, others))
         ctx.face.show(Faces.HAPPY, f"Found a {target.colour} piece")
         return "found"
+
+    def _sweep(
+        self, ctx: TaskContext, wanted: Callable[[PerceivedObject], bool]
+    ) -> tuple[ActionResult, SearchReport, list[PerceivedObject]]:
+        """One sweep (until a wanted piece is in the world, or over all of ``sweep``
+        with ``whole``): its result, its report and the wanted pieces then known."""
+        world = world_of(ctx)
+        ctx.face.show(Faces.SEARCHING, "Looking for pieces")
+        groups = [ctx.moves[s] for s in (self.sides or ctx.moves)]
+        # The search's own thread moves the robot (and the clock), and stops it at
+        # the step of robot time when perception has one.
+        # The whole dwell at each view (not moving on once nothing waits to be
+        # accepted, ``looked``): through ROS that missed a piece — 1 of 6 at 2a5da91.
+        swept = self._swept(ctx)
+        # Views of the other arms count too where the memory holds them (a memory
+        # the machines of both arms at once share, ``SWEPT``).
+        others = [g for s, g in ctx.moves.items() if s not in (self.sides or ctx.moves)]
+        search = BlindSearch(groups, self.options, also=others).start(
+            self.sweep,
+            self.sides,
+            until=None if self.whole else lambda: any(wanted(o) for o in world.objects()),
+            memory=swept.memory if swept is not None else None,
+        )
+        result = self.wait(search)
+        found = [o for o in world.objects() if wanted(o)]
+        # What the sweep saw (a piece not found may lie where no camera got to).
+        report = search.report
+        ctx.record("search", coverage=round(report.coverage, 3), found=len(found),
+                   unreachable_views=sum(report.skipped.values()),
+                   recalled_views=sum(report.recalled.values()),
+                   message=result.message)  # fmt: skip
+        if swept is not None:
+            # What happened while it swept counts as after its views (another arm
+            # working at once may have put a piece down where it had looked).
+            self._check(ctx, swept)
+        return result, report, found
+
+    def _other_arm_moved_on(self, ctx: TaskContext) -> bool:
+        """With one arm searching and the other working at once: wait until the other
+        has moved on (two motions, or moved and come to rest); whether it did."""
+        sides = list(self.sides or ctx.moves)
+        coordinator = ctx.moves[sides[0]].coordinator
+        if len(sides) != 1 or coordinator is None:
+            return False
+        t0 = ctx.robot.clock.now()
+        moved = coordinator.wait_for_the_other(
+            sides[0], motions=2, idle=YIELD_IDLE, timeout=YIELD_TIMEOUT,
+            stop=lambda: self.cancel_requested,
+        )  # fmt: skip
+        if self.cancel_requested:
+            raise ActionCancelled("SearchState was cancelled")
+        ctx.record("yield", arm=sides[0], waited=round(ctx.robot.clock.now() - t0, 3),
+                   to="search")  # fmt: skip
+        return moved
 
     def _swept(self, ctx: TaskContext) -> Swept | None:
         """The machine's memory of the views looked at, emptied first if anything has
