@@ -104,6 +104,8 @@ class CameraRenderer:
     ) -> Future[np.ndarray]:
         """``camera``'s image of ``data`` as it is now, drawn on the render thread: the
         scene is captured before this returns, so ``data`` may step on."""
+        if self._closed:
+            raise RuntimeError("the simulation is closed: no camera renders after close()")
         scene = self._free_scene()
         option = self.head_option if camera == "head_camera" else self.option
         mujoco.mjv_updateScene(
