@@ -117,12 +117,14 @@ class CameraRenderer:
     def mark_texture_changed(self, texture_id: int) -> None:
         """The model's texture ``texture_id`` was written: upload it before the next
         frame (frames asked for before it, drawn after :meth:`drain`, keep the old)."""
-        self._thread.submit(self._mark_stale, texture_id)
+        if not self._closed:
+            self._thread.submit(self._mark_stale, texture_id)
 
     def drain(self) -> None:
         """Wait until every frame asked for so far is drawn (before writing a texture
         that those frames must not see)."""
-        self._thread.submit(lambda: None).result()
+        if not self._closed:
+            self._thread.submit(lambda: None).result()
 
     def close(self) -> None:
         if self._closed:
