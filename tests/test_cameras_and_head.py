@@ -97,3 +97,12 @@ def test_a_frame_shows_the_world_as_it_was_when_asked_for():
         assert not np.array_equal(after, before)  # the head turned and its screen is red
     finally:
         r.close()
+
+
+def test_after_close_the_screen_may_be_written_and_a_render_says_the_sim_is_closed():
+    """The face logger outlives a run and may still show a face on its closed robot."""
+    r = SimRobot(one_piece_scenario(), realism="ideal")
+    r.close()
+    r.head.display(np.zeros((600, 1024, 3), np.uint8))
+    with pytest.raises(RuntimeError, match="the simulation is closed"):
+        r.sim.render("left_hand_camera", 64, 40)
