@@ -204,6 +204,16 @@ def test_where_the_other_arms_remembered_views_saw_counts_as_seen_when_asked(set
     assert own.report.visited["left"] >= 1 and own.report.coverage > 0.99
 
 
+def _right_hand_in_the_left_cameras_way(left: MoveGroup, right: MoveGroup) -> SearchArea:
+    """The left arm parked, the right hand 4 cm above the table and 10 cm into the
+    left's half, under one of the left camera's views over the area returned (and in
+    the way of another)."""
+    assert left.move_to_named("parked").ok
+    reach = Pose(np.array([0.70, 0.10, -0.15]), np.array([0.0, 1.0, 0.0, 0.0]))
+    assert right.execute(right.plan_to_pose(reach)).ok
+    return SearchArea(Pose(np.array([0.45, -0.034, -0.19])), 0.30, 0.39)
+
+
 def test_a_view_the_other_arm_stands_in_is_not_remembered():
     from rapidbaxter.tasks import open_cell
 
@@ -211,12 +221,7 @@ def test_a_view_the_other_arm_stands_in_is_not_remembered():
     cell = open_cell(robot, coordinate=True)
     try:
         left, right = cell.ctx.moves["left"], cell.ctx.moves["right"]
-        area = SearchArea(Pose(np.array([0.45, -0.034, -0.19])), 0.30, 0.39)
-        # The right hand 4 cm above the table, 10 cm into the left's half, under one of
-        # the left camera's views (and in the way of another).
-        assert left.move_to_named("parked").ok
-        reach = Pose(np.array([0.70, 0.10, -0.15]), np.array([0.0, 1.0, 0.0, 0.0]))
-        assert right.execute(right.plan_to_pose(reach)).ok
+        area = _right_hand_in_the_left_cameras_way(left, right)
         search, memory = BlindSearch([left]), SweepMemory()
         planned = len(search.views(area, ("left",))["left"])
         first = search.start(area, ("left",), memory=memory)
@@ -289,11 +294,7 @@ def test_a_search_the_other_arm_blocked_sweeps_again_once_that_arm_has_moved_on(
     cell = open_cell(robot, coordinate=True)
     try:
         left, right = cell.ctx.moves["left"], cell.ctx.moves["right"]
-        area = SearchArea(Pose(np.array([0.45, -0.034, -0.19])), 0.30, 0.39)
-        assert left.move_to_named("parked").ok
-        # The right hand 4 cm above the table, in the way of the left camera's views.
-        reach = Pose(np.array([0.70, 0.10, -0.15]), np.array([0.0, 1.0, 0.0, 0.0]))
-        assert right.execute(right.plan_to_pose(reach)).ok
+        area = _right_hand_in_the_left_cameras_way(left, right)
         ctx = cell.ctx
         swept = threading.Event()
         unsubscribe = ctx.log.subscribe(lambda e: swept.set() if e.kind == "search" else None)

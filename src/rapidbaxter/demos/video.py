@@ -112,11 +112,8 @@ class _Taken:
     ) -> _Taken:
         sim = robot.sim
         camera = sim.layout.scene_camera
-        scene = (
-            sim.cameras.submit(sim.data, camera, 640, 480, noisy=False)
-            if later
-            else sim.render_view(camera, 640, 480)
-        )
+        render = sim.render_view_later if later else sim.render_view
+        scene = render(camera, 640, 480)
         # The screen's image is replaced, never written into, when the face changes.
         return cls(scene, hand, sim.screen_image, state, ctx.log.tally(), robot.clock.now())
 

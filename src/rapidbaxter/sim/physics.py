@@ -313,6 +313,10 @@ class Simulation:
             raise UnknownName("camera", camera, self.layout.cameras)
         return self.cameras.submit(self.data, camera, width, height)
 
+    def render_view_later(self, camera: str, width: int, height: int) -> Future[np.ndarray]:
+        """:meth:`render_view`'s picture as the world is now, drawn on the render thread."""
+        return self.cameras.submit(self.data, camera, width, height, noisy=False)
+
     def frame_fate(self) -> FrameFate:
         """Whether the next streamed frame arrives, is lost, or repeats the last image
         (the realism profile's odds)."""
