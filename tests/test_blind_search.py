@@ -156,6 +156,37 @@ def test_a_search_with_a_memory_does_not_look_again_where_the_last_one_rested(se
     assert robot.clock.now() - t0 > t_second
 
 
+def test_a_piece_put_down_forgets_only_the_views_that_saw_where_it_went(setup):
+    """A piece put down for later (a hand-over, a put-back) leaves the rest of the
+    table as the cameras saw it: only the views that saw the spot are forgotten, and
+    the next sweep looks only there (the parallel dual demo's sweeps had forgotten
+    every view at each hand-over)."""
+    _, groups = setup
+    assert groups["right"].move_to_named("parked").ok  # wherever an earlier test left it
+    search = BlindSearch([groups["left"]])
+    area = SearchArea(Pose(np.array([0.40, 0.05, -0.19])), 0.30, 0.35)
+    memory = SweepMemory()
+    assert search.start(area, ("left",), memory=memory).wait(timeout=120).status is (
+        ActionStatus.SUCCEEDED
+    )
+    held = len(memory)
+    spot = np.array([0.45, 0.10, -0.18])  # by the area's corner nearest the robot
+    gone = search.forget_around(memory, spot, 0.08)
+    assert 1 <= gone < held and len(memory) == held - gone
+    assert search.forget_around(memory, spot, 0.08) == 0  # none left that saw it
+    # A view of an arm the search cannot tell about is forgotten, to be safe.
+    memory.remember("right", np.array([0.6, -0.2, 0.1]), np.zeros(7))
+    assert search.forget_around(memory, spot, 0.08) == 1
+    again = search.start(area, ("left",), memory=memory)
+    assert again.wait(timeout=120).status is ActionStatus.SUCCEEDED
+    assert 1 <= again.report.visited["left"] <= gone < planned_views(search, area)
+    assert again.report.coverage > 0.99
+
+
+def planned_views(search: BlindSearch, area: SearchArea) -> int:
+    return len(search.views(area, ("left",))["left"])
+
+
 def test_bad_areas_are_refused():
     with pytest.raises(ConfigurationError, match="width, height"):
         SearchArea(Pose(np.zeros(3)), 0.0, 0.5)

@@ -262,6 +262,59 @@ def test_a_region_released_early_goes_to_the_arm_waiting_for_it():
     robot.close()
 
 
+def test_an_arm_works_meanwhile_while_it_waits_for_a_region_and_keeps_its_turn():
+    """An arm waiting for the middle sweeps its own half meanwhile (the parallel dual
+    demo): its place in the queue is kept, so the arm that lets the middle go and asks
+    for it again at once goes behind it; the work is not counted as waiting, and work
+    that fails leaves the queue."""
+    from rapidbaxter.errors import ActionCancelled
+
+    robot = SimRobot("rainbow", seed=0)
+    cell = open_cell(robot, coordinate=True)
+    c, clock = cell.coordinator, robot.clock
+    order: list[str] = []
+    worked: list[tuple[float, float]] = []
+
+    def left():
+        for _ in range(2):  # it asks again at once after letting the middle go
+            with c.reserve("left", "middle"):
+                order.append("left")
+                clock.sleep(2.0)
+        return "left"
+
+    def right():
+        clock.sleep(0.5)
+
+        def meanwhile():
+            t0 = clock.now()
+            clock.wait_until(lambda: c.turn("right", "middle"), None)
+            worked.append((t0, clock.now()))
+
+        with c.reserve("right", "middle", meanwhile=meanwhile):
+            order.append("right")
+            clock.sleep(1.0)
+        return "right"
+
+    t0 = clock.now()
+    _at_once(robot, {"left": left, "right": right})
+    assert order == ["left", "right", "left"]
+    ((a, b),) = worked
+    assert a - t0 == pytest.approx(0.5, abs=0.06) and b - t0 == pytest.approx(2.0, abs=0.06)
+    assert c.stats["right"].waited == pytest.approx(0.0, abs=0.06)  # it worked, 1.5 s
+    assert c.stats["right"].reserve_waits == 0
+
+    def fails():
+        raise ActionCancelled("the sweep was cancelled")
+
+    with c.reserve("left", "middle"):
+        with pytest.raises(ActionCancelled), c.reserve("right", "middle", meanwhile=fails):
+            pass
+        assert c.free_for("left", "middle")  # the right is no longer queued
+    assert c.free_for("right", "middle") and c.holder("middle") is None
+    cell.close()
+    robot.close()
+
+
 def test_an_arm_waits_for_the_other_s_motions_and_rest_or_gives_up_when_it_makes_none():
     from rapidbaxter.robot import JointTrajectory
 

@@ -384,6 +384,8 @@ def test_a_search_forgets_the_views_it_looked_at_once_a_piece_may_have_moved():
             # No grasp reachable (with both arms at once: "blocked"): nothing moved.
             ("blocked", {"marker": 2, "result": "failure", "unmoved": True}),
             ("grasp", {"marker": 2, "result": "failure", "unmoved": True}),
+            # No way down found before the arm moved: the piece still in the hand.
+            ("place", {"marker": 1, "result": "failure", "unmoved": True}),
         )
         == 1
     )
@@ -393,6 +395,7 @@ def test_a_search_forgets_the_views_it_looked_at_once_a_piece_may_have_moved():
         ("grasp", {"marker": 1, "result": "failure"}),
         ("blocked", {"marker": 1, "result": "failure"}),  # a lift that let go, say
         ("place", {"marker": 1, "result": "dropped"}),
+        ("place", {"marker": 1, "result": "failure"}),  # on the way down, say
         ("place", {"marker": 1, "result": "success", "final": False}),  # a hand-over
         ("place", {"marker": 1, "result": "success", "final": False, "back": True}),
         ("defer", {"marker": 1}),
@@ -478,6 +481,88 @@ def test_a_look_that_keeps_its_views_through_pieces_put_down_forgets_them_on_a_m
     # A miss or a drop may leave a piece anywhere.
     assert looked_then("grasp", marker=2, result="missed") == 0
     assert looked_then("place", marker=2, result="dropped") == 0
+
+
+def test_a_piece_put_down_for_later_forgets_the_views_of_its_spot_only(monkeypatch):
+    """A hand-over or a put-back whose event says where it went down forgets the views
+    that saw there (the search geometry tells which); without a place, or with no arm
+    to tell by, every view, as a drop does."""
+    from rapidbaxter.tasks.states import looking
+
+    calls: list[tuple[float, ...]] = []
+
+    class Geometry:
+        def __init__(self, groups, options=None, also=()):
+            pass
+
+        def forget_around(self, memory, point, radius):
+            calls.append((*np.round(point, 3), radius))
+            return 0
+
+    monkeypatch.setattr(looking, "BlindSearch", Geometry)
+    search = SearchState(AREA)
+    ctx = TaskContext(_Robot(), world=KnownEnvironment(), moves={"left": object()},
+                      attach_face=False)  # fmt: skip
+    swept = search._swept(ctx)
+
+    def looked_then(kind, **data):
+        swept.memory.remember("left", np.array([0.5, 0.1, 0.1]), np.zeros(7))
+        ctx.record(kind, **data)
+        return len(search._swept(ctx).memory)
+
+    assert looked_then("place", marker=1, result="success", final=False, at=[0.5, 0.0, -0.18]) == 1
+    assert looked_then("place", marker=1, result="success", final=False, back=True,
+                       at=[0.6, -0.1, -0.18]) == 1  # fmt: skip
+    assert calls == [(0.5, 0.0, -0.18, looking.PUT_DOWN_REACH), (0.6, -0.1, -0.18, 0.08)]
+    assert looked_then("place", marker=1, result="success", final=False) == 0  # where?
+    assert looked_then("place", marker=1, result="dropped", at=[0.5, 0.0, -0.18]) == 0
+    bare = TaskContext(_Robot(), world=KnownEnvironment(), attach_face=False)
+    alone = search._swept(bare)
+    alone.memory.remember("left", np.array([0.5, 0.1, 0.1]), np.zeros(7))
+    bare.record("place", marker=1, result="success", final=False, at=[0.5, 0.0, -0.18])
+    assert len(search._swept(bare).memory) == 0  # no arm to tell what its views saw
+    assert len(calls) == 2
+
+
+def test_a_look_while_waiting_sweeps_until_told_and_leaves_the_target(monkeypatch):
+    from rapidbaxter.robot import ActionResult, ActionStatus
+    from rapidbaxter.tasks import TARGET
+    from rapidbaxter.tasks.states import LookWhileWaiting, looking
+
+    started: list[dict] = []
+
+    class Sweep:
+        report = types.SimpleNamespace(coverage=0.5, skipped={}, recalled={})
+        done = True
+
+        def __init__(self, groups, options=None, also=()):
+            pass
+
+        def start(self, area, sides, until=None, memory=None):
+            started.append({"until": until, "memory": memory})
+            return self
+
+        def wait(self, timeout=None):
+            return ActionResult(ActionStatus.SUCCEEDED, "stopped: the condition was met", 0.0)
+
+        def cancel(self):
+            pass
+
+    monkeypatch.setattr(looking, "BlindSearch", Sweep)
+    world = KnownEnvironment()
+    world.replace([_piece(1)])
+    ctx = TaskContext(_Robot(), world=world, moves={"right": object()}, attach_face=False)
+    ctx.blackboard.set(TARGET, _piece(20, "yellow"))
+    turn = [False]
+    look = LookWhileWaiting(AREA, lambda: turn[0], sides=["right"])
+    assert look.handle(ctx) == "success"
+    (sweep,) = started
+    assert sweep["memory"] is not None  # what it sees, later sweeps need not see again
+    assert not sweep["until"]()  # a piece in the world does not stop it …
+    turn[0] = True
+    assert sweep["until"]()  # … its turn does
+    assert ctx.blackboard.get(TARGET).marker_id == 20
+    assert look.handle(ctx) == "success" and len(started) == 1  # its turn came: no sweep
 
 
 def test_parking_a_parked_arm_does_not_move_it():

@@ -42,6 +42,7 @@ from rapidbaxter.tasks import (
     State,
     StateMachine,
     StateMachineBuilder,
+    Swept,
     TaskContext,
     around_the_work_area,
     pick_and_place,
@@ -53,6 +54,7 @@ from rapidbaxter.tasks.states import (
     DecideArmState,
     HandToTheOtherArm,
     LeaveSharedAreaState,
+    LookWhileWaiting,
     LostPieces,
     OtherArmState,
     ParkArm,
@@ -205,6 +207,10 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         last.add("park", ParkArm(side), success="not_found", failure="failure")
         return Reserving(last.initial("look").build(), side, "middle", lambda ctx: True)
 
+    # One memory for both arms' looks over the hand-over spots (measured, seed 1: the
+    # left arm's first look, 4.4 s holding the middle, looked again where the right
+    # arm's had, nothing moved there since).
+    spots_seen = Swept()
     loops: dict[str, State] = {}
     for side in ARMS:
         # Pieces up to the middle band's far edge may be this arm's; its camera sweeps
@@ -224,13 +230,21 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         hand.add("hand_over", Branch(hand_over(side)), yes="look", no="work")
         hand.add("look", SearchState(area(side, MIDDLE), sweep=border, predicate=search.predicate,
                                      sides=[side], order=hand_overs_first, whole=True,
-                                     keeps=put_down_anywhere),
+                                     keeps=put_down_anywhere, memory=spots_seen),
                  found="work", not_found="lost", failure="failure")  # fmt: skip
         hand.add("work", work, placed="placed", lost="lost", skip="skip", failure="failure")
         b = StateMachineBuilder(f"{side}_loop")
         b.add("search", search, found="work", not_found="free", failure="failure")
+        # Waiting for the middle, the arm sweeps the outer part of its half where no
+        # camera has looked yet, its turn kept (measured, seed 1: each arm waited 10 s
+        # at the start for the other's hand-over, and swept the rest of its half, 7 s,
+        # at the end). Not its views by the middle: there its hand blocked the other's
+        # put-downs on the border (measured, seeds 1, 2, 5, 7: 4 each, and 4 yields).
+        meanwhile = LookWhileWaiting(area(side, MIDDLE), functools.partial(
+            coordinator.turn, side, "middle"), sweep=area(side, -RESERVED),
+            predicate=search.predicate, sides=[side])  # fmt: skip
         b.add("work", Reserving(hand.initial("hand_over").build(), side, "middle",
-                                on_the_border(side), off_the_border(side)),
+                                on_the_border(side), off_the_border(side), meanwhile),
               placed="leave", lost="search", skip="give_up", failure="failure")  # fmt: skip
         b.add("leave", LeaveSharedAreaState(home="parked"), success="tell", failure="failure")
         b.add("tell", TellTheOtherArm(team), success="search", failure="failure")

@@ -9,7 +9,7 @@ from rapidbaxter.manipulation.pick import (
     PickResult,
     pick,
 )
-from rapidbaxter.manipulation.place import DroppedPiece, place
+from rapidbaxter.manipulation.place import DroppedPiece, PlaceNotTried, place
 from rapidbaxter.manipulation.place_strategies import (
     BoxPlace,
     HandOver,
@@ -31,6 +31,7 @@ __all__ = [
     "NoGraspReachable",
     "PickResult",
     "PlaceGenerator",
+    "PlaceNotTried",
     "PutBack",
     "SideGrasp",
     "SpectrumPlace",

@@ -32,6 +32,11 @@ class DroppedPiece(RobotFailure):
     """The held piece is no longer in the gripper: it lies somewhere, to be found again."""
 
 
+class PlaceNotTried(PlanningFailed):
+    """No way down to the spot was found before the arm moved: nothing was touched,
+    the table is as it was (the piece still in the hand)."""
+
+
 RELEASE_GAP = 0.01  # m between the piece's bottom and the surface when the gripper opens
 
 CARRY_SWING = 1.5
@@ -141,7 +146,7 @@ def place(
     if look_first:
         ways = ways_down(also=beside)
     if not ways:
-        raise PlanningFailed(
+        raise PlaceNotTried(
             f"{side} arm: no way to put the {obj.colour} piece down at "
             f"({', '.join(f'{v:.3f}' for v in target.position)}) m ({error})"
         )

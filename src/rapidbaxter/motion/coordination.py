@@ -269,7 +269,11 @@ class ArmCoordinator:
 
     @contextmanager
     def reserve(
-        self, side: str, region: str, stop: Callable[[], bool] = lambda: False
+        self,
+        side: str,
+        region: str,
+        stop: Callable[[], bool] = lambda: False,
+        meanwhile: Callable[[], object] | None = None,
     ) -> Iterator[None]:
         """Hold ``region`` (a name: ``middle``, the hand-over spot) for ``side`` in this
         block: the other arm's ``reserve`` of the same region waits (in robot time)
@@ -277,8 +281,11 @@ class ArmCoordinator:
         and asks for it again goes behind one that was waiting (measured: without the
         queue, an arm handing pieces over kept the middle for 36 s while the other
         waited to take them). For work that needs a place to itself for longer than
-        one motion (putting a piece down for the other arm, taking it up). Raises
-        :class:`ActionCancelled` if ``stop()`` comes true while it waits."""
+        one motion (putting a piece down for the other arm, taking it up).
+        ``meanwhile``: work to do while it waits, its place in the queue kept (it
+        should end soon after :meth:`turn` comes true: a sweep of the arm's own half,
+        say). Raises :class:`ActionCancelled` if ``stop()`` comes true while it
+        waits."""
         clock, stats = self.clock, self.stats[side]
         t0 = clock.now()
         with self._lock:
@@ -287,9 +294,17 @@ class ArmCoordinator:
                 self._queues.setdefault(region, []).append(side)
 
         def my_turn() -> bool:
-            queue = self._queues.get(region, [])
-            return region not in self._regions and bool(queue) and queue[0] == side
+            return self.turn(side, region)
 
+        busy = 0.0  # s of the wait spent on ``meanwhile``'s work: not waiting
+        if not mine and meanwhile is not None and not my_turn():
+            try:
+                meanwhile()
+            except BaseException:
+                with self._lock:
+                    self._queues[region].remove(side)
+                raise
+            busy = clock.now() - t0
         while not mine:
             with self._lock:
                 if my_turn():
@@ -301,8 +316,8 @@ class ArmCoordinator:
                 with self._lock:
                     self._queues[region].remove(side)
                 raise ActionCancelled(f"{side} arm: cancelled while waiting for the {region}")
-        stats.waited += clock.now() - t0
-        stats.reserve_waits += clock.now() > t0
+        stats.waited += clock.now() - t0 - busy
+        stats.reserve_waits += clock.now() > t0 + busy
         try:
             yield
         finally:
@@ -368,6 +383,13 @@ class ArmCoordinator:
 
         done = clock.wait_until(lambda: halt() or moved_on() or settled(), timeout)
         return done and (moved_on() or settled())
+
+    def turn(self, side: str, region: str) -> bool:
+        """Whether ``side``, waiting in :meth:`reserve` for ``region``, gets it now:
+        the region is free and ``side`` is first in its queue."""
+        with self._lock:
+            queue = self._queues.get(region, [])
+            return region not in self._regions and bool(queue) and queue[0] == side
 
     def free_for(self, side: str, region: str) -> bool:
         """Whether ``side`` would get ``region`` at once: no other arm holds it or waits

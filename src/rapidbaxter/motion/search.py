@@ -215,6 +215,23 @@ class BlindSearch:
                 seen |= self.geometry.seen(s, self._seers[s].ik.fk(q), cells)
         return seen
 
+    def forget_around(self, memory: SweepMemory, point: FloatArray, radius: float) -> int:
+        """Forget the views in ``memory`` whose camera saw the table within ``radius``
+        m of ``point`` (something was put down there: what they saw of it no longer
+        holds), and those of arms this search does not know; how many."""
+        centre = np.asarray(point, dtype=float)
+        area = SearchArea(Pose(centre - [radius, radius, 0.0]), 2 * radius, 2 * radius)
+        cells = self.geometry.cells(area)
+        cells = cells[np.linalg.norm(cells[:, :2] - centre[:2], axis=1) <= radius]
+
+        def saw(side: str, q: FloatArray) -> bool:
+            seer = self._seers.get(side)
+            if seer is None:
+                return True
+            return bool(self.geometry.seen(side, seer.ik.fk(q), cells).any())
+
+        return memory.forget_where(saw)
+
     def _recalled(
         self,
         memory: SweepMemory,

@@ -5,6 +5,7 @@ scene has not changed."""
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 
 import numpy as np
 
@@ -44,6 +45,17 @@ class SweepMemory:
     def forget(self) -> None:
         with self._lock:
             self._views.clear()
+
+    def forget_where(self, saw: Callable[[str, FloatArray], bool]) -> int:
+        """Forget the views for which ``saw(side, joints)`` says yes (those that saw
+        where something changed); how many."""
+        with self._lock:
+            held = list(self._views.items())
+        gone = [key for key, q in held if saw(key[0], q)]
+        with self._lock:
+            for key in gone:
+                self._views.pop(key, None)
+        return len(gone)
 
     def __len__(self) -> int:
         with self._lock:

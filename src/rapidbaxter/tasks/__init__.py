@@ -18,6 +18,7 @@ from rapidbaxter.tasks.keys import (
     SKIPPED,
     SWEPT,
     TARGET,
+    Swept,
 )
 from rapidbaxter.tasks.log import Event, GraspTally, TaskLog
 from rapidbaxter.tasks.machine import StateMachine, TransitionRecord
@@ -99,6 +100,7 @@ __all__ = [
     "State",
     "StateMachine",
     "StateMachineBuilder",
+    "Swept",
     "TaskContext",
     "TaskLog",
     "TaskState",

@@ -31,7 +31,12 @@ from rapidbaxter.tasks.states.handling import (
     PlaceState,
     SkipTargetState,
 )
-from rapidbaxter.tasks.states.looking import FocusState, SearchState, put_down_anywhere
+from rapidbaxter.tasks.states.looking import (
+    FocusState,
+    LookWhileWaiting,
+    SearchState,
+    put_down_anywhere,
+)
 from rapidbaxter.tasks.states.team import (
     Busy,
     HandToTheOtherArm,
@@ -62,6 +67,7 @@ __all__ = [
     "GraspState",
     "HandToTheOtherArm",
     "LeaveSharedAreaState",
+    "LookWhileWaiting",
     "LostPieces",
     "OtherArmState",
     "ParkArm",

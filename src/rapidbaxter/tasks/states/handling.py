@@ -17,6 +17,7 @@ from rapidbaxter.manipulation import (
     MissedGrasp,
     NoGraspReachable,
     PlaceGenerator,
+    PlaceNotTried,
     TopGrasp,
     pick,
     place,
@@ -142,9 +143,9 @@ class PlaceState(TaskState):
         except RobotFailure as exc:
             if exc.fatal:
                 raise
-            ctx.record(
-                "place", **piece_fields(held), arm=group.side, result="failure", message=str(exc)
-            )
+            # ``unmoved``: no way down before the arm moved, nothing touched.
+            ctx.record("place", **piece_fields(held), arm=group.side, result="failure",
+                       message=str(exc), unmoved=isinstance(exc, PlaceNotTried))  # fmt: skip
             return failed(ctx, f"Cannot put the {held.colour} piece down", exc)
         final = not isinstance(self.where, PlaceGenerator) or self.where.final(held)
         # Put back where it was found (for want of room): the scene has not changed.

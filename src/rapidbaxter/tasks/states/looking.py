@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from rapidbaxter.errors import ActionCancelled, RobotFailure
+from rapidbaxter.errors import ActionCancelled, ConfigurationError, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
 from rapidbaxter.manipulation.grasp import crowded
@@ -68,14 +68,16 @@ class SearchState(TaskState):
     With ``remember`` (the default), a sweep does not look again where an earlier one
     of the machine rested to the end of its dwell, while nothing has happened since
     that could have moved a piece there: only grasps that took their piece and pieces
-    put where they go (a miss, a drop, a put-back, a hand-over, a skipped or deferred
-    piece, anything else forgets every view). So the sweep that makes sure the table is
-    empty looks only where the last one did not get to, whatever its area: a view all
-    of whose footprint earlier views saw is not looked from again either. With both
-    arms at once (a machine run beside another, ``ctx.actor``) each machine remembers
-    its own arm's views, but not those the other arm stood in front of, and anything
-    the other arm does that may move a piece (a hand-over put down, a drop) forgets
-    them too: the run's events are both arms', those made while it swept included.
+    put where they go keep them all; a piece put down for later (a hand-over, a
+    put-back) where its event says forgets the views that saw that spot; a miss, a
+    drop, a skipped or deferred piece, anything else forgets every view. So the sweep
+    that makes sure the table is empty looks only where the last one did not get to,
+    whatever its area: a view all of whose footprint earlier views saw is not looked
+    from again either. With both arms at once (a machine run beside another,
+    ``ctx.actor``) each machine remembers its own arm's views, but not those the other
+    arm stood in front of, and anything the other arm does that may move a piece (a
+    hand-over put down, a drop) forgets them too, as above: the run's events are both
+    arms', those made while it swept included.
     Machines that share ``SWEPT`` (a :class:`~rapidbaxter.tasks.Concurrence`'s
     ``shared`` keys) share the memory: where the other arm's views saw counts as seen.
     A demo whose table others add pieces to while it runs (visitors at a fair) wants
@@ -87,9 +89,10 @@ class SearchState(TaskState):
     what the views saw still holds after it) gives the state a memory of its own with
     that rule: :func:`put_down_anywhere` for a look that only needs the pieces no
     camera has seen (the planning scene holds every piece put down, where the hand let
-    go of it)."""
+    go of it); ``memory``, that memory itself, for looks that share it (each arm's
+    look over the same spots, both arms at once: what one saw the other need not)."""
 
-    outcomes = ("found", "not_found", "failure")
+    outcomes: tuple[str, ...] = ("found", "not_found", "failure")
 
     def __init__(
         self,
@@ -102,12 +105,19 @@ class SearchState(TaskState):
         remember: bool = True,
         whole: bool = False,
         keeps: Callable[[Event], bool] | None = None,
+        memory: Swept | None = None,
     ) -> None:
         super().__init__()
         self.area, self.predicate, self.sides, self.options = area, predicate, sides, options
         self.order = order or (lambda o: float(o.position[0]))
         self.sweep = sweep or area
         self.remember, self.whole, self.keeps = remember, whole, keeps
+        if memory is not None and keeps is None:
+            raise ConfigurationError(
+                "SearchState memory= is the memory of a look with its own rule: give "
+                "keeps= too (without it, machines share the memory through SWEPT)"
+            )
+        self.memory = memory
         self._own: dict[str, Swept] = {}  # with ``keeps``: per machine (its actor)
 
     def wanted(self, ctx: TaskContext, later: bool = False) -> Callable[[PerceivedObject], bool]:
@@ -178,10 +188,14 @@ class SearchState(TaskState):
         return "found"
 
     def _sweep(
-        self, ctx: TaskContext, wanted: Callable[[PerceivedObject], bool]
+        self,
+        ctx: TaskContext,
+        wanted: Callable[[PerceivedObject], bool],
+        until: Callable[[], bool] | None = None,
     ) -> tuple[ActionResult, SearchReport, list[PerceivedObject]]:
         """One sweep (until a wanted piece is in the world, or over all of ``sweep``
-        with ``whole``): its result, its report and the wanted pieces then known."""
+        with ``whole``; ``until`` instead, given): its result, its report and the
+        wanted pieces then known."""
         world = world_of(ctx)
         ctx.face.show(Faces.SEARCHING, "Looking for pieces")
         groups = [ctx.moves[s] for s in (self.sides or ctx.moves)]
@@ -196,7 +210,7 @@ class SearchState(TaskState):
         search = BlindSearch(groups, self.options, also=others).start(
             self.sweep,
             self.sides,
-            until=None if self.whole else lambda: any(wanted(o) for o in world.objects()),
+            until=until or (None if self.whole else lambda: any(map(wanted, world.objects()))),
             memory=swept.memory if swept is not None else None,
         )
         result = self.wait(search)
@@ -239,18 +253,28 @@ class SearchState(TaskState):
         if not self.remember:
             return None
         if self.keeps is not None:
-            swept = self._own.setdefault(ctx.actor, Swept())
+            swept = self.memory or self._own.setdefault(ctx.actor, Swept())
         else:  # atomically: machines at once sharing ``SWEPT`` may both be first
             swept = ctx.blackboard.update(SWEPT, lambda s: s if s is not None else Swept())
         self._check(ctx, swept)
         return swept
 
     def _check(self, ctx: TaskContext, swept: Swept) -> None:
-        """Forget the views if an event since ``swept``'s mark may have moved a piece."""
+        """Forget the views if an event since ``swept``'s mark may have moved a piece;
+        a piece put down for later (a hand-over, a put-back) where it says forgets only
+        the views that saw within :data:`PUT_DOWN_REACH` of there."""
         keeps = self.keeps or _leaves_the_table
         events = ctx.log.events()
-        if not all(keeps(e) for e in events[swept.mark :]):
-            swept.memory.forget()
+        for e in events[swept.mark :]:
+            if keeps(e):
+                continue
+            at = _put_down_at(e)
+            if at is None or not ctx.moves:
+                swept.memory.forget()
+                break
+            BlindSearch(list(ctx.moves.values()), self.options).forget_around(
+                swept.memory, at, PUT_DOWN_REACH
+            )
         swept.mark = len(events)
 
 
@@ -258,21 +282,59 @@ _QUIET = frozenset({"transition", "face", "part", "search", "reserve", "release"
 """Events that move no piece."""
 
 
+class LookWhileWaiting(SearchState):
+    """Sweeps ``sweep`` (default: ``area``) where the memory has not looked, until
+    ``until()`` comes true or all of it is seen: for an arm that waits (for the other
+    to free the middle, say), so that the sweep that makes sure its part of the table
+    is empty need not look there later. What it sees goes into the world model; it
+    leaves ``TARGET`` alone. Outcomes: ``success`` (however far it got)."""
+
+    outcomes = ("success", "failure")
+
+    def __init__(self, area: SearchArea, until: Callable[[], bool], **kwargs: Any) -> None:
+        super().__init__(area, whole=True, **kwargs)
+        self.until = until
+
+    def handle(self, ctx: TaskContext) -> str:
+        if not self.until():
+            until = self.until
+            self._sweep(ctx, self.wanted(ctx), until=lambda: until() or self.cancel_requested)
+        return "success"
+
+
 def _leaves_the_table(event: Event) -> bool:
     """Whether ``event`` leaves the table as the cameras last saw it but for the piece
     it names being gone: a grasp that took its piece, a piece put where it goes, and
-    the events that move nothing (a grasp that found none reachable among them). A miss
+    the events that move nothing (a grasp that found none reachable, a place that found
+    no way down, among them). A miss
     may have pushed a piece, a drop or a put-back puts one down, a hand-over leaves one
     on the table; an event of a kind not known here counts as a change."""
     if event.kind in _QUIET:
         return True
-    if event.kind in ("grasp", "blocked") and event.data.get("unmoved") is True:
-        return True  # no grasp was reachable: the gripper never moved
+    if event.kind in ("grasp", "blocked", "place") and event.data.get("unmoved") is True:
+        return True  # no grasp reachable, no way down: the gripper never went down
     if event.kind == "grasp":
         return event.data.get("result") == "success"
     if event.kind == "place":
         return event.data.get("result") == "success" and event.data.get("final") is True
     return False
+
+
+PUT_DOWN_REACH = 0.08
+"""m around a piece put down for later within which what the cameras saw no longer
+holds: the piece's own half-diagonal (3.5 cm for a 2×4 brick) and the open fingers
+beside it (the dual demo's hand-over looks keep 6 cm clear around a spot), with room."""
+
+
+def _put_down_at(event: Event) -> np.ndarray | None:
+    """Where a piece was put down for later (a hand-over, a put-back), if ``event`` is
+    that and says where."""
+    if event.kind != "place" or event.data.get("result") != "success":
+        return None
+    at = event.data.get("at")
+    if event.data.get("final", True) or not isinstance(at, list | tuple) or len(at) != 3:
+        return None
+    return np.asarray(at, dtype=float)
 
 
 def put_down_anywhere(event: Event) -> bool:

@@ -244,8 +244,10 @@ class Reserving(State):
     taken off the border and carried to a box far from it): the other arm then plans
     against that motion's end, out of the way (should the work come back, a piece put
     back where it was, it goes without the region: the coordinator still keeps the
-    arms apart in time). Without a coordinator (one arm at a time) it just runs
-    ``child``. Its outcomes are the child's."""
+    arms apart in time). ``meanwhile``: a state run while it waits for its turn
+    (its place in the queue kept), told of the turn by ``coordinator.turn``: a
+    :class:`LookWhileWaiting` over the arm's own half, say. Without a coordinator (one
+    arm at a time) it just runs ``child``. Its outcomes are the child's."""
 
     def __init__(
         self,
@@ -254,10 +256,11 @@ class Reserving(State):
         region: str,
         when: Callable[[TaskContext], bool],
         leaves: Callable[[TaskContext, Pose], bool] | None = None,
+        meanwhile: State | None = None,
     ) -> None:
         super().__init__()
         self.child, self.side, self.region, self.when = child, side, region, when
-        self.leaves = leaves
+        self.leaves, self.meanwhile = leaves, meanwhile
         self.outcomes = child.outcomes
         self._scope: MotionScope | None = None
 
@@ -281,9 +284,23 @@ class Reserving(State):
                     group.move_to_named("parked")
                 finally:
                     self._scope = None
-        with coordinator.reserve(self.side, self.region, lambda: self.cancel_requested):
-            waited = ctx.robot.clock.now() - t0
-            ctx.record("reserve", arm=self.side, region=self.region, waited=round(waited, 3))
+        worked = [0.0]  # s of the wait spent on ``meanwhile``'s work
+        meanwhile: Callable[[], object] | None = None
+        if self.meanwhile is not None:
+            work = self.meanwhile
+            work.reset_cancel()
+
+            def meanwhile() -> None:
+                t = ctx.robot.clock.now()
+                try:
+                    run_state("reserving", "meanwhile", work, ctx)
+                finally:
+                    worked[0] = ctx.robot.clock.now() - t
+
+        with coordinator.reserve(self.side, self.region, lambda: self.cancel_requested, meanwhile):
+            waited = ctx.robot.clock.now() - t0 - worked[0]
+            ctx.record("reserve", arm=self.side, region=self.region, waited=round(waited, 3),
+                       meanwhile=round(worked[0], 3))  # fmt: skip
             if self.leaves is None:
                 return self._run(ctx)
             leaves = self.leaves
@@ -306,6 +323,8 @@ class Reserving(State):
 
     def on_cancel(self) -> None:
         self.child.request_cancel()
+        if self.meanwhile is not None:
+            self.meanwhile.request_cancel()
         scope = self._scope
         if scope is not None:
             scope.cancel()
