@@ -368,5 +368,24 @@ def test_an_arm_waits_for_the_other_s_motions_and_rest_or_gives_up_when_it_makes
     _at_once(robot, {"left": once, "right": patient})
     assert waited["settled"][0] is True  # it moved, and rests: 0.2 + 1 + 0.5 s
     assert waited["settled"][1] == pytest.approx(1.7, abs=0.1)
+
+    # A long motion under way when the wait begins: the arm is moving on, though it
+    # starts no new motion within ``idle`` (a 3-s focus motion, say); the wait ends
+    # once it has rested ``idle`` after it (before, it gave up at 0.5 s).
+    def long():
+        traj = JointTrajectory.from_arrays(names, np.stack([q0, q0 + 0.05]), np.array([0.0, 3.0]))
+        c.schedule("left", traj, clock.now())
+        return "left"
+
+    def later():
+        clock.sleep(0.5)
+        t0 = clock.now()
+        moved = c.wait_for_the_other("right", motions=2, idle=0.5, timeout=10.0)
+        waited["under_way"] = (moved, clock.now() - t0)
+        return "right"
+
+    _at_once(robot, {"left": long, "right": later})
+    assert waited["under_way"][0] is True  # 2.5 s of it left, then 0.5 s at rest
+    assert waited["under_way"][1] == pytest.approx(3.0, abs=0.1)
     cell.close()
     robot.close()

@@ -361,10 +361,16 @@ class ArmCoordinator:
         is done when that arm, having moved, has rested ``idle`` s since its last
         motion ended (it stays where it went: measured, the parallel dual demo's seed
         2, an arm that parked and went idle, waited for 8.6 s more for a second
-        motion); else within ``timeout`` s. ``stop`` ends the wait early. Whether the
-        other arm moved on."""
+        motion); else within ``timeout`` s. Without ``since``, a motion under way when
+        the wait begins counts as one of those waited for: the arm is moving on
+        (measured, ``bench dual`` at 2840a75, parallel seed 2: a search whose view the
+        other arm's 5.2 s focus motion was in the way of gave up after 2 s, "no motion
+        started", and the demo ended). ``stop`` ends the wait early. Whether the other
+        arm moved on."""
         other, clock = _other(side), self.clock
         before = self.motions(other) if since is None else since
+        if since is None and self.commitment(other).end > clock.now():
+            before -= 1  # under way
         halt = stop or (lambda: False)
         if idle is not None and not clock.wait_until(
             lambda: halt() or self.motions(other) > before, idle
