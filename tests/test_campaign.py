@@ -36,6 +36,8 @@ EVENTS = [
     {"t": 1.0, "kind": "grasp", "marker": 0, "result": "missed", "message": "closed on nothing"},
     {"t": 2.0, "kind": "grasp", "marker": 0, "result": "success"},
     {"t": 3.0, "kind": "place", "marker": 0, "result": "dropped", "message": "slipped"},
+    {"t": 3.5, "kind": "place", "marker": 5, "result": "dropped", "fell_out": True,
+     "message": "seen at (0.603, -0.502, -0.183) m"},
     {"t": 4.0, "kind": "grasp", "marker": 10, "result": "failure", "message": "no reachable grasp"},
     {"t": 5.0, "kind": "skip", "marker": 10, "reason": "Cannot grasp"},
     {"t": 6.0, "kind": "place", "marker": 20, "result": "failure",
@@ -53,7 +55,8 @@ def test_every_failure_of_a_log_is_named():
     ]}  # fmt: skip
     modes = [f.mode for f in classify(EVENTS, summary, table_z=-0.19)]
     assert modes == [
-        "failed_grasp", "dropped_piece", "planning_failure", "gave_up", "place_without_room",
+        "failed_grasp", "dropped_piece", "fell_out", "planning_failure", "gave_up",
+        "place_without_room",
         "contact", "disturbance", "unsorted_piece", "held_at_end", "false_success",
     ]  # fmt: skip
     assert classify([], {"outcome": "cancelled", "unsorted": []}, -0.19)[0].mode == "timeout"

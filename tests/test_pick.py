@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rapidbaxter.geometry import Pose
+from rapidbaxter.geometry import Pose, rz
 from rapidbaxter.hri import FaceLogger
 from rapidbaxter.manipulation import MissedGrasp, SideGrasp, TopGrasp, pick
 from rapidbaxter.motion import MoveGroup
@@ -26,8 +26,12 @@ def _right_arm_on_the_first_piece(robot):
     """A scene from the ground truth, the right arm's move group, the first piece and
     the simulator's body name of each marker."""
     scene, objs = scene_from_truth(robot)
-    names = {m: n for n, m in robot.sim.layout.piece_markers.items()}
-    return scene, MoveGroup(robot, "right", scene), objs[0], names
+    return scene, MoveGroup(robot, "right", scene), objs[0], _names(robot)
+
+
+def _names(robot):
+    """The simulator's body name of each marker."""
+    return {m: n for n, m in robot.sim.layout.piece_markers.items()}
 
 
 def _height(robot, marker):
@@ -233,6 +237,45 @@ def test_spectrum_place_lays_pieces_along_the_strip_and_stacks_a_colour():
         strip(piece(50, "purple"))
     with pytest.raises(ConfigurationError, match="too short"):
         SpectrumPlace(0.36, 0.3, 0.4, ["red", "green"])(piece(0, "red"))
+    # Seen after it was let go: in its slot (with 2 cm for the estimate), or not; a
+    # piece that fell out frees its spot in the stack.
+    green = piece(1, "green")
+    assert strip.holds(green, np.array([0.575, 0.36, -0.18])) is True
+    assert strip.holds(green, np.array([0.50, 0.37, -0.18])) is True  # the slot's end
+    assert strip.holds(green, np.array([0.45, 0.36, -0.18])) is False  # in the red slot
+    assert strip.holds(green, np.array([0.575, 0.42, -0.18])) is False  # off the strip
+    assert strip.holds(piece(2, "purple"), np.zeros(3)) is None  # no slot: cannot tell
+    strip.fell_out(green)
+    assert strip(piece(3, "green")).position[2] == pytest.approx(second.position[2])
+
+
+def test_a_box_place_tells_a_piece_in_its_box_from_one_beside_it():
+    from rapidbaxter.manipulation import BoxPlace, HandOver
+    from rapidbaxter.perception import PerceivedObject
+    from rapidbaxter.workpieces import DUPLO_SIZE
+
+    red = PerceivedObject(4, "piece_4", "red", DUPLO_SIZE, Pose(), 0.0, "truth")
+    floor = Pose.from_rotation(np.array([0.6, -0.4, -0.18]), np.eye(3))
+    boxes = BoxPlace({"red": (floor, (0.10, 0.12))})
+    inside, by_the_wall = np.array([0.61, -0.38, -0.17]), np.array([0.6, -0.475, -0.17])
+    # Seed 8 of the crowded boxes campaign: 10 cm from the middle, beyond the 12 cm box.
+    beside = np.array([0.603, -0.502, -0.183])
+    assert boxes.holds(red, inside) and boxes.holds(red, by_the_wall)
+    assert boxes.holds(red, beside) is False
+    turned = BoxPlace({"red": (Pose.from_rotation(floor.position, rz(np.pi / 2)), (0.10, 0.12))})
+    assert turned.holds(red, np.array([0.675, -0.4, -0.17])) is True  # along its 12 cm
+    assert turned.holds(red, np.array([0.6, -0.475, -0.17])) is False  # across its 10
+    blue = dataclasses.replace(red, colour="blue")
+    assert boxes.holds(blue, inside) is None  # no box for it: cannot tell
+    # The box's stack: a piece that fell out leaves its height free for the next.
+    first = boxes.pose(red)
+    boxes.fell_out(red)
+    assert boxes.pose(red).position[2] == pytest.approx(first.position[2])
+    # A hand-over tells only for the pieces it puts in a box of its own side.
+    on_the_left = Pose(np.array([0.6, 0.4, -0.18]))
+    right = HandOver(BoxPlace({"red": (floor, (0.1, 0.12)), "blue": (on_the_left, (0.1, 0.12))}),
+                     "right")  # fmt: skip
+    assert right.holds(red, beside) is False and right.holds(blue, beside) is None
 
 
 @pytest.mark.slow
@@ -278,6 +321,48 @@ def test_a_piece_that_slips_out_on_the_way_is_reported_dropped_and_given_back():
         assert obj.name not in scene.attached()
         assert FaceLogger.get().current.face == "surprised"
     finally:
+        robot.close()
+
+
+@pytest.mark.slow
+def test_a_piece_seen_outside_its_box_once_let_go_is_reported_fallen_out():
+    """After the retreat the hand camera looks at the piece let go: one that lies
+    outside its box (here let go beside it, as a piece slid in the fingers is let go
+    over the wall) is not in place. It fails on the place that took every release as
+    made (crowded boxes, seed 8: "All done!" with a piece beside its box)."""
+    from rapidbaxter.manipulation import BoxPlace, FellOutOfPlace, place
+    from rapidbaxter.perception import PerceptionService
+
+    class BesideTheBox(BoxPlace):
+        def pose(self, obj):  # 11 cm from the box's middle, toward the table's
+            spot = super().pose(obj)
+            floor = self.boxes[obj.colour][0].position
+            at = spot.position + np.array(
+                [0.0, 0.11, obj.size[2] / 2 - (spot.position[2] - floor[2])]
+            )
+            return Pose(at, spot.quaternion)
+
+    robot = SimRobot("boxes", seed=2, realism="ideal")
+    perception = PerceptionService(robot).start()
+    try:
+        scene, objs = scene_from_truth(robot)
+        group, obj, names = MoveGroup(robot, "right", scene), objs[0], _names(robot)
+        boxes = BesideTheBox.from_workcell(robot.workcell)
+        pick(group, obj)
+        with pytest.raises(FellOutOfPlace, match="not where it was put"):
+            place(group, obj, boxes, perception)
+        truth = robot.sim.piece_poses()[names[obj.marker_id]].position
+        assert boxes.holds(obj, truth) is False  # it truly lies beside the box
+        assert FaceLogger.get().current.face == "surprised"
+        assert boxes._count[obj.colour] == 0  # its spot in the box is free again
+        # The next piece put in its box is in place: seen there, no error.
+        since = robot.clock.now()
+        pick(group, objs[1])
+        place(group, objs[1], BoxPlace.from_workcell(robot.workcell), perception)
+        assert perception.sighting(objs[1].marker_id, since) is not None
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+    finally:
+        perception.stop()
         robot.close()
 
 

@@ -362,6 +362,28 @@ def test_done_is_done_only_when_every_piece_seen_is_placed():
     assert Done().handle(ctx) == "success"
 
 
+def test_a_lost_piece_perception_holds_is_taken_where_it_lies_else_looked_for_once():
+    from rapidbaxter.tasks import LostPieces
+    from rapidbaxter.tasks.states.handling import pieces_left
+
+    world = KnownEnvironment()
+    ctx = TaskContext(_Robot(), world=world, attach_face=False)
+    lost = LostPieces()
+    assert lost.handle(ctx) == "none"  # nothing lost
+    ctx.record("place", marker=20, colour="yellow", result="dropped", fell_out=True,
+               message="seen at (0.603, -0.502, -0.183) m")  # fmt: skip
+    ctx.record("grasp", marker=30, colour="green", result="missed")
+    # Seen where no search looks (beside the box it fell out of): go and take it.
+    world.replace([_piece(20, "yellow")])
+    assert lost.handle(ctx) == "found"
+    assert ctx.blackboard.get(TARGET).marker_id == 20
+    # Taken, and missed there: not again; the other one is looked for further, once.
+    assert lost.handle(ctx) == "lost"
+    assert lost.handle(ctx) == "none"
+    why = {p["marker"]: p["why"] for p in pieces_left(ctx)}
+    assert why[20] == "it fell out of its place and was not found again"
+
+
 def test_a_search_forgets_the_views_it_looked_at_once_a_piece_may_have_moved():
     search = SearchState(AREA)
     ctx = TaskContext(_Robot(), world=KnownEnvironment(), attach_face=False)

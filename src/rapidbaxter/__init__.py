@@ -31,6 +31,7 @@ from rapidbaxter.hri import FaceLogger as FaceLogger
 from rapidbaxter.hri import Faces as Faces
 from rapidbaxter.manipulation import BoxPlace as BoxPlace
 from rapidbaxter.manipulation import DroppedPiece as DroppedPiece
+from rapidbaxter.manipulation import FellOutOfPlace as FellOutOfPlace
 from rapidbaxter.manipulation import GraspGenerator as GraspGenerator
 from rapidbaxter.manipulation import HandOver as HandOver
 from rapidbaxter.manipulation import MissedGrasp as MissedGrasp
@@ -155,6 +156,7 @@ __all__ = [
     "Face",
     "FaceLogger",
     "Faces",
+    "FellOutOfPlace",
     "FocusState",
     "GraspGenerator",
     "GraspState",

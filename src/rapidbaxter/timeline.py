@@ -38,14 +38,16 @@ PARTS = (
     "place_descent",
     "release",
     "retreat",
+    "place_check",
     "settle",
     "planning",
     "wait",
 )
 """The parts of a pick-and-place cycle, in the order they come (``place_look``: a look
-at the pieces beside the spot, when their estimates block the way down; ``settle``:
-waiting for the arm to come to rest after a motion the controller reports over;
-``wait``: for the other arm to leave room)."""
+at the pieces beside the spot, when their estimates block the way down;
+``place_check``: the still image after the retreat that shows the piece stayed where
+it was put; ``settle``: waiting for the arm to come to rest after a motion the
+controller reports over; ``wait``: for the other arm to leave room)."""
 
 OTHER = "other"
 """The run's time in no part (deciding, the face, states that mark no part)."""

@@ -16,6 +16,7 @@ FAILURE_MODES: dict[str, str] = {
     "planning_failure": "no reachable grasp, or no plan to the piece or its place",
     "place_without_room": "no room to put the piece down (a full hand-over border)",
     "dropped_piece": "the piece slipped out of the gripper on the way",
+    "fell_out": "the piece let go was seen outside its box or slot, to be taken again",
     "gave_up": "a piece given up on (skipped for good)",
     "timeout": "the run was stopped at its time limit",
     "demo_failure": "the demo ended in failure",
@@ -60,7 +61,8 @@ def classify(
         elif kind == "grasp" and result == "failure":
             out.append(Failure("planning_failure", t, marker, message))
         elif kind == "place" and result == "dropped":
-            out.append(Failure("dropped_piece", t, marker, message))
+            mode = "fell_out" if e.get("fell_out") else "dropped_piece"
+            out.append(Failure(mode, t, marker, message))
         elif kind == "place" and result == "failure":
             mode = "place_without_room" if "no room" in message else "planning_failure"
             out.append(Failure(mode, t, marker, message))

@@ -104,7 +104,7 @@ def build(cell: Cell, scenario: Scenario) -> StateMachine:
     b.add("search", SearchState(area, sides=ARMS, order=hand_overs_last), found="decide",
           not_found="lost", failure="failure")  # fmt: skip
     # A piece that slipped out of a gripper and was not found again: once further out.
-    b.add("lost", LostPieces(), lost="look_further", none="done")
+    b.add("lost", LostPieces(), found="decide", lost="look_further", none="done")
     b.add("look_further", SearchState(around_the_work_area(t), sides=ARMS,
                                       order=hand_overs_last),
           found="decide", not_found="done", failure="failure")  # fmt: skip

@@ -9,7 +9,7 @@ from rapidbaxter.manipulation.pick import (
     PickResult,
     pick,
 )
-from rapidbaxter.manipulation.place import DroppedPiece, PlaceNotTried, place
+from rapidbaxter.manipulation.place import DroppedPiece, FellOutOfPlace, PlaceNotTried, place
 from rapidbaxter.manipulation.place_strategies import (
     BoxPlace,
     HandOver,
@@ -22,6 +22,7 @@ __all__ = [
     "ApproachBlocked",
     "BoxPlace",
     "DroppedPiece",
+    "FellOutOfPlace",
     "Grasp",
     "GraspChoice",
     "GraspGenerator",

@@ -32,6 +32,12 @@ class DroppedPiece(RobotFailure):
     """The held piece is no longer in the gripper: it lies somewhere, to be found again."""
 
 
+class FellOutOfPlace(DroppedPiece):
+    """The piece let go did not stay where it was put: the hand camera saw it outside
+    its box or strip slot after the arm rose (it slipped in the fingers on the way and
+    was let go over the wall, say). It lies near there, to be found again."""
+
+
 class PlaceNotTried(PlanningFailed):
     """No way down to the spot was found before the arm moved: nothing was touched,
     the table is as it was (the piece still in the hand)."""
@@ -211,8 +217,55 @@ def place(
             perception.include(obj.marker_id)
         with parts.part(side, "retreat"):
             run_stage(group, partial(group.plan_cartesian, [above], min_fraction=0.5), settle=False)
+        if generator is not None and generator.final(obj) and perception is not None:
+            with parts.part(side, "place_check"):
+                seen = _seen_after(group, perception, obj)
+            if seen is None:
+                log.info("%s arm: the %s piece %d not seen after it was let go: taken as put",
+                         side, obj.colour, obj.marker_id)  # fmt: skip
+            if seen is not None and generator.holds(obj, seen) is False:
+                generator.fell_out(obj)
+                face.failure(f"The {obj.colour} piece fell out of its place", Faces.SURPRISED)
+                # Looked at until perception holds it, where it lies (beside a box,
+                # where no search looks), to be taken again from there.
+                with parts.part(side, "place_check"):
+                    look_until_steady(perception.world, obj.marker_id, group.robot.clock,
+                                      FELL_LOOK, stop=group.cancelled)  # fmt: skip
+                raise FellOutOfPlace(
+                    f"{side} arm: the {obj.colour} piece {obj.marker_id} was seen at "
+                    f"({', '.join(f'{v:.3f}' for v in seen)}) m after it was let go, not "
+                    f"where it was put ({', '.join(f'{v:.3f}' for v in target.position)}): "
+                    "locate it again"
+                )
     face.show(Faces.HAPPY, f"The {obj.colour} piece is in place")
     return target
+
+
+PLACE_CHECK = 0.5
+"""s at most the arm waits above a piece it has put where it belongs for a still image
+that shows it (the hand camera's next frames, 10 Hz), to check it stayed there: a
+piece that slid in the fingers on the way (measured: crowded boxes, seed 8, 27 mm
+and 44°) can be let go over a box's wall and fall beside the box."""
+
+
+FELL_LOOK = 1.5
+"""s at most the hand camera looks at a piece seen outside its place, still, for
+perception to take it in (accepted after six images in a row at 10 Hz, then steady)."""
+
+
+def _seen_after(
+    group: MoveGroup, perception: PerceptionService, obj: PerceivedObject
+) -> np.ndarray | None:
+    """Where a still image taken from now on shows ``obj`` (its centre; None: none in
+    :data:`PLACE_CHECK` s did)."""
+    clock = group.robot.clock
+    since = clock.now()
+    clock.wait_until(
+        lambda: group.cancelled() or perception.sighting(obj.marker_id, since) is not None,
+        PLACE_CHECK,
+    )
+    group.check_cancelled()
+    return perception.sighting(obj.marker_id, since)
 
 
 RELEASE_CLEARANCE = 0.01

@@ -45,8 +45,23 @@ class PlaceGenerator:
         """Where ``obj`` goes, knowing what lies in ``scene`` (default: :meth:`pose`)."""
         return self.pose(obj)
 
+    def holds(self, obj: PerceivedObject, position: np.ndarray) -> bool | None:
+        """Whether ``obj``, its centre seen at ``position`` after it was put down, lies
+        where it belongs (None: the strategy cannot tell; the place is taken as made)."""
+        return None
+
+    def fell_out(self, obj: PerceivedObject) -> None:
+        """``obj`` did not stay where :meth:`pose` put it: its spot is free again."""
+
     def __call__(self, obj: PerceivedObject) -> Pose:
         return self.pose(obj)
+
+
+PLACE_SLACK = 0.02
+"""m beyond a box's inside (or a strip slot) a piece's centre may be seen and still
+count as put there: the box's measured position (±1 cm under ``harsh``) and a single
+image's estimate. A piece that fell out lies further: its centre is at least half its
+width (1.6 cm) beyond the wall, which stands 0.5 cm outside the inside."""
 
 
 class BoxPlace(PlaceGenerator):
@@ -83,6 +98,20 @@ class BoxPlace(PlaceGenerator):
 
     def contacts(self, obj: PerceivedObject) -> list[str]:
         return list(self.walls.get(obj.colour, []))
+
+    def holds(self, obj: PerceivedObject, position: np.ndarray) -> bool | None:
+        """Whether the piece's centre lies over the inside of its box, with
+        :data:`PLACE_SLACK` for the box's measured position and the estimate."""
+        if obj.colour not in self.boxes:
+            return None
+        floor, (ix, iy) = self.boxes[obj.colour]
+        local = floor.rotation.T @ (np.asarray(position, dtype=float) - floor.position)
+        return bool(abs(local[0]) <= ix / 2 + PLACE_SLACK and abs(local[1]) <= iy / 2 + PLACE_SLACK)
+
+    def fell_out(self, obj: PerceivedObject) -> None:
+        k = self._count.get(obj.colour, 0)
+        if k > 0:
+            self._count[obj.colour] = k - 1
 
     def arm_for(self, obj: PerceivedObject, border: float = 0.0) -> str | None:
         """The arm on whose side the box for ``obj`` stands (None: no box for it)."""
@@ -152,6 +181,13 @@ class HandOver(PlaceGenerator):
 
     def contacts(self, obj: PerceivedObject) -> list[str]:
         return self.boxes.contacts(obj) if self.final(obj) else []
+
+    def holds(self, obj: PerceivedObject, position: np.ndarray) -> bool | None:
+        return self.boxes.holds(obj, position) if self.final(obj) else None
+
+    def fell_out(self, obj: PerceivedObject) -> None:
+        if self.final(obj):
+            self.boxes.fell_out(obj)
 
     def pose(self, obj: PerceivedObject) -> Pose:
         return self.pose_in(obj, None)
@@ -291,3 +327,21 @@ class SpectrumPlace(PlaceGenerator):
         # strip, away from the neighbouring slots (opened along the strip, a finger
         # hit the piece in the next slot).
         return Pose.from_rotation(centre, rz(-np.pi / 2))
+
+    def holds(self, obj: PerceivedObject, position: np.ndarray) -> bool | None:
+        """Whether the piece's centre lies in its colour's slot of the strip, with
+        :data:`PLACE_SLACK`."""
+        if obj.colour not in self.colours:
+            return None
+        slot = (self.x_to - self.x_from) / len(self.colours)
+        lo = self.x_from + self.colours.index(obj.colour) * slot
+        x, y = float(position[0]), float(position[1])
+        return bool(
+            lo - PLACE_SLACK <= x <= lo + slot + PLACE_SLACK
+            and abs(y - self.y) <= self.width / 2 + PLACE_SLACK
+        )
+
+    def fell_out(self, obj: PerceivedObject) -> None:
+        k = self._count.get(obj.colour, 0)
+        if k > 0:
+            self._count[obj.colour] = k - 1

@@ -114,6 +114,7 @@ class PerceptionService:
         self.stats = {"frames": 0, "dropped_stale": 0, "dropped_moving": 0, "handle_ms": 0.0}
         self._last_pose: dict[str, tuple[float, Pose]] = {}
         self._stamps: dict[str, deque[float]] = {n: deque(maxlen=64) for n in self.caches}
+        self._sightings: dict[int, MarkerObservation] = {}
 
     # ------------------------------------------------------------------ control
 
@@ -178,10 +179,11 @@ class PerceptionService:
             if self._moving(frame):
                 self.stats["dropped_moving"] += 1
                 return
-            observations = self._detectors[frame.camera].detect(frame)
-            self.caches[frame.camera].update(
-                self._known(observations), self._excluded, in_view(frame)
-            )
+            observations = self._known(self._detectors[frame.camera].detect(frame))
+            self.caches[frame.camera].update(observations, self._excluded, in_view(frame))
+            for obs in observations:
+                if obs.marker_id not in self._excluded:
+                    self._sightings[obs.marker_id] = obs
             self._stamps[frame.camera].append(frame.stamp)
             self.stats["frames"] += 1
         self._refresh()
@@ -215,6 +217,18 @@ class PerceptionService:
                 not t.accepted and t.stamp >= since for t in self.caches[name].tracks.values()
             )
         return images >= frames and not waiting
+
+    def sighting(self, marker_id: int, since: float) -> np.ndarray | None:
+        """Where the piece with ``marker_id`` was last seen (its centre, m), in one
+        still image taken at ``since`` (robot time) or later, before the filters:
+        a quick check of where a piece just put down lies, which the filters would
+        accept only after several images. None: no such image has shown it."""
+        with self._lock:
+            obs = self._sightings.get(marker_id)
+        kind = self.registry.lookup(marker_id)
+        if obs is None or obs.stamp < since or kind is None:
+            return None
+        return (obs.pose @ Pose(np.array([0.0, 0.0, -kind.size[2] / 2]))).position
 
     def _known(self, observations: list[MarkerObservation]) -> list[MarkerObservation]:
         return [o for o in observations if self.registry.lookup(o.marker_id) is not None]

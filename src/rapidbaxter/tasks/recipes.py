@@ -88,7 +88,9 @@ def sorting(
 ) -> StateMachine:
     """Park the other arm, search the table, let ``worker`` take the piece found, again
     until none is left (thesis figure 38). With ``wider``, a piece that slipped out of
-    the gripper and was not found again is looked for there (once) before the end.
+    the gripper and was not found again is looked for there (once) before the end;
+    one that perception holds outside the areas (seen beside the box it fell out of)
+    is taken from where it lies.
 
     The working arm's camera searches alone. Tried (6a4cbb6 and after): both cameras,
     each arm its side, the other arm parked again before the worker went. Searching
@@ -101,7 +103,7 @@ def sorting(
     b.add("search", SearchState(area, sides=[arm]), found=worker.name,
           not_found="lost" if wider is not None else "done", failure="failure")  # fmt: skip
     if wider is not None:
-        b.add("lost", LostPieces(), lost="look_further", none="done")
+        b.add("lost", LostPieces(), found=worker.name, lost="look_further", none="done")
         b.add("look_further", SearchState(wider, sides=[arm]), found=worker.name,
               not_found="done", failure="failure")  # fmt: skip
     b.add("done", Done(), success="success", failure="failure")

@@ -12,6 +12,7 @@ from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
 from rapidbaxter.manipulation import (
     DroppedPiece,
+    FellOutOfPlace,
     GraspGenerator,
     GraspNotTried,
     MissedGrasp,
@@ -119,8 +120,9 @@ class GraspState(TaskState):
 class PlaceState(TaskState):
     """Places ``HELD`` with a ``PlaceGenerator`` (or any callable giving a pose); the
     piece then counts as ``DONE``. Outcomes: ``success``, ``dropped`` (it slipped out
-    on the way: locate it again), ``failure`` (no way to put it down; the reason is in
-    ``PROBLEM``). Logged as a ``place`` event."""
+    on the way, or was seen outside its place once let go: locate it again),
+    ``failure`` (no way to put it down; the reason is in ``PROBLEM``). Logged as a
+    ``place`` event."""
 
     outcomes = ("success", "dropped", "failure")
 
@@ -135,9 +137,10 @@ class PlaceState(TaskState):
             with self.moving(group):
                 pose = place(group, held, self.where, ctx.perception, ctx.face)
         except DroppedPiece as exc:
-            ctx.record(
-                "place", **piece_fields(held), arm=group.side, result="dropped", message=str(exc)
-            )
+            # ``fell_out``: let go, and seen afterwards outside where it belongs.
+            fell = {"fell_out": True} if isinstance(exc, FellOutOfPlace) else {}
+            ctx.record("place", **piece_fields(held), arm=group.side, result="dropped",
+                       message=str(exc), **fell)  # fmt: skip
             ctx.blackboard.pop(HELD)
             return "dropped"
         except RobotFailure as exc:
@@ -253,6 +256,8 @@ def pieces_left(ctx: TaskContext) -> list[dict[str, object]]:
         if e.kind in ("skip", "defer"):
             reason = e.data.get("reason") or "no way to take it"
             what[marker] = ("given_up", f"given up on ({reason})")
+        elif e.kind == "place" and result == "dropped" and e.data.get("fell_out"):
+            what[marker] = ("dropped", "it fell out of its place and was not found again")
         elif e.kind == "place" and result == "dropped":
             what[marker] = ("dropped", "it slipped out of the gripper and was not found again")
         elif e.kind == "place" and result == "failure":
@@ -276,11 +281,13 @@ def pieces_left(ctx: TaskContext) -> list[dict[str, object]]:
 
 
 class LostPieces(TaskState):
-    """Whether a piece is lost: it slipped out of a gripper, or a grasp closed on
-    nothing, and no search has found it again. Outcomes: ``lost`` (look further for
-    it; at most ``looks`` times a piece), ``none``."""
+    """Whether a piece is lost: it slipped out of a gripper, fell out of its place, or
+    a grasp closed on nothing, and no search has found it again. Outcomes: ``found``
+    (perception holds it, where the searches do not look: beside a box it fell out
+    of, say; it is the ``TARGET``), ``lost`` (look further for it), ``none``; at most
+    ``looks`` times a piece."""
 
-    outcomes = ("lost", "none")
+    outcomes = ("found", "lost", "none")
 
     def __init__(self, looks: int = 1) -> None:
         super().__init__()
@@ -292,6 +299,14 @@ class LostPieces(TaskState):
         fresh = [p for p in lost if self._looked.get(p["marker"], 0) < self.looks]
         if not fresh:
             return "none"
+        seen = ctx.world.snapshot() if isinstance(ctx.world, KnownEnvironment) else {}
+        for p in fresh:
+            marker = p["marker"]
+            if isinstance(marker, int) and (piece := seen.get(marker)) is not None:
+                self._looked[marker] = self._looked.get(marker, 0) + 1
+                ctx.blackboard.set(TARGET, piece)
+                ctx.face.show(Faces.SEARCHING, f"There is the {piece.colour} piece")
+                return "found"
         for p in fresh:
             self._looked[p["marker"]] = self._looked.get(p["marker"], 0) + 1
         colours = ", ".join(str(p["colour"]) for p in fresh)
