@@ -136,3 +136,29 @@ def test_a_frame_taken_while_the_camera_moves_fast_is_not_looked_at():
     assert perception.stats["dropped_moving"] == 1
     assert perception.stats["frames"] == 2
     robot.close()
+
+
+def test_a_single_still_image_tells_where_a_piece_lies_before_the_filters_accept_it():
+    """``sighting``: the check after a place, a marker's piece where one image of a
+    camera shows it (not yet accepted: the filters want six in a row), only from that
+    camera's images taken since the time asked, and never a held (excluded) piece."""
+    robot = SimRobot("rainbow", seed=0, realism="ideal")
+    perception = PerceptionService(robot)  # not subscribed: the frames are fed here
+    try:
+        truth = {m: robot.sim.piece_poses()[n].position for n, m in
+                 robot.sim.layout.piece_markers.items()}  # fmt: skip
+        frame = robot.left.camera.capture()
+        perception.handle(frame)
+        seen = [m for m in truth if perception.sighting(m, frame.stamp, "left") is not None]
+        assert len(seen) >= 2 and perception.world.objects() == []  # once: not accepted yet
+        for m in seen:  # the piece's centre; one image from 0.4 m is ~2 cm off in depth
+            assert np.linalg.norm(perception.sighting(m, frame.stamp, "left") - truth[m]) < 0.03
+        assert perception.sighting(seen[0], frame.stamp, "right") is None  # not its images
+        assert perception.sighting(seen[0], frame.stamp + 0.01, "left") is None  # older
+        perception.exclude(seen[1])
+        robot.clock.sleep(0.2)
+        perception.handle(robot.left.camera.capture())
+        assert perception.sighting(seen[0], frame.stamp + 0.01, "left") is not None
+        assert perception.sighting(seen[1], frame.stamp + 0.01, "left") is None  # held
+    finally:
+        robot.close()

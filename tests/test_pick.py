@@ -359,7 +359,7 @@ def test_a_piece_seen_outside_its_box_once_let_go_is_reported_fallen_out():
         since = robot.clock.now()
         pick(group, objs[1])
         place(group, objs[1], BoxPlace.from_workcell(robot.workcell), perception)
-        assert perception.sighting(objs[1].marker_id, since) is not None
+        assert perception.sighting(objs[1].marker_id, since, "right") is not None
         assert [r for r in robot.sim.audit.records if not r.allowed] == []
     finally:
         perception.stop()

@@ -1,7 +1,8 @@
 """Place: the pick's stages in reverse, with a strategy for where (thesis §4.4; the
 strategies are in :mod:`~rapidbaxter.manipulation.place_strategies`). The place itself:
 above the spot, straight down, open, let the scene and perception have the piece back,
-straight up.
+straight up; where the piece belongs (a box, a strip slot), a still image that shows it
+stayed there.
 """
 
 from __future__ import annotations
@@ -217,26 +218,26 @@ def place(
             perception.include(obj.marker_id)
         with parts.part(side, "retreat"):
             run_stage(group, partial(group.plan_cartesian, [above], min_fraction=0.5), settle=False)
-        if generator is not None and generator.final(obj) and perception is not None:
+    if generator is not None and generator.final(obj) and perception is not None:
+        with parts.part(side, "place_check"):
+            seen = _seen_after(group, perception, obj)
+        if seen is None:
+            log.info("%s arm: the %s piece %d not seen after it was let go: taken as put",
+                     side, obj.colour, obj.marker_id)  # fmt: skip
+        if seen is not None and generator.holds(obj, seen) is False:
+            generator.fell_out(obj)
+            face.failure(f"The {obj.colour} piece fell out of its place", Faces.SURPRISED)
+            # Looked at until perception holds it, where it lies (beside a box,
+            # where no search looks), to be taken again from there.
             with parts.part(side, "place_check"):
-                seen = _seen_after(group, perception, obj)
-            if seen is None:
-                log.info("%s arm: the %s piece %d not seen after it was let go: taken as put",
-                         side, obj.colour, obj.marker_id)  # fmt: skip
-            if seen is not None and generator.holds(obj, seen) is False:
-                generator.fell_out(obj)
-                face.failure(f"The {obj.colour} piece fell out of its place", Faces.SURPRISED)
-                # Looked at until perception holds it, where it lies (beside a box,
-                # where no search looks), to be taken again from there.
-                with parts.part(side, "place_check"):
-                    look_until_steady(perception.world, obj.marker_id, group.robot.clock,
-                                      FELL_LOOK, stop=group.cancelled)  # fmt: skip
-                raise FellOutOfPlace(
-                    f"{side} arm: the {obj.colour} piece {obj.marker_id} was seen at "
-                    f"({', '.join(f'{v:.3f}' for v in seen)}) m after it was let go, not "
-                    f"where it was put ({', '.join(f'{v:.3f}' for v in target.position)}): "
-                    "locate it again"
-                )
+                look_until_steady(perception.world, obj.marker_id, group.robot.clock,
+                                  FELL_LOOK, stop=group.cancelled)  # fmt: skip
+            raise FellOutOfPlace(
+                f"{side} arm: the {obj.colour} piece {obj.marker_id} was seen at "
+                f"({', '.join(f'{v:.3f}' for v in seen)}) m after it was let go, not "
+                f"where it was put ({', '.join(f'{v:.3f}' for v in target.position)}): "
+                "locate it again"
+            )
     face.show(Faces.HAPPY, f"The {obj.colour} piece is in place")
     return target
 
@@ -256,16 +257,17 @@ perception to take it in (accepted after six images in a row at 10 Hz, then stea
 def _seen_after(
     group: MoveGroup, perception: PerceptionService, obj: PerceivedObject
 ) -> np.ndarray | None:
-    """Where a still image taken from now on shows ``obj`` (its centre; None: none in
-    :data:`PLACE_CHECK` s did)."""
-    clock = group.robot.clock
+    """Where a still image of the arm's own camera, right above the spot, taken from
+    now on shows ``obj`` (its centre; None: none in :data:`PLACE_CHECK` s did). Not
+    the other arm's: one image from afar is centimetres off in depth."""
+    clock, side = group.robot.clock, group.side
     since = clock.now()
     clock.wait_until(
-        lambda: group.cancelled() or perception.sighting(obj.marker_id, since) is not None,
+        lambda: group.cancelled() or perception.sighting(obj.marker_id, since, side) is not None,
         PLACE_CHECK,
     )
     group.check_cancelled()
-    return perception.sighting(obj.marker_id, since)
+    return perception.sighting(obj.marker_id, since, side)
 
 
 RELEASE_CLEARANCE = 0.01

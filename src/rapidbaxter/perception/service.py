@@ -114,7 +114,7 @@ class PerceptionService:
         self.stats = {"frames": 0, "dropped_stale": 0, "dropped_moving": 0, "handle_ms": 0.0}
         self._last_pose: dict[str, tuple[float, Pose]] = {}
         self._stamps: dict[str, deque[float]] = {n: deque(maxlen=64) for n in self.caches}
-        self._sightings: dict[int, MarkerObservation] = {}
+        self._sightings: dict[tuple[str, int], MarkerObservation] = {}
 
     # ------------------------------------------------------------------ control
 
@@ -183,7 +183,7 @@ class PerceptionService:
             self.caches[frame.camera].update(observations, self._excluded, in_view(frame))
             for obs in observations:
                 if obs.marker_id not in self._excluded:
-                    self._sightings[obs.marker_id] = obs
+                    self._sightings[frame.camera, obs.marker_id] = obs
             self._stamps[frame.camera].append(frame.stamp)
             self.stats["frames"] += 1
         self._refresh()
@@ -218,13 +218,15 @@ class PerceptionService:
             )
         return images >= frames and not waiting
 
-    def sighting(self, marker_id: int, since: float) -> np.ndarray | None:
-        """Where the piece with ``marker_id`` was last seen (its centre, m), in one
-        still image taken at ``since`` (robot time) or later, before the filters:
-        a quick check of where a piece just put down lies, which the filters would
-        accept only after several images. None: no such image has shown it."""
+    def sighting(self, marker_id: int, since: float, camera: str) -> np.ndarray | None:
+        """Where ``camera`` (a name or arm side) last saw the piece with ``marker_id``
+        (its centre, m), in one still image taken at ``since`` (robot time) or later,
+        before the filters: a quick check of where a piece just put down lies, which
+        the filters would accept only after several images. None: no such image of
+        that camera has shown it (or the piece is held)."""
+        name = self._camera(camera)
         with self._lock:
-            obs = self._sightings.get(marker_id)
+            obs = self._sightings.get((name, marker_id))
         kind = self.registry.lookup(marker_id)
         if obs is None or obs.stamp < since or kind is None:
             return None
