@@ -217,6 +217,28 @@ def test_pick_and_place_into_the_box_of_the_colour():
         robot.close()
 
 
+def test_a_piece_seen_below_the_table_lies_on_it_and_one_well_above_lies_on_something():
+    from rapidbaxter.manipulation.grasp import REST_SNAP, TABLE
+    from rapidbaxter.motion import PlanningScene
+    from rapidbaxter.perception import PerceivedObject
+
+    robot = SimRobot("boxes", seed=2, realism="ideal")
+    scene = PlanningScene()
+    scene.add_workcell(robot.workcell)
+    robot.close()
+    lying = scene.objects()[TABLE].top + DUPLO_SIZE[2] / 2
+
+    def seen_at(dz):
+        obj = PerceivedObject(3, "piece_3", "red", DUPLO_SIZE,
+                              Pose(np.array([0.6, -0.1, lying + dz])), 0.0, "c")  # fmt: skip
+        return TopGrasp().resting(obj, scene).position[2] - lying
+
+    assert seen_at(0.005) == pytest.approx(0.0)  # the camera's height error
+    assert seen_at(-0.0102) == pytest.approx(0.0)  # crowded seed 4: 1 cm low, grasped low
+    assert seen_at(-0.03) == pytest.approx(0.0)  # nothing lies below the table
+    assert seen_at(REST_SNAP + DUPLO_SIZE[2]) == pytest.approx(REST_SNAP + DUPLO_SIZE[2])
+
+
 def test_spectrum_place_lays_pieces_along_the_strip_and_stacks_a_colour():
     from rapidbaxter.errors import ConfigurationError
     from rapidbaxter.manipulation import SpectrumPlace
@@ -363,6 +385,38 @@ def test_a_piece_seen_outside_its_box_once_let_go_is_reported_fallen_out():
         assert [r for r in robot.sim.audit.records if not r.allowed] == []
     finally:
         perception.stop()
+        robot.close()
+
+
+@pytest.mark.slow
+def test_a_piece_lifts_straight_up_past_a_neighbour_whose_estimate_overlaps_it():
+    """A piece lifted straight off the table cannot touch a neighbour lying on it,
+    whatever the neighbour's estimate says: the lift goes straight up at once. Before,
+    the straight line failed on the estimate (crowded boxes, seed 4: a neighbour seen
+    from afar 1 cm nearer and 2 cm low) and a free plan back to the pre-grasp posture
+    swung the piece through 0.8 m up and flung it; here it found no way up at all."""
+    from rapidbaxter.manipulation.pick import lying_beside
+    from rapidbaxter.motion import Box, WorldObject
+
+    robot = SimRobot("boxes", seed=2, realism="ideal")
+    try:
+        scene, objs = scene_from_truth(robot)
+        group, obj = MoveGroup(robot, "right", scene), objs[0]
+        # An estimate 5.5 cm along the piece's long side: 9 mm into its footprint.
+        along = obj.pose.rotation[:, 1] * 0.055
+        scene.add(
+            WorldObject(
+                "piece_98", Box(DUPLO_SIZE), Pose(obj.position + along, obj.pose.quaternion)
+            )
+        )
+        assert "piece_98" in lying_beside(scene, obj, obj.position)
+        assert lying_beside(scene, obj, obj.position + np.array([0.5, 0.0, 0.0])) == []
+        result = pick(group, obj)
+        assert result.retries == 0 and robot.right.gripper.is_gripping
+        hand = group.end_effector_pose().position
+        assert hand[:2] == pytest.approx(result.choice.grasp.postgrasp.position[:2], abs=0.01)
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+    finally:
         robot.close()
 
 

@@ -373,8 +373,11 @@ def test_a_lost_piece_perception_holds_is_taken_where_it_lies_else_looked_for_on
     ctx.record("place", marker=20, colour="yellow", result="dropped", fell_out=True,
                message="seen at (0.603, -0.502, -0.183) m")  # fmt: skip
     ctx.record("grasp", marker=30, colour="green", result="missed")
-    # Seen where no search looks (beside the box it fell out of): go and take it.
+    # Seen where no search looks (beside the box it fell out of): go and take it —
+    # when it is this arm's (at once, each arm takes its own half's).
     world.replace([_piece(20, "yellow")])
+    left_half = LostPieces(predicate=lambda o: o.position[1] > 0, further=False)
+    assert left_half.handle(ctx) == "none"  # at y = -0.1: not the left arm's
     assert lost.handle(ctx) == "found"
     assert ctx.blackboard.get(TARGET).marker_id == 20
     # Taken, and missed there: not again; the other one is looked for further, once.

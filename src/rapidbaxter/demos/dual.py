@@ -234,7 +234,11 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
                  found="work", not_found="lost", failure="failure")  # fmt: skip
         hand.add("work", work, placed="placed", lost="lost", skip="skip", failure="failure")
         b = StateMachineBuilder(f"{side}_loop")
-        b.add("search", search, found="work", not_found="free", failure="failure")
+        b.add("search", search, found="work", not_found="lost", failure="failure")
+        # A piece of its own that fell out of a box (or a gripper) where no search looks
+        # but a camera saw it: taken from where it lies.
+        b.add("lost", LostPieces(predicate=search.predicate, further=False), found="work",
+              lost="free", none="free")  # fmt: skip
         # Waiting for the middle, the arm sweeps the outer part of its half where no
         # camera has looked yet, its turn kept (measured, seed 1: each arm waited 10 s
         # at the start for the other's hand-over, and swept the rest of its half, 7 s,

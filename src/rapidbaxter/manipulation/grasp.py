@@ -31,7 +31,8 @@ from rapidbaxter.scenario.layout import FINGER_REACH, finger_zone
 TABLE = TABLE_TOP  # the planning scene's name of the table top
 """The planning scene's name for the table surface."""
 REST_SNAP = 0.01
-"""m: an object seen within this of lying on the table is taken to lie on it."""
+"""m: an object seen less than this above lying on the table (or anywhere below) is
+taken to lie on it."""
 DOWN = np.array([0.0, 0.0, -1.0])
 PRE_POSTURES = 4
 """Arm postures (IK samples) tried for a pre-grasp before the pose is adjusted."""
@@ -132,12 +133,15 @@ class GraspGenerator(ABC):
         """``obj`` with its height taken from the table it lies on: the table is a
         measured fixture, and a marker's height from a hand camera is its least certain
         coordinate (a few mm in the realistic profile, enough to put fingertips into
-        the table). Objects more than ``REST_SNAP`` off the table are left as seen."""
+        the table). Objects seen more than ``REST_SNAP`` above lying on it are left as
+        seen (on another piece, say); one seen lower lies on it, however low: nothing
+        lies below the table (measured, crowded boxes seed 4: a piece across the body
+        seen 10.2 mm low was grasped 1 cm low, and both fingers touched the table)."""
         table = scene.objects().get(TABLE)
         if table is None:
             return obj
         centre = table.top + obj.size[2] / 2
-        if abs(float(obj.position[2]) - centre) > REST_SNAP:
+        if float(obj.position[2]) - centre > REST_SNAP:
             return obj
         at = np.array([obj.position[0], obj.position[1], centre])
         return replace(obj, pose=Pose(at, obj.pose.quaternion))

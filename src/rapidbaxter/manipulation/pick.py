@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from contextlib import AbstractContextManager
+from contextlib import AbstractContextManager, ExitStack
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -33,6 +33,7 @@ from rapidbaxter.manipulation.grasp import (
 )
 from rapidbaxter.motion import ExecutionReport, MotionPlan, MoveGroup, PlanningScene, TimingOptions
 from rapidbaxter.perception import PerceivedObject, PerceptionService, look_until_steady
+from rapidbaxter.scenario.layout import FINGER_ROOM
 
 log = logging.getLogger(__name__)
 
@@ -196,15 +197,26 @@ def pick(
         if perception is not None:
             perception.exclude(obj.marker_id)
 
+        # The pieces lying beside it: a piece lifted straight off the table cannot
+        # touch a neighbour lying on it, whatever their estimates say (measured,
+        # crowded boxes seed 4: a neighbour seen from afar 1 cm nearer and 2 cm low
+        # blocked the way up at 5 %).
+        beside = lying_beside(scene, obj, obj.position)
+
         def lift() -> int:
-            with scene.allow(obj.name, TABLE), part("lift"):  # the held piece leaves the table
-                # Straight up; failing that, a planned move back to the checked
-                # pre-grasp posture (measured: from where the arm stopped, the straight
-                # line up crossed a wrist flip at 20 %).
+            with ExitStack() as allowed, part("lift"):
+                allowed.enter_context(scene.allow(obj.name, TABLE))  # it leaves the table
+                for name in beside:
+                    allowed.enter_context(scene.allow(obj.name, name))
+                # Straight up; failing that, back up the joint path the fingers came down
+                # (measured: from where the arm stopped, the straight line up crossed a
+                # wrist flip at 20 %). Not a free plan back to the pre-grasp posture:
+                # measured (the same seed 4), one through 0.8 m up at full speed flung
+                # the piece 0.6 m across the table.
                 return run_stage(
                     group,
                     lambda: group.plan_cartesian([grasp.postgrasp]),
-                    lambda: group.plan_to_joints(choice.q_pregrasp),
+                    lambda: _back_up(group, started[-1]),
                     settle=False,  # the transport starts from wherever it is
                 )
 
@@ -308,6 +320,31 @@ def _looked_again(
     closing = grasp.pose.rotation[:, 1]
     across = 0.5 * float(shift @ closing) * closing
     return replace(grasp, pose=Pose(grasp.pose.position + across, grasp.pose.quaternion))
+
+
+def lying_beside(scene: PlanningScene, obj: PerceivedObject, at: np.ndarray) -> list[str]:
+    """The loose pieces of ``scene`` near enough ``obj``'s footprint centred at ``at``
+    to graze it by their estimates (their centres within its length and a finger's
+    room), ``obj`` and what a gripper holds aside."""
+    reach = max(obj.size[:2]) + FINGER_ROOM + 0.01
+    held = scene.attached()
+    return [
+        name
+        for name, o in scene.objects().items()
+        if not o.fixed
+        and name != obj.name
+        and name not in held
+        and float(np.linalg.norm(o.pose.position[:2] - np.asarray(at)[:2])) < reach
+    ]
+
+
+def _back_up(group: MoveGroup, approach: MotionPlan) -> MotionPlan:
+    """Back up the joint path of ``approach`` (the arm's way down to the grasp) from
+    where the arm is, checked in the scene as it is now (the piece held)."""
+    path = np.vstack([group.sync(), approach.path[::-1]])
+    if not group.planner.path_free(path):
+        raise PlanningFailed(f"{group.side} arm: the way the fingers came down is blocked now")
+    return group.timed(path, stage="back up")
 
 
 def _back_off(group: MoveGroup, grasp: Grasp) -> None:

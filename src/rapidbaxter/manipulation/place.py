@@ -19,12 +19,11 @@ from rapidbaxter.errors import PlanningFailed, RobotFailure
 from rapidbaxter.geometry import Pose, yaw_of
 from rapidbaxter.hri import FaceLogger, Faces
 from rapidbaxter.manipulation.grasp import PRE_POSTURES, TABLE, TopGrasp
-from rapidbaxter.manipulation.pick import given_back, run_stage
+from rapidbaxter.manipulation.pick import given_back, lying_beside, run_stage
 from rapidbaxter.manipulation.place_strategies import PlaceGenerator
 from rapidbaxter.model.reach import top_down_rotation
 from rapidbaxter.motion import MoveGroup, PlanningScene, TimingOptions
 from rapidbaxter.perception import PerceivedObject, PerceptionService, look_until_steady
-from rapidbaxter.scenario.layout import FINGER_ROOM
 
 log = logging.getLogger(__name__)
 
@@ -295,15 +294,7 @@ def _beside(
 ) -> list[str]:
     """The loose pieces near enough the spot to block the way down (within the held
     piece's length and a finger's room of it) that it may not already touch."""
-    reach = max(obj.size[:2]) + FINGER_ROOM + 0.01
-    return [
-        name
-        for name, o in scene.objects().items()
-        if not o.fixed
-        and name != obj.name
-        and name not in touch
-        and float(np.linalg.norm(o.pose.position[:2] - target.position[:2])) < reach
-    ]
+    return [name for name in lying_beside(scene, obj, target.position) if name not in touch]
 
 
 def _marker_of(name: str, perception: PerceptionService) -> int | None:

@@ -284,29 +284,45 @@ class LostPieces(TaskState):
     """Whether a piece is lost: it slipped out of a gripper, fell out of its place, or
     a grasp closed on nothing, and no search has found it again. Outcomes: ``found``
     (perception holds it, where the searches do not look: beside a box it fell out
-    of, say; it is the ``TARGET``), ``lost`` (look further for it), ``none``; at most
-    ``looks`` times a piece."""
+    of, say; it is the ``TARGET``), ``lost`` (look further for it), ``none``. A piece
+    is taken from where it lies at most ``looks`` times, and looked for further at most
+    ``looks`` times. With ``predicate``, only the pieces held that it wants are found
+    (those an arm takes, when both work at once); without ``further`` (a machine with
+    nowhere further to look), ``none`` instead of ``lost``."""
 
     outcomes = ("found", "lost", "none")
 
-    def __init__(self, looks: int = 1) -> None:
+    def __init__(
+        self,
+        looks: int = 1,
+        predicate: Callable[[PerceivedObject], bool] | None = None,
+        further: bool = True,
+    ) -> None:
         super().__init__()
         self.looks = looks
+        self.predicate = predicate
+        self.further = further
+        self._taken: dict[object, int] = {}
         self._looked: dict[object, int] = {}
 
     def handle(self, ctx: TaskContext) -> str:
         lost = [p for p in pieces_left(ctx) if p["what"] in ("dropped", "missed")]
-        fresh = [p for p in lost if self._looked.get(p["marker"], 0) < self.looks]
-        if not fresh:
-            return "none"
         seen = ctx.world.snapshot() if isinstance(ctx.world, KnownEnvironment) else {}
-        for p in fresh:
+        for p in lost:
             marker = p["marker"]
-            if isinstance(marker, int) and (piece := seen.get(marker)) is not None:
-                self._looked[marker] = self._looked.get(marker, 0) + 1
+            piece = seen.get(marker) if isinstance(marker, int) else None
+            if (
+                piece is not None
+                and self._taken.get(marker, 0) < self.looks
+                and (self.predicate is None or self.predicate(piece))
+            ):
+                self._taken[marker] = self._taken.get(marker, 0) + 1
                 ctx.blackboard.set(TARGET, piece)
                 ctx.face.show(Faces.SEARCHING, f"There is the {piece.colour} piece")
                 return "found"
+        fresh = [p for p in lost if self._looked.get(p["marker"], 0) < self.looks]
+        if not fresh or not self.further:
+            return "none"
         for p in fresh:
             self._looked[p["marker"]] = self._looked.get(p["marker"], 0) + 1
         colours = ", ".join(str(p["colour"]) for p in fresh)
