@@ -9,7 +9,13 @@ import pytest
 
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.geometry import Pose
-from rapidbaxter.motion import ArmCoordinator, CoordinationOptions, MoveGroup, OtherArmInTheWay
+from rapidbaxter.motion import (
+    ArmCoordinator,
+    CoordinationOptions,
+    MoveGroup,
+    OtherArmInTheWay,
+    SearchArea,
+)
 from rapidbaxter.motion.coordination import Commitment
 from rapidbaxter.robot import SimRobot
 from rapidbaxter.scenario.parts import TABLE_TOP_Z
@@ -389,3 +395,34 @@ def test_an_arm_waits_for_the_other_s_motions_and_rest_or_gives_up_when_it_makes
     assert waited["under_way"][1] == pytest.approx(3.0, abs=0.1)
     cell.close()
     robot.close()
+
+
+def test_a_search_the_other_arm_is_in_the_way_of_waits_for_it_out_of_the_middle():
+    """An arm whose views the other arm blocks waits for it to move on at its parked
+    pose when it reaches into the middle: the other may be waiting for it (the parallel
+    dual demo, seed 2 on a loaded machine: each arm waited for the other, and the
+    search ended the demo). Before, it waited where it stood."""
+    from rapidbaxter.model import named_pose
+    from rapidbaxter.tasks.states import SearchState
+    from rapidbaxter.tasks.states.arms import reaches_into
+    from rapidbaxter.tasks.states.looking import MAKE_WAY_BAND, MAKE_WAY_HOME
+
+    robot = SimRobot("rainbow", seed=0)
+    cell = open_cell(robot, coordinate=True)
+    right = cell.ctx.moves["right"]
+    try:
+        right.execute(right.plan_to_pose(_pose(0.72, 0.0)))  # its hand over the middle
+        assert reaches_into(right, 0.0, MAKE_WAY_BAND)
+        search = SearchState(SearchArea(Pose(np.array([0.3, -0.3, -0.19])), 0.5, 0.3),
+                             sides=["right"])  # fmt: skip
+        t0 = robot.clock.now()
+        assert search._other_arm_moved_on(cell.ctx) is False  # the left arm stays put
+        parked = np.array(named_pose(right.scene.desc, MAKE_WAY_HOME, "right"))
+        assert np.abs(robot.right.joint_positions - parked).max() < 0.02
+        assert not reaches_into(right, 0.0, MAKE_WAY_BAND)
+        yields = cell.ctx.log.events("yield")
+        assert yields[-1].data["waited"] == pytest.approx(robot.clock.now() - t0, abs=1e-3)
+        assert robot.sim.audit.disallowed() == []
+    finally:
+        cell.close()
+        robot.close()

@@ -18,6 +18,7 @@ from rapidbaxter.robot import ActionResult, ActionStatus
 from rapidbaxter.tasks.context import TaskContext, TaskState
 from rapidbaxter.tasks.keys import DONE, SKIPPED, SWEPT, TARGET, TARGET_ROOM, Swept
 from rapidbaxter.tasks.log import Event
+from rapidbaxter.tasks.states.arms import reaches_into
 from rapidbaxter.tasks.states.support import (
     Predicate,
     arm_of,
@@ -41,6 +42,13 @@ reach with the other arm working at once."""
 YIELD_IDLE, YIELD_TIMEOUT = 2.0, 10.0
 """s: as :class:`~rapidbaxter.tasks.states.team.YieldToTheOtherArm` waits for the
 other arm to move on (it gives up when that arm starts no motion within the first)."""
+MAKE_WAY_BAND, MAKE_WAY_HOME = 0.25, "parked"
+"""An arm whose views the other arm is in the way of, and which reaches within this
+(m) of the middle, waits for it at this named pose: the other may be waiting for it
+(measured, the parallel dual demo's seed 2 at 81908f0, two episodes on the two cores:
+the left arm's grasp of a piece handed over at the middle found no way past the right
+arm, whose sweep found a view blocked by the left arm; each waited for the other, and
+the search ended the demo)."""
 
 
 def _blocked(result: ActionResult, report: SearchReport) -> bool:
@@ -229,12 +237,22 @@ class SearchState(TaskState):
 
     def _other_arm_moved_on(self, ctx: TaskContext) -> bool:
         """With one arm searching and the other working at once: wait until the other
-        has moved on (two motions, or moved and come to rest); whether it did."""
+        has moved on (two motions, or moved and come to rest), out of the middle if
+        it reaches in (:data:`MAKE_WAY_BAND`); whether it did."""
         sides = list(self.sides or ctx.moves)
-        coordinator = ctx.moves[sides[0]].coordinator
+        group = ctx.moves[sides[0]]
+        coordinator = group.coordinator
         if len(sides) != 1 or coordinator is None:
             return False
         t0 = ctx.robot.clock.now()
+        if reaches_into(group, 0.0, MAKE_WAY_BAND):
+            try:
+                with self.moving(group):
+                    group.move_to_named(MAKE_WAY_HOME)
+            except RobotFailure as exc:
+                if exc.fatal:
+                    raise
+                log.info("%s arm: no way out of the middle to wait (%s)", group.side, exc)
         moved = coordinator.wait_for_the_other(
             sides[0], motions=2, idle=YIELD_IDLE, timeout=YIELD_TIMEOUT,
             stop=lambda: self.cancel_requested,
