@@ -181,7 +181,7 @@ def plot(report: Mapping[str, Any], path: Path) -> None:
         ax.bar(x, values, color="#4c72b0", yerr=[lo, hi], capsize=4)
         ax.set_xticks(x, [label for label, _ in rows], fontsize=8)
         ax.set_ylim(0, 1.05)
-        ax.set_title(f"{title} (Wilson 95 %)", fontsize=10)
+        ax.set_title(f"{title}\n(Wilson 95 % interval)", fontsize=10)
         ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
