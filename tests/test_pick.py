@@ -376,7 +376,7 @@ def test_a_piece_seen_outside_its_box_once_let_go_is_reported_fallen_out():
         truth = robot.sim.piece_poses()[names[obj.marker_id]].position
         assert boxes.holds(obj, truth) is False  # it truly lies beside the box
         assert FaceLogger.get().current.face == "surprised"
-        assert boxes._count[obj.colour] == 0  # its spot in the box is free again
+        assert boxes._stacks._count[obj.colour] == 0  # its spot in the box is free again
         # The next piece put in its box is in place: seen there, no error.
         since = robot.clock.now()
         pick(group, objs[1])

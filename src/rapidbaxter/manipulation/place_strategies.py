@@ -64,6 +64,23 @@ image's estimate. A piece that fell out lies further: its centre is at least hal
 width (1.6 cm) beyond the wall, which stands 0.5 cm outside the inside."""
 
 
+class _Stacks:
+    """How many pieces of each colour a place strategy has stacked where it puts them."""
+
+    def __init__(self) -> None:
+        self._count: dict[str, int] = {}
+
+    def take_level(self, colour: str) -> int:
+        """The level the next piece of ``colour`` goes on (0: the bottom)."""
+        k = self._count.get(colour, 0)
+        self._count[colour] = k + 1
+        return k
+
+    def free_level(self, colour: str) -> None:
+        """The last piece of ``colour`` did not stay: its level is free again."""
+        self._count[colour] = max(0, self._count.get(colour, 0) - 1)
+
+
 class BoxPlace(PlaceGenerator):
     """Into the box of the piece's colour, in its middle; successive pieces of a colour
     go on top of one another (Duplo stacks)."""
@@ -79,7 +96,7 @@ class BoxPlace(PlaceGenerator):
             raise ConfigurationError("BoxPlace needs at least one box")
         self.boxes = boxes
         self.walls = walls or {}
-        self._count: dict[str, int] = {}
+        self._stacks = _Stacks()
 
     @classmethod
     def from_workcell(cls, objects: Iterable[FixedObject]) -> BoxPlace:
@@ -109,9 +126,7 @@ class BoxPlace(PlaceGenerator):
         return bool(abs(local[0]) <= ix / 2 + PLACE_SLACK and abs(local[1]) <= iy / 2 + PLACE_SLACK)
 
     def fell_out(self, obj: PerceivedObject) -> None:
-        k = self._count.get(obj.colour, 0)
-        if k > 0:
-            self._count[obj.colour] = k - 1
+        self._stacks.free_level(obj.colour)
 
     def arm_for(self, obj: PerceivedObject, border: float = 0.0) -> str | None:
         """The arm on whose side the box for ``obj`` stands (None: no box for it)."""
@@ -125,8 +140,7 @@ class BoxPlace(PlaceGenerator):
         floor, (ix, iy) = self.boxes[obj.colour]
         # The centre of the box (the fingers, 6.5 cm across when closed on a brick, fit
         # the 10 cm box only there); the next piece goes on top of the last.
-        k = self._count.get(obj.colour, 0)
-        self._count[obj.colour] = k + 1
+        k = self._stacks.take_level(obj.colour)
         centre = floor.position + np.array([0.0, 0.0, (k + 0.5) * obj.size[2]])
         # The piece's long side (its y) along the box's shorter side: the fingers close
         # across the piece's short side, so they open along the box's longer side,
@@ -306,22 +320,21 @@ class SpectrumPlace(PlaceGenerator):
         self.y, self.x_from, self.x_to = y, x_from, x_to
         self.colours = tuple(colours)
         self.table_z, self.width = table_z, width
-        self._count: dict[str, int] = {}
+        self._stacks = _Stacks()
 
     def pose(self, obj: PerceivedObject) -> Pose:
         if obj.colour not in self.colours:
             raise ConfigurationError(
                 f"the strip has no slot for {obj.colour}; it has {self.colours}"
             )
-        slot = (self.x_to - self.x_from) / len(self.colours)
+        lo, slot = self._slot(obj.colour)
         if slot < obj.size[1] + 0.005:
             raise ConfigurationError(
                 f"the strip's slots are {slot * 100:.1f} cm long, too short for a "
                 f"{obj.size[1] * 100:.1f} cm piece: lengthen the strip"
             )
-        x = self.x_from + (self.colours.index(obj.colour) + 0.5) * slot
-        k = self._count.get(obj.colour, 0)
-        self._count[obj.colour] = k + 1
+        x = lo + 0.5 * slot
+        k = self._stacks.take_level(obj.colour)
         centre = np.array([x, self.y, self.table_z + (k + 0.5) * obj.size[2]])
         # The long side (the piece's y) along the strip: the fingers close across the
         # strip, away from the neighbouring slots (opened along the strip, a finger
@@ -333,8 +346,7 @@ class SpectrumPlace(PlaceGenerator):
         :data:`PLACE_SLACK`."""
         if obj.colour not in self.colours:
             return None
-        slot = (self.x_to - self.x_from) / len(self.colours)
-        lo = self.x_from + self.colours.index(obj.colour) * slot
+        lo, slot = self._slot(obj.colour)
         x, y = float(position[0]), float(position[1])
         return bool(
             lo - PLACE_SLACK <= x <= lo + slot + PLACE_SLACK
@@ -342,6 +354,9 @@ class SpectrumPlace(PlaceGenerator):
         )
 
     def fell_out(self, obj: PerceivedObject) -> None:
-        k = self._count.get(obj.colour, 0)
-        if k > 0:
-            self._count[obj.colour] = k - 1
+        self._stacks.free_level(obj.colour)
+
+    def _slot(self, colour: str) -> tuple[float, float]:
+        """Where ``colour``'s slot starts along the strip (base x, m) and its length."""
+        slot = (self.x_to - self.x_from) / len(self.colours)
+        return self.x_from + self.colours.index(colour) * slot, slot
