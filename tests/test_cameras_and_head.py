@@ -1,11 +1,14 @@
 import threading
 
 import cv2
+import mujoco
 import numpy as np
 import pytest
 
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.robot import SimRobot
+from rapidbaxter.sim.cameras import rigid_geoms
+from rapidbaxter.sim.physics import Simulation
 from rapidbaxter.workpieces import ARUCO_DICTIONARY
 from tests.helpers import one_piece_scenario
 
@@ -106,3 +109,40 @@ def test_after_close_the_screen_may_be_written_and_a_render_says_the_sim_is_clos
     r.head.display(np.zeros((600, 1024, 3), np.uint8))
     with pytest.raises(RuntimeError, match="the simulation is closed"):
         r.sim.render("left_hand_camera", 64, 40)
+
+
+def test_a_hand_camera_off_its_mount_does_not_see_the_inside_of_its_wrist():
+    # harsh seed 4's right hand camera was drawn 17 mm back into its wrist (its mount
+    # error, 3.4 sigma): it saw the wrist's inside as a black ring and edges across
+    # the image, and a marker crossed by one went unseen.
+    sim = Simulation(one_piece_scenario(), realism="ideal")
+    try:
+        m = sim.model
+        cam = m.camera("right_hand_camera").id
+        shell = sorted(rigid_geoms(m, int(m.cam_bodyid[cam])))
+        bodies = {m.body(m.geom_bodyid[g]).name for g in shell}
+        assert {"right_wrist", "right_gripper_base_link"} <= bodies
+        assert not any("finger" in b for b in bodies)  # the fingers show, as on the robot
+
+        def render():
+            return sim.cameras.render(sim.data, "right_hand_camera", 320, 200, noisy=False)
+
+        def without_the_shell():
+            group = m.geom_group[shell].copy()
+            m.geom_group[shell] = 5  # a group no camera draws
+            try:
+                return render()
+            finally:
+                m.geom_group[shell] = group
+
+        assert np.array_equal(render(), without_the_shell())  # from its mount none shows
+        m.cam_pos[cam] = (0.0031, -0.0077, -0.0168)
+        mujoco.mj_forward(m, sim.data)
+        inside = render()
+        assert np.array_equal(inside, without_the_shell())
+        sim.cameras._shells["right_hand_camera"] = frozenset()  # as drawn before
+        drawn = render()
+        changed = np.abs(drawn.astype(int) - inside.astype(int)).sum(axis=2) > 30
+        assert changed.mean() > 0.05  # the ring and edges the camera saw from inside
+    finally:
+        sim.close()

@@ -85,6 +85,7 @@ class CameraRenderer:
         self.head_option = mujoco.MjvOption()
         self.head_option.geomgroup[HEAD_SHELL_GROUP] = 0
         self._cameras: dict[str, mujoco.MjvCamera] = {}
+        self._shells: dict[str, frozenset[int]] = {}
         self._scenes: queue.Queue[mujoco.MjvScene] = queue.Queue()
         self._scenes_made = 0
         self._made_lock = threading.Lock()
@@ -112,6 +113,7 @@ class CameraRenderer:
             self.model, data, option, None, self._camera(camera),
             mujoco.mjtCatBit.mjCAT_ALL.value, scene,
         )  # fmt: skip
+        _hide(scene, self._shell(camera))
         return self._thread.submit(self._draw, scene, width, height, noisy)
 
     def mark_texture_changed(self, texture_id: int) -> None:
@@ -141,6 +143,18 @@ class CameraRenderer:
             cam.fixedcamid = self.model.camera(name).id
             self._cameras[name] = cam
         return cam
+
+    def _shell(self, name: str) -> frozenset[int]:
+        """The geoms of what a hand camera sits in, which it does not draw (the head
+        camera's shell is a geom group of its own, the scene camera has none)."""
+        shell = self._shells.get(name)
+        if shell is None:
+            body = int(self.model.cam_bodyid[self.model.camera(name).id])
+            shell = (
+                frozenset() if name == "head_camera" or body == 0 else rigid_geoms(self.model, body)
+            )
+            self._shells[name] = shell
+        return shell
 
     def _free_scene(self) -> mujoco.MjvScene:
         with self._made_lock:
@@ -190,6 +204,38 @@ class CameraRenderer:
         for r in self._renderers.values():
             r.close()
         self._renderers.clear()
+
+
+def rigid_geoms(model: mujoco.MjModel, body: int) -> frozenset[int]:
+    """The geoms of the bodies rigidly fixed to ``body`` (no joint between them): for a
+    hand camera, the wrist, hand, gripper base and the camera's own housing, but not
+    the fingers.
+
+    A camera's mount error (the realism profile's) moves the rendering camera a few
+    millimetres from its URDF mount, and it can then sit inside these meshes: measured,
+    ``harsh`` seed 4's right hand camera, 5 mm off, saw the inside of its wrist as a
+    black ring and edges across the image, 31 % of its pixels its own hand (6 % at the
+    URDF mount, where none of these geoms shows), and a marker crossed by such an edge
+    went unseen. A real camera is never inside the metal around it: its mount error
+    moves what it sees, not the view into its housing."""
+    root = body
+    while model.body_jntnum[root] == 0 and model.body_parentid[root] != 0:
+        root = int(model.body_parentid[root])
+    rigid = {root}
+    for b in range(root + 1, model.nbody):  # a body's children come after it
+        if model.body_parentid[b] in rigid and model.body_jntnum[b] == 0:
+            rigid.add(b)
+    return frozenset(g for g in range(model.ngeom) if model.geom_bodyid[g] in rigid)
+
+
+def _hide(scene: mujoco.MjvScene, geoms: frozenset[int]) -> None:
+    """Make the model's ``geoms`` in ``scene`` fully transparent (not drawn)."""
+    if not geoms:
+        return
+    for i in range(scene.ngeom):
+        g = scene.geoms[i]
+        if g.objtype == mujoco.mjtObj.mjOBJ_GEOM and g.objid in geoms:
+            g.rgba[3] = 0.0
 
 
 def _glare(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
