@@ -217,6 +217,41 @@ def test_pick_and_place_into_the_box_of_the_colour():
         robot.close()
 
 
+def test_a_retreat_with_no_straight_way_up_backs_up_the_way_down():
+    """Once the piece is let go in its box, an arm with no straight way up backs up the
+    joint path it came down. Before, the place failed with the piece in its box (harsh
+    crowded boxes, seed 0: 43 % of the straight line possible from where the soft arm
+    stopped), put-back found no way out of the box, and the demo ended."""
+    from rapidbaxter.errors import PlanningFailed
+    from rapidbaxter.manipulation import BoxPlace, place
+
+    robot = SimRobot("boxes", seed=2, realism="ideal")
+    try:
+        scene, objs = scene_from_truth(robot)
+        group, obj, names = MoveGroup(robot, "right", scene), objs[0], _names(robot)
+        boxes = BoxPlace.from_workcell(robot.workcell)
+        pick(group, obj)
+        straight = group.plan_cartesian
+        refused = []
+
+        def no_straight_way_up(waypoints, *args, min_fraction=1.0, **kwargs):
+            if min_fraction < 1.0 and not robot.right.gripper.is_gripping:  # the retreat
+                refused.append(waypoints[0])
+                raise PlanningFailed("right arm: the straight line up is 43% possible")
+            return straight(waypoints, *args, min_fraction=min_fraction, **kwargs)
+
+        group.plan_cartesian = no_straight_way_up
+        place(group, obj, boxes)
+        assert len(refused) == 2  # the stage's two tries, then the way back up
+        hand = group.end_effector_pose().position
+        assert hand == pytest.approx(refused[0].position, abs=0.01)  # above its spot
+        now = robot.sim.piece_poses()[names[obj.marker_id]].position
+        assert np.linalg.norm(now[:2] - boxes.boxes[obj.colour][0].position[:2]) < 0.02
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+    finally:
+        robot.close()
+
+
 def test_a_piece_seen_below_the_table_lies_on_it_and_one_well_above_lies_on_something():
     from rapidbaxter.manipulation.grasp import REST_SNAP, TABLE
     from rapidbaxter.motion import PlanningScene

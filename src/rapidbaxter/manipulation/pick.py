@@ -216,7 +216,7 @@ def pick(
                 return run_stage(
                     group,
                     lambda: group.plan_cartesian([grasp.postgrasp]),
-                    lambda: _back_up(group, started[-1]),
+                    lambda: back_up(group, started[-1]),
                     settle=False,  # the transport starts from wherever it is
                 )
 
@@ -338,9 +338,10 @@ def lying_beside(scene: PlanningScene, obj: PerceivedObject, at: np.ndarray) -> 
     ]
 
 
-def _back_up(group: MoveGroup, approach: MotionPlan) -> MotionPlan:
-    """Back up the joint path of ``approach`` (the arm's way down to the grasp) from
-    where the arm is, checked in the scene as it is now (the piece held)."""
+def back_up(group: MoveGroup, approach: MotionPlan) -> MotionPlan:
+    """Back up the joint path of ``approach`` (the arm's way down, to a grasp or to
+    where it let a piece go) from where the arm is, checked in the scene as it is now
+    (with what the hand holds, if anything)."""
     path = np.vstack([group.sync(), approach.path[::-1]])
     if not group.planner.path_free(path):
         raise PlanningFailed(f"{group.side} arm: the way the fingers came down is blocked now")

@@ -19,10 +19,10 @@ from rapidbaxter.errors import PlanningFailed, RobotFailure
 from rapidbaxter.geometry import Pose, yaw_of
 from rapidbaxter.hri import FaceLogger, Faces
 from rapidbaxter.manipulation.grasp import PRE_POSTURES, TABLE, TopGrasp
-from rapidbaxter.manipulation.pick import given_back, lying_beside, run_stage
+from rapidbaxter.manipulation.pick import back_up, given_back, lying_beside, run_stage
 from rapidbaxter.manipulation.place_strategies import PlaceGenerator
 from rapidbaxter.model.reach import top_down_rotation
-from rapidbaxter.motion import MoveGroup, PlanningScene, TimingOptions
+from rapidbaxter.motion import MotionPlan, MoveGroup, PlanningScene, TimingOptions
 from rapidbaxter.perception import PerceivedObject, PerceptionService, look_until_steady
 
 log = logging.getLogger(__name__)
@@ -186,12 +186,18 @@ def place(
             f"{side} arm: the {obj.colour} piece {obj.marker_id} slipped out of the "
             "gripper on the way to its place: locate it again"
         )
+    descents: list[MotionPlan] = []  # ways down planned (and so sent to the arm)
+
+    def descent() -> MotionPlan:
+        descents.append(group.plan_cartesian([down]))
+        return descents[-1]
+
     with allowances():
         with parts.part(side, "place_descent"):
             # Not settled: the piece stands on its place; the last millimetre of the
             # arm settles while the gripper opens.
             try:
-                run_stage(group, partial(group.plan_cartesian, [down]), settle=False)
+                run_stage(group, descent, settle=False)
             except PlanningFailed:
                 # Blocked now by a neighbour's estimate, new since the check (frames
                 # seen on the way): look at it from here, once, and try again.
@@ -199,7 +205,7 @@ def place(
                     raise
                 log.info("%s arm: the way down is blocked by a piece beside it: looking", side)
                 look_beside()
-                run_stage(group, partial(group.plan_cartesian, [down]), settle=False)
+                run_stage(group, descent, settle=False)
         with parts.part(side, "release"):
             _let_go(group)
         if obj.name in scene.attached():
@@ -216,7 +222,16 @@ def place(
         if perception is not None:
             perception.include(obj.marker_id)
         with parts.part(side, "retreat"):
-            run_stage(group, partial(group.plan_cartesian, [above], min_fraction=0.5), settle=False)
+            # Straight up; failing that, back up the joint path it came down (measured,
+            # harsh crowded boxes seed 0: from where the soft arm stopped in the red
+            # box, the straight line up was 43 % possible, a joint jumping 0.16 rad;
+            # the place failed with the piece let go in its box, and the demo ended).
+            run_stage(
+                group,
+                partial(group.plan_cartesian, [above], min_fraction=0.5),
+                lambda: back_up(group, descents[-1]),
+                settle=False,
+            )
     if generator is not None and generator.final(obj) and perception is not None:
         with parts.part(side, "place_check"):
             seen = _seen_after(group, perception, obj)
