@@ -165,11 +165,39 @@ def test_typed_failures_say_which_arm_what_goal_and_what_was_tried(scene, ik):
     )
     with pytest.raises(
         PlanningTimeout,
-        match=r"left arm: no collision-free path to the joint goal .*straight line blocked; RRTConnect 2 attempt\(s\) × 0.00 s",
+        match=r"left arm: no collision-free path to the joint goal .*straight line blocked; RRTConnect 2 attempt\(s\) of 100000 collision checks, 0.00 s at most",
     ):
         hurried.plan(UNTUCKED["left"], [goal])
     with pytest.raises(ConfigurationError, match="outside the joint limits"):
         planner.plan(UNTUCKED["left"] + 10, [goal])
+
+
+def test_an_ompl_attempt_ends_at_its_check_budget_not_at_the_clock(scene, ik):
+    # Around the wall RRTConnect needs a few hundred collision checks. With a budget
+    # of fewer it gives up, however long the clock would let it run, after the same
+    # checks each time; with enough it finds the same path each time. (Bounded by
+    # wall-clock time, the checks an attempt got depended on the machine's load.)
+    goal = _top_down(ik, 0.50, 0.42, -0.10)
+    scene.add_box("wall", (0.5, 0.02, 0.24), Pose(np.array([0.55, 0.30, -0.07])))
+
+    def plan(checks):
+        planner = JointPlanner(
+            scene,
+            "left",
+            PlannerOptions(planning_checks=checks, planning_time=60.0, attempts=1, lift_via=False),
+        )
+        before = planner._dense.checker.checks
+        try:
+            return planner.plan(UNTUCKED["left"], [goal]).path
+        except PlanningTimeout:
+            return planner._dense.checker.checks - before
+
+    spent = plan(300)
+    assert isinstance(spent, int) and spent == plan(300) and spent < 1000
+    path = plan(2000)
+    assert isinstance(path, np.ndarray) and np.array_equal(path, plan(2000))
+    with pytest.raises(ConfigurationError, match="planning_checks must be ≥ 1"):
+        PlannerOptions(planning_checks=0)
 
 
 def test_an_attached_piece_is_checked_against_the_world(scene, ik):

@@ -160,7 +160,8 @@ class JointPlanner:
             f"({len(free_goals)} free goal configuration(s); "
             f"{'straight line blocked; ' if o.try_direct else ''}"
             f"{'tabletop detour blocked; ' if o.lift_via else ''}"
-            f"{o.planner} {o.attempts} attempt(s) × {o.planning_time:.2f} s)"
+            f"{o.planner} {o.attempts} attempt(s) of {o.planning_checks} collision checks, "
+            f"{o.planning_time:.2f} s at most)"
         )
 
     def segment_free(self, a: FloatArray, b: FloatArray) -> bool:
@@ -271,9 +272,19 @@ class JointPlanner:
         planner = PLANNERS[o.planner](si)
         planner.setProblemDefinition(pdef)
         planner.setup()
-        status = planner.solve(o.planning_time)
+        checker = self._dense.checker
+        budget = checker.checks + o.planning_checks
+        status = planner.solve(
+            ob.plannerOrTerminationCondition(
+                ob.PlannerTerminationCondition(lambda: checker.checks >= budget),
+                ob.timedPlannerTerminationCondition(o.planning_time),
+            )
+        )
         if not pdef.hasExactSolution():
-            log.info("%s: %s attempt %d: %s", self.side, o.planner, attempt, status)
+            log.info(
+                "%s: %s attempt %d: %s (%d collision checks)", self.side, o.planner, attempt,
+                status, checker.checks - budget + o.planning_checks,
+            )  # fmt: skip
             return None, -1
         path = pdef.getSolutionPath()
         if o.simplify:

@@ -21,7 +21,17 @@ class PlannerOptions:
 
     Attributes:
         planner: OMPL planner name (one of ``PLANNERS``).
-        planning_time: s budget of one OMPL attempt.
+        planning_checks: budget of one OMPL attempt, in collision checks: a budget of
+            work, not of time, so that a hard query that fails (or succeeds) does so
+            whatever the machine's load, and a seeded run repeats exactly (with a
+            wall-clock limit, a loaded machine failed queries that succeed alone, and
+            two arms' runs diverged). 100 000 checks are what the former 1 s gave:
+            measured, 95 000 to 105 000 checks in a 1 s RRTConnect attempt at a query
+            it cannot solve on this machine idle, 55 000 to 74 000 beside two
+            campaign episodes.
+        planning_time: s of one OMPL attempt at most regardless: a safety cap far above
+            what ``planning_checks`` take, so that the checks, not the clock, end an
+            attempt (as IK's ``max_attempts`` and ``time_budget``).
         attempts: OMPL attempts with fresh samples before giving up.
         check_step: m; along a segment, configurations are checked so that no point of
             the arm (or what it holds) moves more than this between two checks. With
@@ -42,7 +52,8 @@ class PlannerOptions:
     """
 
     planner: str = "RRTConnect"
-    planning_time: float = 1.0
+    planning_checks: int = 100_000
+    planning_time: float = 5.0
     attempts: int = 3
     check_step: float = 0.02
     try_direct: bool = True
@@ -59,6 +70,8 @@ class PlannerOptions:
             raise ConfigurationError(
                 "planning_time must be > 0 s, attempts ≥ 1 and check_step in [1 mm, 10 cm]"
             )
+        if self.planning_checks < 1:
+            raise ConfigurationError(f"planning_checks must be ≥ 1, got {self.planning_checks}")
         if self.simplify_rounds < 1:
             raise ConfigurationError(f"simplify_rounds must be ≥ 1, got {self.simplify_rounds}")
 
