@@ -252,6 +252,44 @@ def test_a_retreat_with_no_straight_way_up_backs_up_the_way_down():
         robot.close()
 
 
+@pytest.mark.slow
+def test_a_grasp_that_found_the_fingers_too_high_goes_lower_there_next_time():
+    """The fingers closing on nothing, or losing the piece on the lift, show the hand
+    was too high there (an uncalibrated arm's height error): the next grasps by that
+    arm near that place go lower, until they hold. Here the estimate is 15 mm high, as
+    the hand is where an uncalibrated arm reaches high (harsh seed 2: 19 of crowded seed
+    2's 30 grasps, 9 on the same two pieces, each at the same height as the last)."""
+    from rapidbaxter.tasks import ARM, TARGET, GraspState, TaskContext
+
+    robot = SimRobot("boxes", seed=2, realism="ideal")
+    try:
+        scene, objs = scene_from_truth(robot)
+        group = MoveGroup(robot, "right", scene)
+        ctx = TaskContext(robot, moves={"right": group})
+        piece = objs[0]
+        up = np.array([0.0, 0.0, 0.015])
+        high = dataclasses.replace(piece, pose=Pose(piece.position + up, piece.pose.quaternion))
+        state = GraspState(max_misses=5)
+        outcomes = []
+        for _ in range(4):
+            ctx.blackboard.set(TARGET, high)
+            ctx.blackboard.set(ARM, "right")
+            outcomes.append(state.handle(ctx))
+            if outcomes[-1] == "success":
+                break
+        grasps = ctx.log.events("grasp")
+        assert outcomes == ["missed", "success"] and robot.right.gripper.is_gripping
+        assert "closed on nothing" in grasps[0].data["message"]
+        assert grasps[1].data["grasp"].endswith(", 8 mm lower")  # 7 mm too high: held
+        # Near there, that arm only.
+        assert state.lower_at("right", piece.position + np.array([0.05, 0.0, 0.0])) >= 0.008
+        assert state.lower_at("right", piece.position + np.array([0.15, 0.0, 0.0])) == 0.0
+        assert state.lower_at("left", piece.position) == 0.0
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+    finally:
+        robot.close()
+
+
 def test_a_piece_seen_below_the_table_lies_on_it_and_one_well_above_lies_on_something():
     from rapidbaxter.manipulation.grasp import REST_SNAP, TABLE
     from rapidbaxter.motion import PlanningScene

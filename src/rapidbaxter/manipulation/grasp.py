@@ -12,6 +12,7 @@ depends on the object to subclasses (a template method, thesis §4.1).
 
 from __future__ import annotations
 
+import copy
 from abc import ABC, abstractmethod
 from collections.abc import Iterable
 from contextlib import AbstractContextManager
@@ -124,6 +125,16 @@ class GraspGenerator(ABC):
     def __init__(self, pre_distance: float = 0.10, retreat_distance: float = 0.10) -> None:
         self.pre_distance = pre_distance
         self.retreat_distance = retreat_distance
+        self.lower = 0.0
+        """m the grasps go below where :meth:`poses` puts them (see :meth:`lowered`)."""
+
+    def lowered(self, dz: float) -> GraspGenerator:
+        """This strategy with its grasps ``dz`` m lower: for a piece where the fingers
+        were found too high (the arm's own height error there; see
+        :class:`~rapidbaxter.manipulation.pick.MissedGrasp`)."""
+        out = copy.copy(self)
+        out.lower = self.lower + dz
+        return out
 
     @abstractmethod
     def poses(self, obj: PerceivedObject) -> list[tuple[Pose, FloatArray, str]]:
@@ -149,6 +160,9 @@ class GraspGenerator(ABC):
     def candidates(self, obj: PerceivedObject) -> list[Grasp]:
         out = []
         for pose, approach, label in self.poses(obj):
+            if self.lower:
+                pose = Pose(pose.position - np.array([0.0, 0.0, self.lower]), pose.quaternion)
+                label = f"{label}, {self.lower * 1000:.0f} mm lower"
             a = np.asarray(approach, dtype=float)
             a = a / np.linalg.norm(a)
             out.append(

@@ -39,7 +39,27 @@ log = logging.getLogger(__name__)
 
 
 class MissedGrasp(RobotFailure):
-    """The gripper closed on nothing: the object was not where it was thought to be."""
+    """The gripper closed on nothing, or lost the piece as it lifted it: the object was
+    not where it was thought to be. ``high``: m by which the next grasp of it should go
+    lower, as the failure shows the fingers too high (see :data:`HIGH_IF_NOTHING`)."""
+
+    def __init__(self, message: str, high: float = 0.0) -> None:
+        super().__init__(message)
+        self.high = high
+
+
+HIGH_IF_NOTHING = 0.008
+"""m lower after the fingers closed on nothing. Planned, their tips end 6.4 mm above the
+table, 12.8 mm below the top of a 19.2 mm brick; closing on nothing, the tips were above
+its top, so the hand was at least 12.8 mm too high where it closed (if across the piece
+it was where the last look saw it): 8 mm lower still holds the piece and clears the
+table. Measured, harsh seed 2 (a robot not calibrated for months): the right arm's hand
+1.7 to 12.7 mm too high over its half of the boxes table (the encoder bias less the
+told table's error), and 19 of crowded seed 2's 30 grasps closed on nothing or lost the
+piece on the lift, 9 of them on the same two pieces."""
+HIGH_IF_SLIPPED = 0.005
+"""m lower after the piece was held as the fingers closed and lost as they lifted it:
+held by its top few millimetres (at the planned height the pads hold 11.1 mm)."""
 
 
 class GraspNotTried(PlanningFailed):
@@ -190,7 +210,8 @@ def pick(
             face.failure(f"Missed the {obj.colour} piece", Faces.CONFUSED)
             raise MissedGrasp(
                 f"{side} arm: the gripper closed on nothing at the {obj.colour} piece "
-                f"{obj.marker_id}: it is not where perception saw it"
+                f"{obj.marker_id}: it is not where perception saw it",
+                high=HIGH_IF_NOTHING,
             )
         if obj.name in scene.objects():
             scene.attach(obj.name, side)
@@ -254,7 +275,8 @@ def pick(
         face.failure(f"Missed the {obj.colour} piece", Faces.CONFUSED)
         raise MissedGrasp(
             f"{side} arm: the {obj.colour} piece {obj.marker_id} slipped out of the "
-            "fingers as they lifted it: locate it again"
+            "fingers as they lifted it: locate it again",
+            high=HIGH_IF_SLIPPED,
         )
     return PickResult(obj, choice, retries)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -48,6 +49,28 @@ from rapidbaxter.tasks.states.support import (
 
 log = logging.getLogger(__name__)
 
+
+@dataclass
+class _TooHigh:
+    """A miss that may show the ``side`` arm's fingers ``dz`` m too high at ``at``."""
+
+    side: str
+    marker: int
+    at: np.ndarray
+    dz: float
+    confirmed: bool = False  # the piece found again where it was missed
+
+
+SAME_SPOT = 0.008
+"""m: a piece found again within this of where the fingers missed it was there then.
+A piece the fingers pushed as they closed, or one moved, is found further away."""
+TOO_HIGH_RADIUS = 0.10
+"""m around a grasp that found the fingers too high within which later grasps by that
+arm go lower. Measured, harsh seed 2's right arm: its height error changes by 11 mm
+over 40 cm of the table, about 3 mm in 10 cm."""
+TOO_HIGH_MAX = 0.012
+"""m lower at most: with the arm as planned, the fingertips would then be 5.6 mm into
+the table, but at least two misses that showed them too high are needed to get there (``HIGH_IF_NOTHING``: closing on nothing, they were 12.8 mm or more too high)."""
 BACK = 0.01
 """m: a piece put down this near where it was found was put back (no change)."""
 
@@ -56,7 +79,16 @@ class GraspState(TaskState):
     """Grasps ``TARGET`` (or the object nearest the gripper) with a ``GraspGenerator``.
     Outcomes: ``success`` (now ``HELD``), ``missed`` (closed on nothing: locate it
     again), ``failure`` (no grasp reachable, no plan, or missed ``max_misses`` times in
-    a row; the reason is in ``PROBLEM``). Each attempt is logged as a ``grasp`` event."""
+    a row; the reason is in ``PROBLEM``). Each attempt is logged as a ``grasp`` event.
+
+    A miss that may show the fingers were too high (they closed on nothing, or lost the
+    piece on the lift: :attr:`MissedGrasp.high`) is remembered where it happened, per
+    arm. Once the piece is found again where it was missed (within
+    :data:`SAME_SPOT`: it was there, under the fingers, not moved away), later grasps
+    by that arm within :data:`TOO_HIGH_RADIUS` go that much lower (added up,
+    :data:`TOO_HIGH_MAX` at most). An uncalibrated arm's height error changes slowly
+    over the table, so the next try at the piece, and at its neighbours, is taken
+    where the fingers hold it. A piece found elsewhere was missed for that reason."""
 
     outcomes = ("success", "missed", "failure")
 
@@ -66,6 +98,25 @@ class GraspState(TaskState):
             raise ConfigurationError(f"GraspState max_misses must be ≥ 1, got {max_misses}")
         self.generator = generator or TopGrasp()
         self.max_misses = max_misses
+        self._too_high: list[_TooHigh] = []
+
+    def lower_at(self, side: str, where: np.ndarray) -> float:
+        """m the ``side`` arm's grasps at ``where`` (x, y) go lower than planned."""
+        near = [
+            m.dz
+            for m in self._too_high
+            if m.confirmed
+            and m.side == side
+            and float(np.linalg.norm(m.at - where[:2])) < TOO_HIGH_RADIUS
+        ]
+        return max(near, default=0.0)
+
+    def _found_again(self, side: str, target: PerceivedObject) -> None:
+        """The misses of ``target`` by ``side`` where it is found again now: the fingers
+        were too high there."""
+        for m in self._too_high:
+            if m.side == side and m.marker == target.marker_id and not m.confirmed:
+                m.confirmed = float(np.linalg.norm(m.at - target.position[:2])) < SAME_SPOT
 
     def handle(self, ctx: TaskContext) -> str:
         group = arm_of(ctx)
@@ -77,13 +128,21 @@ class GraspState(TaskState):
                 return failed(ctx, "Nothing to grasp")
             target = nearest
         start = ctx.robot.clock.now()
+        self._found_again(group.side, target)
+        lower = self.lower_at(group.side, target.position)
+        generator = self.generator.lowered(lower) if lower else self.generator
         try:
             with self.moving(group):
-                result = pick(group, target, self.generator, ctx.perception, ctx.face)
+                result = pick(group, target, generator, ctx.perception, ctx.face)
         except MissedGrasp as exc:
             log.info("%s", exc)
+            if exc.high:
+                dz = min(lower + exc.high, TOO_HIGH_MAX)
+                at = np.array(target.position[:2])
+                self._too_high.append(_TooHigh(group.side, target.marker_id, at, dz))
             ctx.record("grasp", **piece_fields(target), arm=group.side, result="missed",
-                       duration=ctx.robot.clock.now() - start, message=str(exc))  # fmt: skip
+                       duration=ctx.robot.clock.now() - start, message=str(exc),
+                       **({"lowered_mm": round(lower * 1000, 1)} if lower else {}))  # fmt: skip
             misses = misses_in_a_row(ctx, target.marker_id)
             if misses >= self.max_misses:
                 return failed(ctx, f"Missed the {target.colour} piece {misses} times")
