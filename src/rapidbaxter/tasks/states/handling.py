@@ -70,7 +70,8 @@ arm go lower. Measured, harsh seed 2's right arm: its height error changes by 11
 over 40 cm of the table, about 3 mm in 10 cm."""
 TOO_HIGH_MAX = 0.012
 """m lower at most: with the arm as planned, the fingertips would then be 5.6 mm into
-the table, but at least two misses that showed them too high are needed to get there (``HIGH_IF_NOTHING``: closing on nothing, they were 12.8 mm or more too high)."""
+the table, but at least two misses that showed them too high are needed to get there
+(``HIGH_IF_NOTHING``: closing on nothing, they were 12.8 mm or more too high)."""
 BACK = 0.01
 """m: a piece put down this near where it was found was put back (no change)."""
 
