@@ -290,6 +290,36 @@ def test_a_grasp_that_found_the_fingers_too_high_goes_lower_there_next_time():
         robot.close()
 
 
+@pytest.mark.slow
+def test_a_piece_no_upright_grasp_reaches_is_taken_leaning():
+    """The grasp states' strategy tries the top grasp, then the same leaning 15° away
+    from the robot, before a piece is given up. The edge layout's seed 1 puts a green
+    piece at the right arm's far corner (0.70, 0.20) m: no upright grasp reaches it,
+    and the campaigns gave it up (realistic and harsh)."""
+    from rapidbaxter.errors import ConfigurationError
+    from rapidbaxter.manipulation import BoxPlace, FirstOf, default_grasp, place
+    from rapidbaxter.scenario.files import load_scenario
+
+    robot = SimRobot(load_scenario("boxes", seed=1, layout="edge"), seed=1, realism="ideal")
+    try:
+        scene, objs = scene_from_truth(robot)
+        group, names = MoveGroup(robot, "right", scene), _names(robot)
+        piece = next(o for o in objs if o.marker_id == 30)
+        assert TopGrasp().choose(piece, group) is None
+        result = pick(group, piece, default_grasp())
+        assert result.choice.grasp.label.startswith("side") and robot.right.gripper.is_gripping
+        boxes = BoxPlace.from_workcell(robot.workcell)
+        place(group, piece, boxes)
+        now = robot.sim.piece_poses()[names[30]].position
+        assert boxes.holds(piece, now) is True
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+        assert robot.sim.audit.disturbances == []
+        with pytest.raises(ConfigurationError, match="at least one grasp strategy"):
+            FirstOf()
+    finally:
+        robot.close()
+
+
 def test_a_piece_seen_below_the_table_lies_on_it_and_one_well_above_lies_on_something():
     from rapidbaxter.manipulation.grasp import REST_SNAP, TABLE
     from rapidbaxter.motion import PlanningScene

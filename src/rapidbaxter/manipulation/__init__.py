@@ -1,6 +1,14 @@
 """Manipulation: grasp and place strategies, pick and place (thesis §2.4.4, §4.1)."""
 
-from rapidbaxter.manipulation.grasp import Grasp, GraspChoice, GraspGenerator, SideGrasp, TopGrasp
+from rapidbaxter.manipulation.grasp import (
+    FirstOf,
+    Grasp,
+    GraspChoice,
+    GraspGenerator,
+    SideGrasp,
+    TopGrasp,
+    default_grasp,
+)
 from rapidbaxter.manipulation.pick import (
     ApproachBlocked,
     GraspNotTried,
@@ -23,6 +31,7 @@ __all__ = [
     "BoxPlace",
     "DroppedPiece",
     "FellOutOfPlace",
+    "FirstOf",
     "Grasp",
     "GraspChoice",
     "GraspGenerator",
@@ -37,6 +46,7 @@ __all__ = [
     "SideGrasp",
     "SpectrumPlace",
     "TopGrasp",
+    "default_grasp",
     "pick",
     "place",
 ]

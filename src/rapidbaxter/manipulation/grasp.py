@@ -314,3 +314,42 @@ class SideGrasp(GraspGenerator):
         # The end nearer the robot first (the hand comes in moving away from it).
         out.sort(key=lambda p: -float(p[1][0]))
         return out
+
+
+class FirstOf(GraspGenerator):
+    """Strategies in turn: the first with a feasible grasp of the piece, so that a
+    piece one strategy cannot take is tried with the next before it is given up."""
+
+    def __init__(self, *strategies: GraspGenerator) -> None:
+        if not strategies:
+            raise ConfigurationError("FirstOf needs at least one grasp strategy")
+        super().__init__(strategies[0].pre_distance, strategies[0].retreat_distance)
+        self.strategies = strategies
+
+    def poses(self, obj: PerceivedObject) -> list[tuple[Pose, FloatArray, str]]:
+        return [p for s in self.strategies for p in s.poses(obj)]
+
+    def choose(self, obj: PerceivedObject, group: MoveGroup) -> GraspChoice | None:
+        for strategy in self.strategies:
+            found = strategy.choose(obj, group)
+            if found is not None:
+                return found
+        return None
+
+    def lowered(self, dz: float) -> GraspGenerator:
+        return FirstOf(*(s.lowered(dz) for s in self.strategies))
+
+
+LEANING = np.radians(15.0)
+"""rad the fallback top grasp leans from the vertical, its fingertips away from the
+robot: it reaches further. Measured, edge boxes seed 1: a piece at (0.70, 0.20) m, the
+far corner for the right arm, had no upright top grasp even where it truly lay (with
+the uncalibrated arm's estimate 6 mm further, as the campaigns' failure); leaning 10°
+it had one up to 6 mm further, 15° up to 12 mm."""
+
+
+def default_grasp() -> GraspGenerator:
+    """The grasp states' strategy: from above; failing that, from above leaning
+    :data:`LEANING` (the pads 3.5 mm above the piece's centre clear the table as the
+    upright grasp's do: measured 6.54 mm and 6.45 mm)."""
+    return FirstOf(TopGrasp(), SideGrasp(tilt=LEANING, height=0.0035))

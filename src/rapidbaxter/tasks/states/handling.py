@@ -20,7 +20,7 @@ from rapidbaxter.manipulation import (
     NoGraspReachable,
     PlaceGenerator,
     PlaceNotTried,
-    TopGrasp,
+    default_grasp,
     pick,
     place,
 )
@@ -97,7 +97,7 @@ class GraspState(TaskState):
         super().__init__()
         if max_misses < 1:
             raise ConfigurationError(f"GraspState max_misses must be ≥ 1, got {max_misses}")
-        self.generator = generator or TopGrasp()
+        self.generator = generator or default_grasp()
         self.max_misses = max_misses
         self._too_high: list[_TooHigh] = []
 
