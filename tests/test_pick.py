@@ -450,6 +450,33 @@ def test_a_piece_that_slips_out_on_the_way_is_reported_dropped_and_given_back():
 
 
 @pytest.mark.slow
+def test_a_piece_that_slips_out_over_its_box_and_lies_in_it_is_placed():
+    """A piece lost from the fingers on the way may fall into its box: the hand camera
+    above the box looks, and one seen in it is placed (harsh crowded boxes seed 2: the
+    demo ended saying a red piece that had fallen into the red box was lost)."""
+    from rapidbaxter.manipulation import BoxPlace, place
+    from rapidbaxter.perception import PerceptionService
+
+    robot = SimRobot("boxes", seed=2, realism="ideal")
+    perception = PerceptionService(robot).start()
+    try:
+        scene, group, obj, names = _right_arm_on_the_first_piece(robot)
+        boxes = BoxPlace.from_workcell(robot.workcell)
+        pick(group, obj)
+        # It slips out and lands in its box.
+        floor = boxes.boxes[obj.colour][0].position
+        inside = Pose(floor + np.array([0.0, 0.0, obj.size[2] / 2]), obj.pose.quaternion)
+        robot.sim.move_piece(names[obj.marker_id], inside)
+        pose = place(group, obj, boxes, perception)
+        assert boxes.holds(obj, pose.position) is True
+        assert obj.name not in scene.attached() and not robot.right.gripper.is_gripping
+        assert FaceLogger.get().current.text == f"The {obj.colour} piece fell into its place"
+    finally:
+        perception.stop()
+        robot.close()
+
+
+@pytest.mark.slow
 def test_a_piece_seen_outside_its_box_once_let_go_is_reported_fallen_out():
     """After the retreat the hand camera looks at the piece let go: one that lies
     outside its box (here let go beside it, as a piece slid in the fingers is let go

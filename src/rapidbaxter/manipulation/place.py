@@ -181,6 +181,17 @@ def place(
         look_beside()
     if not group.arm.gripper.is_gripping:  # it slipped out on the way
         given_back(scene, obj, perception)
+        # Above its box now: it may have fallen in (measured, harsh crowded boxes seed
+        # 2: a red piece slipped out over the red box, and the demo ended saying it was
+        # lost, with every piece sorted). The hand camera's next still image tells.
+        if generator is not None and generator.final(obj) and perception is not None:
+            with parts.part(side, "place_check"):
+                seen = _seen_after(group, perception, obj)
+            if seen is not None and generator.holds(obj, seen):
+                log.info("%s arm: the %s piece %d slipped out over its place and lies in it",
+                         side, obj.colour, obj.marker_id)  # fmt: skip
+                face.show(Faces.HAPPY, f"The {obj.colour} piece fell into its place")
+                return Pose(seen, target.quaternion)
         face.failure(f"I dropped the {obj.colour} piece", Faces.SURPRISED)
         raise DroppedPiece(
             f"{side} arm: the {obj.colour} piece {obj.marker_id} slipped out of the "
