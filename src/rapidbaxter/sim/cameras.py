@@ -213,7 +213,7 @@ def rigid_geoms(model: mujoco.MjModel, body: int) -> frozenset[int]:
 
     A camera's mount error (the realism profile's) moves the rendering camera a few
     millimetres from its URDF mount, and it can then sit inside these meshes: measured,
-    ``harsh`` seed 4's right hand camera, 5 mm off, saw the inside of its wrist as a
+    ``harsh`` seed 4's right hand camera, 17 mm back, saw the inside of its wrist as a
     black ring and edges across the image, 31 % of its pixels its own hand (6 % at the
     URDF mount, where none of these geoms shows), and a marker crossed by such an edge
     went unseen. A real camera is never inside the metal around it: its mount error
