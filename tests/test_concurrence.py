@@ -231,3 +231,33 @@ def test_a_forked_blackboard_keeps_its_own_slots_and_shares_the_rest():
     a.update(DONE, lambda old: (*(old or ()), 1))
     b.update(DONE, lambda old: (*(old or ()), 2))
     assert parent.get(DONE) == (1, 2) == a.get(DONE) == b.get(DONE)
+
+
+def test_an_idle_arm_looks_once_when_a_look_would_help_and_is_busy_while_it_looks():
+    """The parallel dual demo's idle arm: it looks over the middle as soon as the
+    middle is free (``look``), marked busy so that the other arm does not end the run
+    meanwhile; a second wait does not look again, and all idle, it is done."""
+    from rapidbaxter.tasks import SearchState, Team, open_cell, table_area
+    from rapidbaxter.tasks.states import WaitForWork
+
+    robot = SimRobot("rainbow", seed=0)
+    cell = open_cell(robot, coordinate=True)
+    ctx, clock = cell.ctx, robot.clock
+    team = Team(("left", "right"), owner=lambda o: "left")
+    # No piece it sees is its (the cameras see rainbow's): it waits.
+    area = table_area((0.6, 0.2, -0.17), (0.3, 0.3))
+    search = SearchState(area, sides=["left"], predicate=lambda o: False)
+    free_at = clock.now() + 0.5
+    wait = WaitForWork(team, search, "left", poll=0.1, look=lambda: clock.now() >= free_at)
+    assert "look" in wait.outcomes and "look" not in WaitForWork(team, search, "right").outcomes
+    assert wait.handle(ctx) == "look"  # the right arm works meanwhile
+    assert clock.now() >= free_at  # (it parked first, out of the right arm's way)
+    team.set_idle("right", True)
+    assert not team.all_idle()  # the left is busy while it looks
+    team.set_idle("right", False)
+    # Back from its look, it waits (no second look, though ``look()`` still holds)
+    # until the right arm is idle too: all is done.
+    threading.Timer(0.3, team.set_idle, ("right", True)).start()
+    assert wait.handle(ctx) == "done" and team.all_idle()
+    cell.close()
+    robot.close()

@@ -268,6 +268,56 @@ def test_a_region_released_early_goes_to_the_arm_waiting_for_it():
     robot.close()
 
 
+def test_two_parts_of_a_region_are_held_at_once_and_the_whole_only_alone():
+    """The parallel dual demo's middle: the arms work at once on border pieces in
+    stretches of it apart; work that needs all of it (a hand-over) waits for both, and
+    in turn holds up either stretch; first come, first served between requests that
+    overlap."""
+    from rapidbaxter.motion.coordination import overlap, part
+
+    near, far = part("middle", 0.3, 0.5), part("middle", 0.55, 0.75)
+    assert overlap("middle", near) and overlap(far, "middle") and not overlap(near, far)
+    assert overlap(near, part("middle", 0.45, 0.65)) and not overlap("middle", "middles")
+    with pytest.raises(ConfigurationError, match="lo < hi"):
+        part("middle", 0.5, 0.3)
+    with pytest.raises(ConfigurationError, match=r"middle/0\.35:0\.55"):
+        overlap("middle/near", "middle")
+    robot = SimRobot("rainbow", seed=0)
+    cell = open_cell(robot, coordinate=True)
+    c, clock = cell.coordinator, robot.clock
+    spans: dict[str, list[tuple[float, float]]] = {"left": [], "right": []}
+
+    def work(side: str, regions: list[tuple[float, str, float]]):
+        def run():
+            for at, region, hold in regions:
+                clock.wait_until(lambda at=at: clock.now() >= t0 + at, None)
+                with c.reserve(side, region):
+                    a = clock.now() - t0
+                    clock.sleep(hold)
+                    spans[side].append((round(a, 1), round(clock.now() - t0, 1)))
+            return side
+
+        return run
+
+    t0 = clock.now()
+    _at_once(robot, {
+        # The left: the near stretch at 0 s for 2 s; then all of it, asked at 2.5 s.
+        "left": work("left", [(0.0, near, 2.0), (2.5, "middle", 1.0)]),
+        # The right: the far stretch at 0.5 s for 3 s (at once with the left's near
+        # one); then the near one, asked at 3 s, behind the left's whole middle.
+        "right": work("right", [(0.5, far, 3.0), (3.0, near, 1.0)]),
+    })  # fmt: skip
+    (left_near, whole), (right_far, right_near) = spans["left"], spans["right"]
+    assert left_near == pytest.approx((0.0, 2.0), abs=0.06)
+    assert right_far == pytest.approx((0.5, 3.5), abs=0.06)  # no wait for the near one
+    assert whole == pytest.approx((3.5, 4.5), abs=0.06)  # waited for the far one
+    assert right_near == pytest.approx((4.5, 5.5), abs=0.06)  # queued behind the whole
+    assert c.stats["right"].reserve_waits == 1 and c.stats["left"].reserve_waits == 1
+    assert c.free_for("left", "middle") and c.holder(near) is None
+    cell.close()
+    robot.close()
+
+
 def test_an_arm_works_meanwhile_while_it_waits_for_a_region_and_keeps_its_turn():
     """An arm waiting for the middle sweeps its own half meanwhile (the parallel dual
     demo): its place in the queue is kept, so the arm that lets the middle go and asks

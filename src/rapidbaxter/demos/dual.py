@@ -27,6 +27,7 @@ from rapidbaxter.geometry import Pose
 from rapidbaxter.manipulation import BoxPlace, HandOver
 from rapidbaxter.manipulation.place_strategies import HANDOVER_SPREAD
 from rapidbaxter.motion import SearchArea
+from rapidbaxter.motion.coordination import part
 from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.scenario import Scenario
 from rapidbaxter.tasks import (
@@ -73,6 +74,11 @@ MIDDLE = 0.10
 RESERVED = 0.15
 """m either side of the border: work on a piece this near it holds the middle (measured:
 an arm at a piece 12 cm from the border found no grasp while the other worked on it)."""
+APART = 0.10
+"""m either side of a piece in the arm's own half, in distance from the robot (x), that
+the work on it holds of the middle (``coordination.part``): two arms work by the
+border at once on pieces 2 × 10 cm apart or more, a hand's width and more between the
+grippers. A hand-over, or a piece across the border, holds all of the middle."""
 SWEEP_SHORT = 0.045
 """m short of the border an arm's sweeps of its half stop (measured: sweeps over the
 middle blocked the other arm). Then the strip its last look has left, to
@@ -154,6 +160,18 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
             return hand_over or abs(float(piece.position[1]) - decide.border) < RESERVED
 
         return needs_middle
+
+    def part_of_the_middle(side: str) -> Callable[[TaskContext], str]:
+        def needs(ctx: TaskContext) -> str:
+            piece = ctx.blackboard.get(TARGET if TARGET in ctx.blackboard else HELD)
+            if boxes.arm_for(piece, decide.border) not in (side, None):
+                return "middle"  # a hand-over: it goes down on the border
+            if (float(piece.position[1]) > decide.border) != (side == "left"):
+                return "middle"  # across the border: its forearm over the middle
+            x = float(piece.position[0])
+            return part("middle", x - APART, x + APART)
+
+        return needs
 
     def hand_over(side: str) -> Callable[[TaskContext], bool]:
         def to_the_other_arm(ctx: TaskContext) -> bool:
@@ -245,10 +263,14 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         # at the end). Not its views by the middle: there its hand blocked the other's
         # put-downs on the border (measured, seeds 1, 2, 5, 7: 4 each, and 4 yields).
         meanwhile = LookWhileWaiting(area(side, MIDDLE), functools.partial(
-            coordinator.turn, side, "middle"), sweep=area(side, -RESERVED),
+            coordinator.turn, side), sweep=area(side, -RESERVED),
             predicate=search.predicate, sides=[side])  # fmt: skip
-        b.add("work", Reserving(hand.initial("hand_over").build(), side, "middle",
-                                on_the_border(side), off_the_border(side), meanwhile),
+        # Two border pieces far enough apart are worked on at once (measured, bench
+        # dual at 5065591: 111 reservations of the one middle, 83.4 s waited in 10
+        # episodes).
+        b.add("work", Reserving(hand.initial("hand_over").build(), side,
+                                part_of_the_middle(side), on_the_border(side),
+                                off_the_border(side), meanwhile),
               placed="leave", lost="search", skip="give_up", failure="failure")  # fmt: skip
         b.add("leave", LeaveSharedAreaState(home="parked"), success="tell", failure="failure")
         b.add("tell", TellTheOtherArm(team), success="search", failure="failure")
@@ -261,8 +283,12 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         b.add("free", Branch(middle_free(side)), yes="early_look", no="idle")
         b.add("early_look", last_look(side, search, "early_look"),
               found="work", not_found="idle", failure="failure")  # fmt: skip
-        b.add("idle", WaitForWork(team, search, side), work="search", done="last_look",
-              failure="failure")  # fmt: skip
+        # Idle while the other works, it looks over the middle as soon as it is free
+        # (measured, bench dual at 5065591, seed 4: the right arm idle 17 s, its look
+        # over the middle made after the left's last piece, 3.9 s of the run's end).
+        free = functools.partial(coordinator.free_for, side, "middle")
+        b.add("idle", WaitForWork(team, search, side, look=free), work="search",
+              done="last_look", look="early_look", failure="failure")  # fmt: skip
         b.add("last_look", last_look(side, search, "last_look"),
               found="busy", not_found="success", failure="failure")  # fmt: skip
         b.add("busy", Busy(team, side), success="work", failure="failure")

@@ -150,6 +150,36 @@ class CoordinationStats:
     reserve_waits: int = 0
 
 
+def overlap(a: str, b: str) -> bool:
+    """Whether regions ``a`` and ``b`` overlap. A region is a name (``middle``) or a
+    stretch of one along the table's depth, in m from the robot: ``middle/0.35:0.55``.
+    A stretch overlaps the whole region and the stretches it meets, not the others."""
+    (ra, sa), (rb, sb) = _stretch(a), _stretch(b)
+    if ra != rb:
+        return False
+    return sa is None or sb is None or (sa[0] < sb[1] and sb[0] < sa[1])
+
+
+def part(region: str, lo: float, hi: float) -> str:
+    """The stretch ``lo`` to ``hi`` m from the robot of ``region`` (see :func:`overlap`)."""
+    if not lo < hi:
+        raise ConfigurationError(f"a part of {region!r} needs lo < hi, got {lo} and {hi}")
+    return f"{region}/{lo:.3f}:{hi:.3f}"
+
+
+def _stretch(region: str) -> tuple[str, tuple[float, float] | None]:
+    root, _, rest = region.partition("/")
+    if not rest:
+        return root, None
+    try:
+        lo, hi = (float(v) for v in rest.split(":"))
+    except ValueError:
+        raise ConfigurationError(
+            f"region {region!r}: a part is written name/lo:hi (m), e.g. middle/0.35:0.55"
+        ) from None
+    return root, (lo, hi)
+
+
 class ArmCoordinator:
     """Keeps two arms that move at once apart in time (see the module)."""
 
@@ -164,8 +194,8 @@ class ArmCoordinator:
         # Each arm's promises as they were made (robot time made, the promise), for
         # where the arm was over a past while (:meth:`promised`).
         self._history: dict[str, list[tuple[float, Commitment]]] = {s: [] for s in SIDES}
-        self._regions: dict[str, str] = {}
-        self._queues: dict[str, list[str]] = {}
+        self._regions: dict[str, str] = {}  # region held -> the arm holding it
+        self._queue: list[tuple[str, str]] = []  # (arm, region) waiting, first come first
         self._lock = threading.RLock()
         self.stats = {side: CoordinationStats() for side in SIDES}
 
@@ -276,22 +306,26 @@ class ArmCoordinator:
         meanwhile: Callable[[], object] | None = None,
     ) -> Iterator[None]:
         """Hold ``region`` (a name: ``middle``, the hand-over spot) for ``side`` in this
-        block: the other arm's ``reserve`` of the same region waits (in robot time)
-        until it is released. First come, first served: an arm that releases a region
-        and asks for it again goes behind one that was waiting (measured: without the
-        queue, an arm handing pieces over kept the middle for 36 s while the other
-        waited to take them). For work that needs a place to itself for longer than
-        one motion (putting a piece down for the other arm, taking it up).
-        ``meanwhile``: work to do while it waits, its place in the queue kept (it
-        should end soon after :meth:`turn` comes true: a sweep of the arm's own half,
-        say). Raises :class:`ActionCancelled` if ``stop()`` comes true while it
-        waits."""
+        block: the other arm's ``reserve`` of the same region, or of one overlapping it,
+        waits (in robot time) until it is released. A region may be a stretch of one
+        (:func:`part`: ``middle/0.35:0.55``), which overlaps the whole and the
+        stretches it meets (:func:`overlap`): the arms may hold two stretches of the
+        middle apart at once, and the whole only alone. First come, first
+        served among requests that overlap: an arm that releases a region and asks for
+        it again goes behind one that was waiting (measured: without the queue, an arm
+        handing pieces over kept the middle for 36 s while the other waited to take
+        them). For work that needs a place to itself for longer than one motion
+        (putting a piece down for the other arm, taking it up). ``meanwhile``: work to
+        do while it waits, its place in the queue kept (it should end soon after
+        :meth:`turn` comes true: a sweep of the arm's own half, say). Raises
+        :class:`ActionCancelled` if ``stop()`` comes true while it waits."""
         clock, stats = self.clock, self.stats[side]
         t0 = clock.now()
+        request = (side, region)
         with self._lock:
             mine = self._regions.get(region) == side  # a re-entry: already held
             if not mine:
-                self._queues.setdefault(region, []).append(side)
+                self._queue.append(request)
 
         def my_turn() -> bool:
             return self.turn(side, region)
@@ -302,19 +336,19 @@ class ArmCoordinator:
                 meanwhile()
             except BaseException:
                 with self._lock:
-                    self._queues[region].remove(side)
+                    self._queue.remove(request)
                 raise
             busy = clock.now() - t0
         while not mine:
             with self._lock:
                 if my_turn():
-                    self._queues[region].pop(0)
+                    self._queue.remove(request)
                     self._regions[region] = side
                     break
             clock.wait_until(lambda: my_turn() or stop(), None)
             if stop():
                 with self._lock:
-                    self._queues[region].remove(side)
+                    self._queue.remove(request)
                 raise ActionCancelled(f"{side} arm: cancelled while waiting for the {region}")
         stats.waited += clock.now() - t0 - busy
         stats.reserve_waits += clock.now() > t0 + busy
@@ -332,6 +366,36 @@ class ArmCoordinator:
                 return False
             del self._regions[region]
             return True
+
+    def _held_by_the_other(self, side: str, region: str) -> bool:
+        return any(s != side and overlap(r, region) for r, s in self._regions.items())
+
+    def turn(self, side: str, region: str | None = None) -> bool:
+        """Whether ``side``, waiting in :meth:`reserve` for ``region`` (default: the
+        region it waits for first), gets it now: the other arm holds no region
+        overlapping it, and no request of the other arm's for one is ahead in the
+        queue."""
+        with self._lock:
+            mine = [i for i, (s, r) in enumerate(self._queue) if s == side]
+            if region is not None:
+                mine = [i for i in mine if self._queue[i][1] == region]
+            if not mine:
+                return False
+            i = mine[0]
+            region = self._queue[i][1]
+            ahead = any(s != side and overlap(r, region) for s, r in self._queue[:i])
+            return not ahead and not self._held_by_the_other(side, region)
+
+    def free_for(self, side: str, region: str) -> bool:
+        """Whether ``side`` would get ``region`` at once: the other arm neither holds
+        nor waits for a region overlapping it."""
+        with self._lock:
+            waiting = any(s != side and overlap(r, region) for s, r in self._queue)
+            return not waiting and not self._held_by_the_other(side, region)
+
+    def holder(self, region: str) -> str | None:
+        """The arm holding ``region`` itself (None: nobody)."""
+        return self._regions.get(region)
 
     @staticmethod
     def other(side: str) -> str:
@@ -389,25 +453,6 @@ class ArmCoordinator:
 
         done = clock.wait_until(lambda: halt() or moved_on() or settled(), timeout)
         return done and (moved_on() or settled())
-
-    def turn(self, side: str, region: str) -> bool:
-        """Whether ``side``, waiting in :meth:`reserve` for ``region``, gets it now:
-        the region is free and ``side`` is first in its queue."""
-        with self._lock:
-            queue = self._queues.get(region, [])
-            return region not in self._regions and bool(queue) and queue[0] == side
-
-    def free_for(self, side: str, region: str) -> bool:
-        """Whether ``side`` would get ``region`` at once: no other arm holds it or waits
-        for it."""
-        with self._lock:
-            holder = self._regions.get(region)
-            queue = self._queues.get(region, [])
-            return holder in (None, side) and all(s == side for s in queue)
-
-    def holder(self, region: str) -> str | None:
-        """The arm holding ``region`` (None: free)."""
-        return self._regions.get(region)
 
     def settle(self, side: str, q: FloatArray) -> None:
         """``side``'s arm is at rest at ``q`` (its motion ended, or it was stopped)."""

@@ -99,13 +99,27 @@ class Team:
 class WaitForWork(TaskState):
     """An arm that found nothing to do waits: for a piece the other arm puts down for
     it (or gave up on), a piece of its own that perception sees meanwhile, or every
-    arm idle — then all is done. Outcomes: ``work`` (search again), ``done``."""
+    arm idle — then all is done. Outcomes: ``work`` (search again), ``done``; with
+    ``look``, also ``look`` once a wait, as soon as ``look()`` says a look it could
+    make now would help (the middle, free again, that the last looks must see: made
+    while the other arm works, not after it)."""
 
-    outcomes = ("work", "done", "failure")
+    outcomes: tuple[str, ...] = ("work", "done", "failure")
 
-    def __init__(self, team: Team, search: SearchState, side: str, poll: float = 1.0) -> None:
+    def __init__(
+        self,
+        team: Team,
+        search: SearchState,
+        side: str,
+        poll: float = 1.0,
+        look: Callable[[], bool] | None = None,
+    ) -> None:
         super().__init__()
         self.team, self.search, self.side, self.poll = team, search, side, poll
+        self.look = look
+        if look is not None:
+            self.outcomes = (*type(self).outcomes, "look")
+        self._looked = False  # this wait's look made
 
     def handle(self, ctx: TaskContext) -> str:
         team, side = self.team, self.side
@@ -117,6 +131,11 @@ class WaitForWork(TaskState):
             posted = any(m not in done for m in team.posts(side))  # not taken meanwhile
             return posted or any(wanted(o) for o in world.objects())
 
+        look = self.look
+
+        def to_look() -> bool:
+            return look is not None and not self._looked and look()
+
         group = ctx.moves[side]
         if reaches_into(group, 0.0, 0.25):  # out of the other's way while it works
             with self.moving(group):
@@ -125,7 +144,8 @@ class WaitForWork(TaskState):
         ctx.face.show(Faces.NEUTRAL, f"The {side} arm waits for the other")
         while True:
             ctx.robot.clock.wait_until(
-                lambda: self.cancel_requested or work() or team.all_idle(), self.poll
+                lambda: self.cancel_requested or work() or team.all_idle() or to_look(),
+                self.poll,
             )
             if self.cancel_requested:
                 team.set_idle(side, False)
@@ -133,9 +153,16 @@ class WaitForWork(TaskState):
             if work():
                 team.set_idle(side, False)
                 team.take_posts(side)
+                self._looked = False
                 return "work"
             if team.all_idle():
+                self._looked = False
                 return "done"  # it stays idle: the other arms see that it is done
+            if to_look():
+                # Busy while it looks: the other arm, idle meanwhile, must not end.
+                team.set_idle(side, False)
+                self._looked = True
+                return "look"
 
 
 class Busy(TaskState):
@@ -238,13 +265,16 @@ class HandToTheOtherArm(TaskState):
 class Reserving(State):
     """Runs ``child`` holding ``region`` for the arm, when ``when(ctx)`` says the work
     needs it (a piece on the border, a hand-over): the other arm's ``Reserving`` of the
-    same region waits until this one is done — or until ``leaves(ctx, ee)``, asked of
+    same region, or of one overlapping it (``ArmCoordinator.reserve``), waits until
+    this one is done — or until ``leaves(ctx, ee)``, asked of
     each motion the arm starts with where it takes the hand (``ee``, the end
     effector's pose at its end), says the work is leaving the region for good (a piece
     taken off the border and carried to a box far from it): the other arm then plans
     against that motion's end, out of the way (should the work come back, a piece put
     back where it was, it goes without the region: the coordinator still keeps the
-    arms apart in time). ``meanwhile``: a state run while it waits for its turn
+    arms apart in time). ``region`` may be a function of the context: the part of
+    the middle a piece's work needs, say (``middle/near``, or all of ``middle``).
+    ``meanwhile``: a state run while it waits for its turn
     (its place in the queue kept), told of the turn by ``coordinator.turn``: a
     :class:`LookWhileWaiting` over the arm's own half, say. Without a coordinator (one
     arm at a time) it just runs ``child``. Its outcomes are the child's."""
@@ -253,13 +283,19 @@ class Reserving(State):
         self,
         child: State,
         side: str,
-        region: str,
+        region: str | Callable[[TaskContext], str],
         when: Callable[[TaskContext], bool],
         leaves: Callable[[TaskContext, Pose], bool] | None = None,
         meanwhile: State | None = None,
     ) -> None:
         super().__init__()
-        self.child, self.side, self.region, self.when = child, side, region, when
+        self.child, self.side, self.when = child, side, when
+        self._region: Callable[[TaskContext], str]
+        if isinstance(region, str):
+            self.region, name = region, region
+            self._region = lambda ctx: name
+        else:
+            self.region, self._region = "region", region  # named by what it returns
         self.leaves, self.meanwhile = leaves, meanwhile
         self.outcomes = child.outcomes
         self._scope: MotionScope | None = None
@@ -271,7 +307,8 @@ class Reserving(State):
             return self._run(ctx)
         t0 = ctx.robot.clock.now()
         group = ctx.moves[self.side]
-        if not coordinator.free_for(self.side, self.region) and reaches_into(group, 0.0, 0.25):
+        region = self._region(ctx)
+        if not coordinator.free_for(self.side, region) and reaches_into(group, 0.0, 0.25):
             # Out of the way of the arm working there, while this one waits (measured:
             # an untucked forearm waiting by the middle blocked every put-down there;
             # and an arm that asked just as the other, already waiting, got it — seen
@@ -297,20 +334,20 @@ class Reserving(State):
                 finally:
                     worked[0] = ctx.robot.clock.now() - t
 
-        with coordinator.reserve(self.side, self.region, lambda: self.cancel_requested, meanwhile):
+        with coordinator.reserve(self.side, region, lambda: self.cancel_requested, meanwhile):
             waited = ctx.robot.clock.now() - t0 - worked[0]
-            ctx.record("reserve", arm=self.side, region=self.region, waited=round(waited, 3),
+            ctx.record("reserve", arm=self.side, region=region, waited=round(waited, 3),
                        meanwhile=round(worked[0], 3))  # fmt: skip
             if self.leaves is None:
                 return self._run(ctx)
             leaves = self.leaves
 
             def sent(traj: JointTrajectory) -> None:  # on the arm's thread, as it starts
-                if coordinator.holder(self.region) != self.side:
+                if coordinator.holder(region) != self.side:
                     return
                 end = group.ik.fk(np.asarray(traj.points[-1].positions, dtype=float))
-                if leaves(ctx, end) and coordinator.release(self.side, self.region):
-                    ctx.record("release", arm=self.side, region=self.region)
+                if leaves(ctx, end) and coordinator.release(self.side, region):
+                    ctx.record("release", arm=self.side, region=region)
 
             stop = group.sending.subscribe(sent)
             try:
