@@ -150,26 +150,32 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         return table_area((x0 + depth / 2, y0 + (width / 2 + band) / 2, t.top_z),
                           (depth, width / 2 + band))  # fmt: skip
 
+    def middle_for(side: str, piece: PerceivedObject) -> str | None:
+        """What of the middle ``side``'s work on ``piece`` holds (None: none of it)."""
+        if boxes.arm_for(piece, decide.border) not in (side, None):
+            return "middle"  # a hand-over: it goes down on the border
+        if abs(float(piece.position[1]) - decide.border) >= RESERVED:
+            return None
+        if (float(piece.position[1]) > decide.border) != (side == "left"):
+            return "middle"  # across the border: its forearm over the middle
+        x = float(piece.position[0])
+        return part("middle", x - APART, x + APART)
+
+    def worked_on(ctx: TaskContext) -> PerceivedObject | None:
+        key = TARGET if TARGET in ctx.blackboard else HELD
+        return ctx.blackboard.get(key) if key in ctx.blackboard else None
+
     def on_the_border(side: str) -> Callable[[TaskContext], bool]:
         def needs_middle(ctx: TaskContext) -> bool:
-            key = TARGET if TARGET in ctx.blackboard else HELD
-            if key not in ctx.blackboard:
-                return False
-            piece = ctx.blackboard.get(key)
-            hand_over = boxes.arm_for(piece, decide.border) not in (side, None)
-            return hand_over or abs(float(piece.position[1]) - decide.border) < RESERVED
+            piece = worked_on(ctx)
+            return piece is not None and middle_for(side, piece) is not None
 
         return needs_middle
 
     def part_of_the_middle(side: str) -> Callable[[TaskContext], str]:
-        def needs(ctx: TaskContext) -> str:
-            piece = ctx.blackboard.get(TARGET if TARGET in ctx.blackboard else HELD)
-            if boxes.arm_for(piece, decide.border) not in (side, None):
-                return "middle"  # a hand-over: it goes down on the border
-            if (float(piece.position[1]) > decide.border) != (side == "left"):
-                return "middle"  # across the border: its forearm over the middle
-            x = float(piece.position[0])
-            return part("middle", x - APART, x + APART)
+        def needs(ctx: TaskContext) -> str:  # asked once ``on_the_border`` said yes
+            piece = worked_on(ctx)
+            return (middle_for(side, piece) if piece is not None else None) or "middle"
 
         return needs
 

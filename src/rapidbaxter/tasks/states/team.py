@@ -273,7 +273,8 @@ class Reserving(State):
     against that motion's end, out of the way (should the work come back, a piece put
     back where it was, it goes without the region: the coordinator still keeps the
     arms apart in time). ``region`` may be a function of the context: the part of
-    the middle a piece's work needs, say (``middle/near``, or all of ``middle``).
+    the middle a piece's work needs, say (a stretch of it, ``middle/0.35:0.55``, or all
+    of ``middle``).
     ``meanwhile``: a state run while it waits for its turn
     (its place in the queue kept), told of the turn by ``coordinator.turn``: a
     :class:`LookWhileWaiting` over the arm's own half, say. Without a coordinator (one
