@@ -821,3 +821,49 @@ def test_with_both_arms_at_once_a_grasp_waits_for_the_other_arm_only_if_it_may_b
     finally:
         cell.close()
         robot.close()
+
+
+@pytest.mark.slow
+def test_the_hand_camera_sees_a_held_piece_off_the_fingers_centre_by_its_mount_error():
+    """A camera mounted 4 mm off where the robot believes sees the piece its fingers
+    hold (centred by their closing) off the fingers' centre by as much, and the next
+    grasps of that arm move the other way (the realistic profile's camera errors pushed
+    pieces 2.4–6.6 mm as the fingers closed, disturbing some)."""
+    import mujoco
+
+    from rapidbaxter.manipulation import AimAcross
+    from rapidbaxter.model import Kinematics
+    from rapidbaxter.perception import PerceptionService
+    from rapidbaxter.scenario.realism import RealismProfile
+
+    off = RealismProfile(name="camera-off", camera_mount_position_error=0.004)
+    robot = SimRobot("boxes", seed=5, realism=off)
+    perception = PerceptionService(robot).start()
+    try:
+        scene, objs = scene_from_truth(robot)
+        group = MoveGroup(robot, "right", scene)
+        obj = min(objs, key=lambda o: o.position[1])  # the right arm's side
+        # Where the mount truly is: the camera sits err (its link's frame) from the
+        # URDF's, so it sees everything err nearer the other way.
+        desc = robot.description
+        camera = desc.arm("right").camera
+        err = robot.sim.model.cam_pos[mujoco.mj_name2id(
+            robot.sim.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)]  # fmt: skip
+        k = Kinematics(desc)
+        link = k.frame_pose(desc.arm("right").ee_link, {}).inverse() @ k.frame_pose(
+            desc.camera_link(camera), {}
+        )
+        expected = -float((link.rotation @ err)[1])
+        assert abs(expected) > 0.002  # across the fingers, this seed's camera is well off
+
+        aim = AimAcross()
+        result = pick(group, obj, TopGrasp(), perception, aim=aim)
+        assert result.across == 0.0  # nothing held before: aimed as seen
+        assert aim.views("right") == 1 and aim.views("left") == 0
+        assert aim.offset("right") == pytest.approx(expected, abs=0.0007)
+        grasp = result.choice.grasp
+        moved = aim.aimed(grasp, "right").pose.position - grasp.pose.position
+        assert moved == pytest.approx(-aim.offset("right") * grasp.pose.rotation[:, 1])
+    finally:
+        perception.stop()
+        robot.close()

@@ -31,7 +31,9 @@ PARTS = (
     "pregrasp",
     "last_look",
     "approach",
+    "centring",
     "close",
+    "held_look",
     "lift",
     "transport",
     "place_look",
@@ -46,7 +48,10 @@ PARTS = (
 """The parts of a pick-and-place cycle, in the order they come (``place_look``: a look
 at the pieces beside the spot, when their estimates block the way down;
 ``place_check``: the still image after the retreat that shows the piece stayed where
-it was put; ``settle``: waiting for the arm to come to rest after a motion the
+it was put; ``centring``: the
+hand camera's look at the piece between the open fingers, and the hand moved across to
+centre it; ``held_look``: the hand camera's look, the fingers closed, at the piece
+they hold (:class:`~rapidbaxter.manipulation.aim.AimAcross`); ``settle``: waiting for the arm to come to rest after a motion the
 controller reports over; ``wait``: for the other arm to leave room)."""
 
 OTHER = "other"

@@ -1,5 +1,6 @@
 """Manipulation: grasp and place strategies, pick and place (thesis §2.4.4, §4.1)."""
 
+from rapidbaxter.manipulation.aim import AimAcross
 from rapidbaxter.manipulation.grasp import (
     FirstOf,
     Grasp,
@@ -27,6 +28,7 @@ from rapidbaxter.manipulation.place_strategies import (
 )
 
 __all__ = [
+    "AimAcross",
     "ApproachBlocked",
     "BoxPlace",
     "DroppedPiece",

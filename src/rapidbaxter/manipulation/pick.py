@@ -23,6 +23,7 @@ from rapidbaxter.errors import (
 )
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import FaceLogger, Faces
+from rapidbaxter.manipulation.aim import AimAcross
 from rapidbaxter.manipulation.grasp import (
     TABLE,
     Grasp,
@@ -85,11 +86,16 @@ class ApproachBlocked(GraspNotTried):
 @dataclass(frozen=True)
 class PickResult:
     """Attributes: the object; the grasp used; retries of stages that failed (each
-    stage is tried, retried once, then tried once more with its pose changed slightly)."""
+    stage is tried, retried once, then tried once more with its pose changed slightly);
+    m the grasp moved across the fingers by what the hand camera showed of the pieces
+    held before (:class:`~rapidbaxter.manipulation.aim.AimAcross`), and m the hand moved
+    across to centre the piece between the open fingers before they closed."""
 
     obj: PerceivedObject
     choice: GraspChoice
     retries: int
+    across: float = 0.0
+    centred: float = 0.0
 
 
 NUDGE = 0.01
@@ -102,9 +108,14 @@ def pick(
     generator: GraspGenerator | None = None,
     perception: PerceptionService | None = None,
     face: FaceLogger | None = None,
+    aim: AimAcross | None = None,
 ) -> PickResult:
     """Pick ``obj`` with ``group``'s arm; raises a typed :class:`RobotFailure` (no grasp
-    reachable, no plan, a missed grasp) with the arm left clear above the table."""
+    reachable, no plan, a missed grasp) with the arm left clear above the table.
+
+    With ``aim``, the grasp moves across the fingers by what the hand camera showed of
+    the pieces held before, and, held, this piece is looked at too (see
+    :class:`~rapidbaxter.manipulation.aim.AimAcross`)."""
     generator = generator or TopGrasp()
     face = face or FaceLogger.get()
     scene, side = group.scene, group.side
@@ -144,6 +155,10 @@ def pick(
         )
     with part("last_look"):
         looked = _looked_again(group, obj, grasp, perception) if perception is not None else grasp
+    # Where the camera that saw the piece sees the held ones (measured, the realistic
+    # profile: the camera's error pushed the pieces 2.4–6.6 mm as the fingers closed).
+    across = aim.offset(side) if aim is not None else 0.0
+    aimed, checked = (aim.aimed(looked, side), aim.aimed(grasp, side)) if aim else (looked, grasp)
     # The last centimetres: the fingers may touch the piece and the table surface, and
     # come nearer its neighbours than elsewhere (the line is straight, checked finely).
     with (
@@ -164,16 +179,16 @@ def pick(
             with part("approach"):
                 retries += run_stage(
                     group,
-                    sent(lambda: group.plan_cartesian([looked.pose], timing=APPROACH_TIMING)),
+                    sent(lambda: group.plan_cartesian([aimed.pose], timing=APPROACH_TIMING)),
                     # The grasp checked along its approach, if the looked-at one is not
                     # reachable in a straight line (measured: near the reach limit it
                     # was 90 % possible).
                     sent(
                         lambda: (
-                            group.plan_cartesian([grasp.pose], timing=APPROACH_TIMING)
+                            group.plan_cartesian([checked.pose], timing=APPROACH_TIMING)
                             if looked is not grasp
                             else group.plan_cartesian(
-                                [_raised(grasp.pose, 0.002)], timing=APPROACH_TIMING
+                                [_raised(checked.pose, 0.002)], timing=APPROACH_TIMING
                             )
                         )
                     ),
@@ -194,11 +209,16 @@ def pick(
             with part("retreat"):
                 _back_off(group, grasp)
             raise
+        centred = 0.0
+        if aim is not None and perception is not None:
+            with part("centring"):
+                centred = _centred(group, obj, aimed, aim, perception)
         with part("close"):
             # Done when gripping or closed (as Baxter's gripper reports); the report
             # may be false: the state decides.
             gripper.close().wait(timeout=3.0)
             gripping = gripper.is_gripping
+            closed = group.robot.clock.now()
         if not gripping:
             with part("retreat"):
                 gripper.open().wait(timeout=3.0)
@@ -217,6 +237,9 @@ def pick(
             scene.attach(obj.name, side)
         if perception is not None:
             perception.exclude(obj.marker_id)
+            if aim is not None:
+                with part("held_look"):
+                    aim.learn(group, obj, perception, closed)
 
         # The pieces lying beside it: a piece lifted straight off the table cannot
         # touch a neighbour lying on it, whatever their estimates say (measured,
@@ -278,7 +301,7 @@ def pick(
             "fingers as they lifted it: locate it again",
             high=HIGH_IF_SLIPPED,
         )
-    return PickResult(obj, choice, retries)
+    return PickResult(obj, choice, retries, across, centred)
 
 
 def given_back(
@@ -342,6 +365,40 @@ def _looked_again(
     closing = grasp.pose.rotation[:, 1]
     across = 0.5 * float(shift @ closing) * closing
     return replace(grasp, pose=Pose(grasp.pose.position + across, grasp.pose.quaternion))
+
+
+CENTRED = 0.002
+"""m: a piece seen further than this from the open fingers' centre, across them, is
+centred before they close (closing, the first finger to touch it pushes it that far;
+the referee counts a push past 5 mm as a disturbance). Measured, the realistic profile
+(boxes seed 2, centre and edge): with the grasps aimed by the held pieces, 8 of 10
+pieces lay within 1.1 mm; the two grasped with the hand turned the other way, 2.0 and
+4.0 mm off."""
+
+
+def _centred(
+    group: MoveGroup, obj: PerceivedObject, aimed: Grasp, aim: AimAcross,
+    perception: PerceptionService,
+) -> float:  # fmt: skip
+    """With the fingers open around ``obj`` at ``aimed``: m the hand moved across them to
+    centre it (0: it lay within :data:`CENTRED`, the camera could not tell, or the move
+    failed and the fingers close where they are)."""
+    off = aim.off_centre(group, obj, perception, group.robot.clock.now())
+    if off is None or abs(off) <= CENTRED:
+        return 0.0
+    closing = aimed.pose.rotation[:, 1]
+    centre = Pose(aimed.pose.position + off * closing, aimed.pose.quaternion)
+    try:
+        # At rest before the fingers close (measured, the move of 4.8 mm unsettled: the
+        # fingers closed 2.7 mm off the other way).
+        run_stage(group, lambda: group.plan_cartesian([centre], timing=APPROACH_TIMING))
+    except RobotFailure as exc:
+        if exc.fatal:
+            raise
+        log.info("%s arm: could not centre the %s piece (%s): closing where the fingers are",
+                 group.side, obj.colour, exc)  # fmt: skip
+        return 0.0
+    return off
 
 
 def lying_beside(scene: PlanningScene, obj: PerceivedObject, at: np.ndarray) -> list[str]:

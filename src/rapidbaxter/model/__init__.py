@@ -11,7 +11,7 @@ from rapidbaxter.model.description import (
     Side,
     load_description,
 )
-from rapidbaxter.model.kinematics import Kinematics, pinocchio_model
+from rapidbaxter.model.kinematics import Kinematics, camera_in_hand, pinocchio_model
 from rapidbaxter.model.poses import named_pose, pose_names
 
 __all__ = [
@@ -25,6 +25,7 @@ __all__ = [
     "Kinematics",
     "Side",
     "as_calibration",
+    "camera_in_hand",
     "load_description",
     "named_pose",
     "pinocchio_model",

@@ -238,3 +238,14 @@ class Kinematics:
         pin.framesForwardKinematics(self.model, self.data, q)
         oMf = self.data.oMf[self.model.getFrameId(frame)]
         return Pose.from_rotation(np.array(oMf.translation), np.array(oMf.rotation))
+
+
+def camera_in_hand(desc: BaxterDescription, side: str) -> Pose:
+    """The pose of ``side``'s hand camera's optical frame in its end-effector frame
+    (between the fingers): fixed, both are on the hand (the description's mount
+    correction included, when it is calibrated)."""
+    arm = desc.arm(side)
+    kinematics = Kinematics(desc)
+    ee = kinematics.frame_pose(arm.ee_link, {})
+    camera = kinematics.frame_pose(desc.camera_link(arm.camera), {})
+    return ee.inverse() @ camera @ desc.optical_frame(arm.camera)

@@ -9,13 +9,12 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from rapidbaxter.camera_model import CameraIntrinsics
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import BaxterDescription
-from rapidbaxter.model.kinematics import pinocchio_model
+from rapidbaxter.model.kinematics import camera_in_hand
 from rapidbaxter.workpieces import MARKER_SIZE
 
 FINGER_ROWS = 0.40
@@ -72,16 +71,8 @@ class SearchGeometry:
         overlap: float,
     ) -> None:
         self.height, self.overlap = height, overlap
-        model = pinocchio_model(desc)
-        data = model.createData()
-        pin.framesForwardKinematics(model, data, pin.neutral(model))
-        self._ee_to_camera: dict[str, Pose] = {}
+        self._ee_to_camera = {side: camera_in_hand(desc, side) for side in intrinsics}
         self._intrinsics = dict(intrinsics)
-        for side in intrinsics:
-            arm = desc.arm(side)
-            ee = _pose(data.oMf[model.getFrameId(arm.ee_link)])
-            cam = _pose(data.oMf[model.getFrameId(desc.camera_link(arm.camera))])
-            self._ee_to_camera[side] = ee.inverse() @ cam @ desc.optical_frame(arm.camera)
 
     def footprint(self, side: str) -> tuple[float, float]:
         """Width and height (m) of the table patch one view of ``side``'s camera sees
@@ -248,7 +239,3 @@ def _count(extent: float, footprint: float, step: float) -> int:
     if extent <= footprint + 1e-9:
         return 1
     return int(np.ceil((extent - footprint) / step - 1e-9)) + 1
-
-
-def _pose(m: pin.SE3) -> Pose:
-    return Pose.from_rotation(np.array(m.translation), np.array(m.rotation))

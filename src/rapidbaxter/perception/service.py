@@ -115,6 +115,7 @@ class PerceptionService:
         self._last_pose: dict[str, tuple[float, Pose]] = {}
         self._stamps: dict[str, deque[float]] = {n: deque(maxlen=64) for n in self.caches}
         self._sightings: dict[tuple[str, int], MarkerObservation] = {}
+        self._in_camera: dict[tuple[str, int], tuple[float, Pose]] = {}
 
     # ------------------------------------------------------------------ control
 
@@ -184,6 +185,8 @@ class PerceptionService:
             for obs in observations:
                 if obs.marker_id not in self._excluded:
                     self._sightings[frame.camera, obs.marker_id] = obs
+                seen = frame.camera_pose.inverse() @ obs.pose  # held ones too
+                self._in_camera[frame.camera, obs.marker_id] = (obs.stamp, seen)
             self._stamps[frame.camera].append(frame.stamp)
             self.stats["frames"] += 1
         self._refresh()
@@ -231,6 +234,21 @@ class PerceptionService:
         if obs is None or obs.stamp < since or kind is None:
             return None
         return (obs.pose @ Pose(np.array([0.0, 0.0, -kind.size[2] / 2]))).position
+
+    def seen_from(self, marker_id: int, camera: str, since: float) -> Pose | None:
+        """Where ``camera`` (a name or arm side) saw marker ``marker_id``, in the
+        camera's own optical frame, in one still image taken at ``since`` (robot time)
+        or later, before the filters; held pieces' markers (excluded, see
+        :meth:`exclude`) too. The camera beside the fingers sees the piece they hold,
+        which tells how far off its view is, and the piece between them before they
+        close (:class:`~rapidbaxter.manipulation.AimAcross`). None: no such image has
+        shown it."""
+        name = self._camera(camera)
+        with self._lock:
+            seen = self._in_camera.get((name, marker_id))
+        if seen is None or seen[0] < since:
+            return None
+        return seen[1]
 
     def _known(self, observations: list[MarkerObservation]) -> list[MarkerObservation]:
         return [o for o in observations if self.registry.lookup(o.marker_id) is not None]

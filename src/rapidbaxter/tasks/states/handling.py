@@ -12,6 +12,7 @@ from rapidbaxter.errors import ConfigurationError, PlanningError, RobotFailure
 from rapidbaxter.geometry import Pose
 from rapidbaxter.hri import Faces
 from rapidbaxter.manipulation import (
+    AimAcross,
     DroppedPiece,
     FellOutOfPlace,
     GraspGenerator,
@@ -89,15 +90,23 @@ class GraspState(TaskState):
     by that arm within :data:`TOO_HIGH_RADIUS` go that much lower (added up,
     :data:`TOO_HIGH_MAX` at most). An uncalibrated arm's height error changes slowly
     over the table, so the next try at the piece, and at its neighbours, is taken
-    where the fingers hold it. A piece found elsewhere was missed for that reason."""
+    where the fingers hold it. A piece found elsewhere was missed for that reason.
+
+    With ``aim`` (the default), each arm's grasps move across the fingers by how far
+    off its hand camera saw the pieces its fingers held, and, the fingers open around
+    the piece, the hand centres it if that camera sees it off (:class:`AimAcross`; the
+    grasp event's ``aimed_mm`` and ``centred_mm``)."""
 
     outcomes = ("success", "missed", "failure")
 
-    def __init__(self, generator: GraspGenerator | None = None, max_misses: int = 3) -> None:
+    def __init__(
+        self, generator: GraspGenerator | None = None, max_misses: int = 3, aim: bool = True
+    ) -> None:
         super().__init__()
         if max_misses < 1:
             raise ConfigurationError(f"GraspState max_misses must be ≥ 1, got {max_misses}")
         self.generator = generator or default_grasp()
+        self.aim = AimAcross() if aim else None
         self.max_misses = max_misses
         self._too_high: list[_TooHigh] = []
 
@@ -134,7 +143,7 @@ class GraspState(TaskState):
         generator = self.generator.lowered(lower) if lower else self.generator
         try:
             with self.moving(group):
-                result = pick(group, target, generator, ctx.perception, ctx.face)
+                result = pick(group, target, generator, ctx.perception, ctx.face, self.aim)
         except MissedGrasp as exc:
             log.info("%s", exc)
             if exc.high:
@@ -171,6 +180,8 @@ class GraspState(TaskState):
             "grasp", **piece_fields(target), arm=group.side, result="success",
             duration=ctx.robot.clock.now() - start, stage_retries=result.retries,
             grasp=result.choice.grasp.label,
+            **({"aimed_mm": round(result.across * 1000, 1)} if result.across else {}),
+            **({"centred_mm": round(result.centred * 1000, 1)} if result.centred else {}),
         )  # fmt: skip
         ctx.blackboard.set(HELD, target)
         ctx.blackboard.set(LAST_ARM, group.side)

@@ -1,0 +1,135 @@
+"""Aiming across the fingers by what the hand camera sees of the piece they hold.
+
+The hand camera's view of the table is off by its mount's error (a camera mount
+measured by hand: millimetres) wherever it looks, and a grasp aimed where it sees a
+piece is off by as much across the fingers: the first finger to reach the piece pushes
+it that far as they close (the referee counts a piece pushed more than 5 mm as
+disturbed). A held piece is centred between the fingers by their closing, and the same
+camera sees it there: how far across the fingers the camera sees it is how far off its
+view is, measured on every grasp, with no calibration routine and no marker of its own.
+
+Measured (the realistic profile, boxes seed 2, the right arm, 6 grasps): the held
+piece seen 2.9–4.6 mm to one side across the fingers (an ideal camera: 0.1–0.2 mm),
+and each grasp aimed where that camera saw the piece met it 2.4–6.6 mm off the fingers'
+centre on the same side; the grasp that met it 6.6 mm off pushed it past 5 mm.
+"""
+
+from __future__ import annotations
+
+import statistics
+from dataclasses import replace
+
+import numpy as np
+
+from rapidbaxter.geometry import Pose
+from rapidbaxter.manipulation.grasp import Grasp
+from rapidbaxter.model import camera_in_hand
+from rapidbaxter.motion import MoveGroup
+from rapidbaxter.perception import PerceivedObject, PerceptionService
+
+LEARN = 3
+"""Held pieces an arm looks at before it stops waiting for a view of them: the
+camera's error is its mount's, fixed, and the median of three views stands against one
+misread."""
+HELD_LOOK = 0.3
+"""s at most an arm waits, its fingers closed on a piece, for an image taken since
+(the hand cameras stream at 10 Hz and a frame arrives 50 ms after it is taken, under the
+realistic profile): 0.15 s usually."""
+MAX_ACROSS = 0.008
+"""m: a held piece seen further across the fingers than this is not a camera error but a
+misread or a piece held askew (the fingers open 8.2 mm either side of a Duplo brick: a
+grasp that far off closes on nothing)."""
+
+
+class AimAcross:
+    """What the held pieces showed of each arm's hand camera, and the grasps moved by it.
+
+    One per demo (a grasp state keeps it), for both arms: each arm learns its own
+    camera. ``offset(side)`` is the median, over the views so far, of how far across
+    the fingers (along the end-effector's y axis) the camera saw the piece they held;
+    a grasp aimed by that camera's view moves the other way by as much.
+    """
+
+    def __init__(self) -> None:
+        self._seen: dict[str, list[float]] = {}
+        self._in_hand: dict[str, Pose] = {}
+
+    def offset(self, side: str) -> float:
+        """m across the fingers that ``side``'s camera sees a centred piece (0 until it
+        has seen one)."""
+        seen = self._seen.get(side)
+        return statistics.median(seen) if seen else 0.0
+
+    def views(self, side: str) -> int:
+        """How many held pieces ``side``'s camera was seen to hold so far."""
+        return len(self._seen.get(side, ()))
+
+    def learning(self, side: str) -> bool:
+        """Whether ``side`` still waits, its fingers closed, for a view of what they hold."""
+        return self.views(side) < LEARN
+
+    def aimed(self, grasp: Grasp, side: str) -> Grasp:
+        """``grasp`` (aimed where ``side``'s camera saw the piece) moved across the
+        fingers by that camera's offset."""
+        offset = self.offset(side)
+        if offset == 0.0:
+            return grasp
+        closing = grasp.pose.rotation[:, 1]
+        return replace(
+            grasp, pose=Pose(grasp.pose.position - offset * closing, grasp.pose.quaternion)
+        )
+
+    def learn(
+        self, group: MoveGroup, obj: PerceivedObject, perception: PerceptionService, since: float
+    ) -> float | None:
+        """With the fingers closed on ``obj`` at robot time ``since``: wait (at most
+        :data:`HELD_LOOK`) for the hand camera's image of it taken since, and keep how
+        far across the fingers it sees it. Returns that (m), or None: the arm has
+        learnt enough (:data:`LEARN`), no image came, or the view was implausible."""
+        side = group.side
+        if not self.learning(side):
+            return None
+        across = self._across(group, obj, perception, since)
+        if across is not None:
+            self._seen.setdefault(side, []).append(across)
+        return across
+
+    def off_centre(
+        self, group: MoveGroup, obj: PerceivedObject, perception: PerceptionService, since: float
+    ) -> float | None:
+        """With the fingers open around ``obj``, arrived at robot time ``since``: m
+        ``obj`` lies from their centre across them (along the end-effector's y axis),
+        from the hand camera's image taken since, less the camera's own offset: the
+        view of a held piece and this one are taken from the same place, so the
+        camera's error cancels (whatever else moved the piece off the aim: the arm's
+        kinematic error, the views it was aimed by). None: the camera's offset is not
+        learnt yet, or no image came (waited at most :data:`HELD_LOOK`)."""
+        if not self.views(group.side):
+            return None
+        across = self._across(group, obj, perception, since)
+        return None if across is None else across - self.offset(group.side)
+
+    def _across(
+        self, group: MoveGroup, obj: PerceivedObject, perception: PerceptionService, since: float
+    ) -> float | None:
+        """m across the fingers ``side``'s camera sees ``obj``'s marker in an image taken
+        since ``since`` (waiting for one at most :data:`HELD_LOOK`); None if none came or
+        it is implausibly far (:data:`MAX_ACROSS`)."""
+        side = group.side
+        seen: list[Pose] = []
+
+        def looked() -> bool:
+            pose = perception.seen_from(obj.marker_id, side, since)
+            if pose is not None:
+                seen.append(pose)
+            return bool(seen)
+
+        group.robot.clock.wait_until(looked, HELD_LOOK)
+        if not seen:
+            return None
+        if side not in self._in_hand:
+            self._in_hand[side] = camera_in_hand(group.robot.description, side)
+        across = float((self._in_hand[side] @ seen[0]).position[1])
+        if not np.isfinite(across) or abs(across) > MAX_ACROSS:
+            return None
+        return across
