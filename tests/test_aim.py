@@ -26,16 +26,21 @@ class _Clock:
 
 class _HandCamera:
     """Perception as seen by :class:`AimAcross`: each held piece seen ``across`` m
-    along the end-effector's y axis, in the camera's optical frame."""
+    along the end-effector's y axis (in the camera's optical frame), a piece on the
+    table ``at`` (world)."""
 
     def __init__(self, side: str) -> None:
         self.in_hand = camera_in_hand(DESC, side)
         self.across: float | None = None
+        self.at: np.ndarray | None = None  # where a piece on the table is seen (world)
 
     def seen_from(self, marker_id, camera, since):
         if self.across is None:
             return None
         return self.in_hand.inverse() @ Pose(np.array([0.001, self.across, -0.0075]))
+
+    def sighting(self, marker_id, since, camera):
+        return self.at
 
 
 def _piece() -> PerceivedObject:
@@ -72,16 +77,21 @@ def test_grasps_move_across_the_fingers_by_the_median_of_what_held_pieces_showed
     assert clock.waits == waits
 
 
-def test_the_piece_between_the_open_fingers_is_seen_off_centre_less_the_cameras_offset():
+def test_the_piece_between_the_open_fingers_is_centred_by_where_it_is_seen_less_the_offset():
     clock = _Clock()
     group = SimpleNamespace(side="left", robot=SimpleNamespace(clock=clock, description=DESC))
     camera = _HandCamera("left")
     aim = AimAcross()
-    camera.across = -0.004
-    assert aim.off_centre(group, _piece(), camera, since=0.0) is None  # offset not learnt
+    grasp = Grasp(Pose.from_rotation([0.7, 0.3, 0.01], rz(-0.4) @ np.diag([1.0, -1.0, -1.0])))
+    closing = grasp.pose.rotation[:, 1]
+    camera.at = grasp.pose.position + 0.003 * closing  # seen 3 mm across the fingers
+    assert aim.off_centre(group, _piece(), camera, 0.0, grasp) is None  # offset not learnt
     assert clock.waits == 0
-    aim.learn(group, _piece(), camera, since=0.0)  # a held piece seen 4 mm to one side
-    camera.across = -0.001  # the next piece, before the fingers close on it
-    assert aim.off_centre(group, _piece(), camera, since=1.0) == pytest.approx(0.003)
-    camera.across = None  # no image
-    assert aim.off_centre(group, _piece(), camera, since=2.0) is None
+    camera.across = -0.004
+    aim.learn(group, _piece(), camera, since=0.0)  # a held piece seen 4 mm the other way
+    # So the piece lies 7 mm across from the fingers' centre; along them it does not
+    # matter (the fingers close across).
+    camera.at = camera.at + 0.01 * grasp.pose.rotation[:, 0]
+    assert aim.off_centre(group, _piece(), camera, 1.0, grasp) == pytest.approx(0.007)
+    camera.at = None  # no image
+    assert aim.off_centre(group, _piece(), camera, 2.0, grasp) is None

@@ -53,6 +53,7 @@ from rapidbaxter.tasks.states import (
     Branch,
     Busy,
     DecideArmState,
+    Finished,
     HandToTheOtherArm,
     LeaveSharedAreaState,
     LookWhileWaiting,
@@ -215,7 +216,7 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
     def middle_free(side: str) -> Callable[[TaskContext], bool]:
         return lambda ctx: coordinator.free_for(side, "middle")
 
-    def last_look(side: str, search: SearchState, name: str) -> State:
+    def last_look(side: str, search: SearchState, name: str, final: bool = False) -> State:
         # Before it ends, a sweep of the middle too: a piece by the border that the
         # halves' sweeps missed, or that slipped out of a gripper there (measured). It
         # looks only where no camera looked since a piece may have moved there (the
@@ -223,11 +224,16 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         # border at once found its views in each other's way (measured, seed 3: 55 %
         # seen, and the demo failed). Nothing found, it turns aside before it lets the
         # middle go (measured: an arm that ended at its last view by the border left
-        # the other's views unreachable).
+        # the other's views unreachable) — but for the arm that ends last: none is left
+        # to need room, and the run ends as the one-arm-at-a-time demo does, where it
+        # looked (measured, bench dual at 909006c: 15.1 s of parks in 10 episodes).
         last = StateMachineBuilder(f"{side}_{name}", outcomes=("found", "not_found", "failure"))
         last.add("look", SearchState(area(side, MIDDLE), predicate=search.predicate,
                                      sides=[side], order=hand_overs_first),
-                 found="found", not_found="park", failure="failure")  # fmt: skip
+                 found="found", not_found="leave" if final else "park", failure="failure")  # fmt: skip
+        if final:
+            last.add("leave", Branch(lambda ctx: not team.others_finished(side)), yes="park",
+                     no="not_found")  # fmt: skip
         last.add("park", ParkArm(side), success="not_found", failure="failure")
         return Reserving(last.initial("look").build(), side, "middle", lambda ctx: True)
 
@@ -295,8 +301,9 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         free = functools.partial(coordinator.free_for, side, "middle")
         b.add("idle", WaitForWork(team, search, side, look=free), work="search",
               done="last_look", look="early_look", failure="failure")  # fmt: skip
-        b.add("last_look", last_look(side, search, "last_look"),
-              found="busy", not_found="success", failure="failure")  # fmt: skip
+        b.add("last_look", last_look(side, search, "last_look", final=True),
+              found="busy", not_found="finished", failure="failure")  # fmt: skip
+        b.add("finished", Finished(team, side), success="success")
         b.add("busy", Busy(team, side), success="work", failure="failure")
         loops[side] = b.initial("search").build()
     b = StateMachineBuilder("dual_parallel")

@@ -8,10 +8,18 @@ disturbed). A held piece is centred between the fingers by their closing, and th
 camera sees it there: how far across the fingers the camera sees it is how far off its
 view is, measured on every grasp, with no calibration routine and no marker of its own.
 
-Measured (the realistic profile, boxes seed 2, the right arm, 6 grasps): the held
-piece seen 2.9–4.6 mm to one side across the fingers (an ideal camera: 0.1–0.2 mm),
-and each grasp aimed where that camera saw the piece met it 2.4–6.6 mm off the fingers'
-centre on the same side; the grasp that met it 6.6 mm off pushed it past 5 mm.
+The view of the piece between the open fingers, before they close, is taken from the
+same place as the view of a held one: less the camera's offset, it shows how far off
+the piece truly lies, whatever else put it there (the arm's kinematic error, the views
+the grasp was aimed by), and the hand centres it (``pick``).
+
+Measured (the realistic profile, boxes seed 2, centre and edge layouts, the right arm,
+12 grasps): each grasp aimed where the camera saw the piece met it 2.4–6.6 mm off the
+fingers' centre, on the same side (one pushed past 5 mm, disturbed); the held pieces
+were seen 3.3–3.4 mm the other way (an ideal camera: 0.1–0.2 mm). Aimed by that, the
+grasps with the hand turned as at the first met their pieces within 1.3 mm; the two
+with the hand turned a half turn, 2.0 and 4.0 mm off (the look between the open fingers
+saw the second 4.8 mm off, and the hand centred it).
 """
 
 from __future__ import annotations
@@ -95,26 +103,48 @@ class AimAcross:
         return across
 
     def off_centre(
-        self, group: MoveGroup, obj: PerceivedObject, perception: PerceptionService, since: float
+        self,
+        group: MoveGroup,
+        obj: PerceivedObject,
+        perception: PerceptionService,
+        since: float,
+        grasp: Grasp,
     ) -> float | None:
-        """With the fingers open around ``obj``, arrived at robot time ``since``: m
-        ``obj`` lies from their centre across them (along the end-effector's y axis),
-        from the hand camera's image taken since, less the camera's own offset: the
-        view of a held piece and this one are taken from the same place, so the
-        camera's error cancels (whatever else moved the piece off the aim: the arm's
-        kinematic error, the views it was aimed by). None: the camera's offset is not
-        learnt yet, or no image came (waited at most :data:`HELD_LOOK`)."""
-        if not self.views(group.side):
+        """With the fingers open around ``obj`` at ``grasp`` (arrived at robot time
+        ``since``): m the hand is to move across them (along ``grasp``'s y axis) to
+        centre ``obj`` between them, by the hand camera's image taken since, less the
+        camera's own offset. That image is taken from where the views of held pieces
+        were, so the camera's error cancels, whatever else put the piece off the aim
+        (the arm's kinematic error, the views it was aimed by); and it is placed by the
+        arm's reported pose when it was taken, which the next move starts from, not
+        where the arm was sent (measured: the arm still 1.8 mm short of it across as the
+        image was taken). None: the camera's offset is not learnt yet, or no image came
+        (waited at most :data:`HELD_LOOK`), or it is implausibly far
+        (:data:`MAX_ACROSS`)."""
+        side = group.side
+        if not self.views(side):
             return None
-        across = self._across(group, obj, perception, since)
-        return None if across is None else across - self.offset(group.side)
+        seen: list[np.ndarray] = []
+
+        def looked() -> bool:
+            at = perception.sighting(obj.marker_id, since, side)
+            if at is not None:
+                seen.append(at)
+            return bool(seen)
+
+        group.robot.clock.wait_until(looked, HELD_LOOK)
+        if not seen:
+            return None
+        closing = grasp.pose.rotation[:, 1]
+        off = float((seen[0] - grasp.pose.position) @ closing) - self.offset(side)
+        return off if abs(off) <= MAX_ACROSS else None
 
     def _across(
         self, group: MoveGroup, obj: PerceivedObject, perception: PerceptionService, since: float
     ) -> float | None:
-        """m across the fingers ``side``'s camera sees ``obj``'s marker in an image taken
-        since ``since`` (waiting for one at most :data:`HELD_LOOK`); None if none came or
-        it is implausibly far (:data:`MAX_ACROSS`)."""
+        """m across the fingers the hand camera sees ``obj``'s marker in an image taken
+        since ``since`` (waiting for one at most :data:`HELD_LOOK`), in the hand's own
+        frame; None if none came or it is implausibly far (:data:`MAX_ACROSS`)."""
         side = group.side
         seen: list[Pose] = []
 

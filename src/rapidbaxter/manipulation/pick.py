@@ -383,14 +383,13 @@ def _centred(
     """With the fingers open around ``obj`` at ``aimed``: m the hand moved across them to
     centre it (0: it lay within :data:`CENTRED`, the camera could not tell, or the move
     failed and the fingers close where they are)."""
-    off = aim.off_centre(group, obj, perception, group.robot.clock.now())
+    off = aim.off_centre(group, obj, perception, group.robot.clock.now(), aimed)
     if off is None or abs(off) <= CENTRED:
         return 0.0
     closing = aimed.pose.rotation[:, 1]
     centre = Pose(aimed.pose.position + off * closing, aimed.pose.quaternion)
     try:
-        # At rest before the fingers close (measured, the move of 4.8 mm unsettled: the
-        # fingers closed 2.7 mm off the other way).
+        # At rest before the fingers close.
         run_stage(group, lambda: group.plan_cartesian([centre], timing=APPROACH_TIMING))
     except RobotFailure as exc:
         if exc.fatal:

@@ -39,6 +39,7 @@ from rapidbaxter.tasks.states.looking import (
 )
 from rapidbaxter.tasks.states.team import (
     Busy,
+    Finished,
     HandToTheOtherArm,
     Reserving,
     Team,
@@ -63,6 +64,7 @@ __all__ = [
     "ClearTheWayState",
     "DecideArmState",
     "Done",
+    "Finished",
     "FocusState",
     "GraspState",
     "HandToTheOtherArm",

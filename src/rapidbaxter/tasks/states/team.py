@@ -43,6 +43,7 @@ class Team:
         self._idle: set[str] = set()
         self._posted: dict[str, list[int]] = {s: [] for s in self.sides}
         self._gave_up: dict[int, set[str]] = {}
+        self._finished: set[str] = set()
 
     def takes(self, side: str, obj: PerceivedObject) -> bool:
         """Whether ``side`` is the arm for ``obj``: its owner, or the arm left when the
@@ -94,6 +95,16 @@ class Team:
     def all_idle(self) -> bool:
         with self._lock:
             return self._idle >= set(self.sides)
+
+    def finish(self, side: str) -> None:
+        """``side`` is done for good (its loop ends): it needs nothing more of the table."""
+        with self._lock:
+            self._finished.add(side)
+
+    def others_finished(self, side: str) -> bool:
+        """Whether every arm but ``side`` is done for good (:meth:`finish`)."""
+        with self._lock:
+            return set(self.sides) - {side} <= self._finished
 
 
 class WaitForWork(TaskState):
@@ -163,6 +174,19 @@ class WaitForWork(TaskState):
                 team.set_idle(side, False)
                 self._looked = True
                 return "look"
+
+
+class Finished(TaskState):
+    """The arm is done for good (:meth:`Team.finish`): the other arms need not leave it
+    room any more."""
+
+    def __init__(self, team: Team, side: str) -> None:
+        super().__init__()
+        self.team, self.side = team, side
+
+    def handle(self, ctx: TaskContext) -> str:
+        self.team.finish(self.side)
+        return "success"
 
 
 class Busy(TaskState):
