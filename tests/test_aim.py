@@ -58,10 +58,10 @@ def test_grasps_move_across_the_fingers_by_the_median_of_what_held_pieces_showed
     assert aim.offset("right") == 0.0 and aim.aimed(grasp, "right") is grasp
 
     assert aim.learn(group, _piece(), camera, since=1.0) is None  # no image came
-    for across in (0.0030, 0.0034, 0.0200, 0.0028):  # 20 mm: a misread, not the camera
+    for across in (0.0030, 0.0034, 0.0250, 0.0028):  # 25 mm: a misread, not the camera
         camera.across = across
         seen = aim.learn(group, _piece(), camera, since=1.0)
-        assert seen == (pytest.approx(across) if across < 0.01 else None)
+        assert seen == (pytest.approx(across) if across < 0.02 else None)
     assert aim.views("right") == LEARN == 3 and aim.views("left") == 0
     assert aim.offset("right") == pytest.approx(0.0030)
     assert aim.offset("left") == 0.0  # each arm its own camera

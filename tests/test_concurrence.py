@@ -216,6 +216,10 @@ def test_a_team_shares_out_pieces_and_hands_over_given_up_ones():
     assert not team.all_idle()
     team.set_idle("right", True)
     assert team.all_idle()
+    # Done for good: the arm that ends last knows none is left to need room.
+    assert not team.others_finished("right")
+    team.finish("left")
+    assert team.others_finished("right") and not team.others_finished("left")
     with pytest.raises(ConfigurationError, match="two arms"):
         Team(("left",), owner=lambda o: "left")
 

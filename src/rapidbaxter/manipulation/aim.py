@@ -43,10 +43,14 @@ HELD_LOOK = 0.3
 """s at most an arm waits, its fingers closed on a piece, for an image taken since
 (the hand cameras stream at 10 Hz and a frame arrives 50 ms after it is taken, under the
 realistic profile): 0.15 s usually."""
-MAX_ACROSS = 0.008
-"""m: a held piece seen further across the fingers than this is not a camera error but a
-misread or a piece held askew (the fingers open 8.2 mm either side of a Duplo brick: a
-grasp that far off closes on nothing)."""
+MAX_OFF = 0.008
+"""m: a piece seen further than this from the open fingers' centre is not between them
+(they open 8.2 mm either side of a Duplo brick): a finger is on it, and the hand must
+not move across."""
+MAX_HELD = 0.02
+"""m: a held piece seen further across the fingers than this is a misread, not the
+camera's error (``harsh``'s knocked camera, 5 mm and 1.1° off, sees a held piece 5.7 mm
+off across the fingers, one standard deviation: this is 3.5 of them)."""
 
 
 class AimAcross:
@@ -120,7 +124,7 @@ class AimAcross:
         where the arm was sent (measured: the arm still 1.8 mm short of it across as the
         image was taken). None: the camera's offset is not learnt yet, or no image came
         (waited at most :data:`HELD_LOOK`), or it is implausibly far
-        (:data:`MAX_ACROSS`)."""
+        (:data:`MAX_OFF`)."""
         side = group.side
         if not self.views(side):
             return None
@@ -137,14 +141,14 @@ class AimAcross:
             return None
         closing = grasp.pose.rotation[:, 1]
         off = float((seen[0] - grasp.pose.position) @ closing) - self.offset(side)
-        return off if abs(off) <= MAX_ACROSS else None
+        return off if abs(off) <= MAX_OFF else None
 
     def _across(
         self, group: MoveGroup, obj: PerceivedObject, perception: PerceptionService, since: float
     ) -> float | None:
         """m across the fingers the hand camera sees ``obj``'s marker in an image taken
         since ``since`` (waiting for one at most :data:`HELD_LOOK`), in the hand's own
-        frame; None if none came or it is implausibly far (:data:`MAX_ACROSS`)."""
+        frame; None if none came or it is implausibly far (:data:`MAX_HELD`)."""
         side = group.side
         seen: list[Pose] = []
 
@@ -160,6 +164,6 @@ class AimAcross:
         if side not in self._in_hand:
             self._in_hand[side] = camera_in_hand(group.robot.description, side)
         across = float((self._in_hand[side] @ seen[0]).position[1])
-        if not np.isfinite(across) or abs(across) > MAX_ACROSS:
+        if not np.isfinite(across) or abs(across) > MAX_HELD:
             return None
         return across

@@ -154,11 +154,20 @@ def pick(
             settle=False,
         )
     with part("last_look"):
-        looked = _looked_again(group, obj, grasp, perception) if perception is not None else grasp
-    # Where the camera that saw the piece sees the held ones (measured, the realistic
-    # profile: the camera's error pushed the pieces 2.4–6.6 mm as the fingers closed).
-    across = aim.offset(side) if aim is not None else 0.0
-    aimed, checked = (aim.aimed(looked, side), aim.aimed(grasp, side)) if aim else (looked, grasp)
+        looked, by = (
+            _looked_again(group, obj, grasp, perception) if perception is not None else (grasp, "")
+        )
+    # Where this arm's camera sees the held ones (measured, the realistic profile: the
+    # camera's error pushed the pieces 2.4–6.6 mm as the fingers closed) — if the
+    # estimates are its own: perception takes the nearer camera's (measured, parallel
+    # dual seed 1: a piece the other arm had handed over, aimed by this camera's
+    # offset, met the fingers 9.3 mm off).
+    own = group.arm.camera.name
+    if aim is not None and obj.camera == own and by in (own, ""):
+        across = aim.offset(side)
+        aimed, checked = aim.aimed(looked, side), aim.aimed(grasp, side)
+    else:
+        across, aimed, checked = 0.0, looked, grasp
     # The last centimetres: the fingers may touch the piece and the table surface, and
     # come nearer its neighbours than elsewhere (the line is straight, checked finely).
     with (
@@ -336,9 +345,10 @@ refined (a misread, or the piece moved): the checked grasp stands."""
 
 def _looked_again(
     group: MoveGroup, obj: PerceivedObject, grasp: Grasp, perception: PerceptionService
-) -> Grasp:
+) -> tuple[Grasp, str]:
     """``grasp`` moved across the fingers to the mean of the focused estimate of
-    ``obj`` and where the hand camera sees it from above the fingertips.
+    ``obj`` and where the hand camera sees it from above the fingertips; and the
+    camera whose estimate that was (``""``: the focused estimate stands).
 
     Two views from different places: their errors — the arm's kinematic error (the
     encoder bias) and the camera mount's, seen from other distances and angles —
@@ -353,18 +363,20 @@ def _looked_again(
     )
     group.check_cancelled()
     if seen is None:
-        return grasp  # out of sight from here: the focused estimate stands
+        return grasp, ""  # out of sight from here: the focused estimate stands
     shift = np.asarray(seen.position - obj.position, dtype=float)
     if float(np.linalg.norm(shift[:2])) > LAST_LOOK_MAX_SHIFT:
         log.info("%s arm: the last look moved the %s piece %.1f mm: kept the focused estimate",
                  group.side, obj.colour, 1000 * float(np.linalg.norm(shift)))  # fmt: skip
-        return grasp
+        return grasp, ""
     # Across the fingers only, where an offset pushes the piece as they close: along
     # them the look from above the fingertips was worse than the focused one (4.5–6.5
     # mm off against 0–4 mm, six grasps), and the height comes from the table.
     closing = grasp.pose.rotation[:, 1]
     across = 0.5 * float(shift @ closing) * closing
-    return replace(grasp, pose=Pose(grasp.pose.position + across, grasp.pose.quaternion))
+    return replace(
+        grasp, pose=Pose(grasp.pose.position + across, grasp.pose.quaternion)
+    ), seen.camera
 
 
 CENTRED = 0.002
