@@ -83,12 +83,18 @@ def test_both_arms_at_once_sort_every_piece_and_repeat(tmp_path):
     assert {e.get("actor") for e in events if e["kind"] == "grasp"} == {"left", "right"}
     assert any(e["kind"] == "place" and e.get("final") is False for e in events)  # a hand-over
     assert runs[0] == runs[1]  # seeded: the same run, however the threads were scheduled
-    # The arm that ends first turns aside for the other's last look; the arm that ends
-    # last stays where its last look ended, as the one-arm-at-a-time demo does.
-    parts = [e for e in events if e["kind"] == "part" and e["part"] not in ("settle", "planning")]
-    last = parts[-1]
-    assert last["part"] != "park", last
-    assert any(p["part"] == "park" and p["arm"] != last["arm"] for p in parts)
+    # The arm that ends last stays where its last look ended, as the one-arm-at-a-time
+    # demo does (the first turns aside, if it is not aside already, for the other's).
+    ends = [e for e in events if e["kind"] == "transition" and e["source"] == "finished"]
+    assert [e["machine"] for e in ends] in (
+        ["left_loop", "right_loop"],
+        ["right_loop", "left_loop"],
+    )
+    last = ends[-1]["machine"].split("_")[0]
+    looked = max(e["t"] for e in events if e["kind"] == "transition"
+                 and e["machine"] == f"{last}_loop" and e["target"] == "last_look")  # fmt: skip
+    assert not any(e["kind"] == "part" and e["part"] == "park" and e["arm"] == last
+                   and e["start"] >= looked for e in events)  # fmt: skip
     assert (tmp_path / "0" / "demo.mp4").stat().st_size > 10_000
 
 

@@ -6,7 +6,8 @@ piece is off by as much across the fingers: the first finger to reach the piece 
 it that far as they close (the referee counts a piece pushed more than 5 mm as
 disturbed). A held piece is centred between the fingers by their closing, and the same
 camera sees it there: how far across the fingers the camera sees it is how far off its
-view is, measured on every grasp, with no calibration routine and no marker of its own.
+view is, measured on an arm's first grasps, with no calibration routine and no marker
+of its own.
 
 The view of the piece between the open fingers, before they close, is taken from the
 same place as the view of a held one: less the camera's offset, it shows how far off
@@ -18,8 +19,8 @@ Measured (the realistic profile, boxes seed 2, centre and edge layouts, the righ
 fingers' centre, on the same side (one pushed past 5 mm, disturbed); the held pieces
 were seen 3.3–3.4 mm the other way (an ideal camera: 0.1–0.2 mm). Aimed by that, the
 grasps with the hand turned as at the first met their pieces within 1.3 mm; the two
-with the hand turned a half turn, 2.0 and 4.0 mm off (the look between the open fingers
-saw the second 4.8 mm off, and the hand centred it).
+with the hand turned a half turn, 2.0 and 4.0 mm off; the look between the open fingers
+saw the second off, and the hand centred it to 0.4 mm.
 """
 
 from __future__ import annotations

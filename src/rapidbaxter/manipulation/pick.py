@@ -113,8 +113,10 @@ def pick(
     """Pick ``obj`` with ``group``'s arm; raises a typed :class:`RobotFailure` (no grasp
     reachable, no plan, a missed grasp) with the arm left clear above the table.
 
-    With ``aim``, the grasp moves across the fingers by what the hand camera showed of
-    the pieces held before, and, held, this piece is looked at too (see
+    With ``aim`` (and ``perception``), the grasp moves across the fingers by what this
+    arm's hand camera showed of the pieces held before (when the piece's estimates are
+    that camera's), the hand centres the piece between the open fingers when the camera
+    sees it off their centre, and the piece, held, is looked at in turn (see
     :class:`~rapidbaxter.manipulation.aim.AimAcross`)."""
     generator = generator or TopGrasp()
     face = face or FaceLogger.get()
