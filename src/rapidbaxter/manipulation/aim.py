@@ -26,7 +26,9 @@ saw the second off, and the hand centred it to 0.4 mm.
 from __future__ import annotations
 
 import statistics
+from collections.abc import Callable
 from dataclasses import replace
+from typing import TypeVar
 
 import numpy as np
 
@@ -35,6 +37,8 @@ from rapidbaxter.manipulation.grasp import Grasp
 from rapidbaxter.model import camera_in_hand
 from rapidbaxter.motion import MoveGroup
 from rapidbaxter.perception import PerceivedObject, PerceptionService
+
+T = TypeVar("T")
 
 LEARN = 3
 """Held pieces an arm looks at before it stops waiting for a view of them: the
@@ -129,19 +133,11 @@ class AimAcross:
         side = group.side
         if not self.views(side):
             return None
-        seen: list[np.ndarray] = []
-
-        def looked() -> bool:
-            at = perception.sighting(obj.marker_id, since, side)
-            if at is not None:
-                seen.append(at)
-            return bool(seen)
-
-        group.robot.clock.wait_until(looked, HELD_LOOK)
-        if not seen:
+        seen = _first(group, lambda: perception.sighting(obj.marker_id, since, side))
+        if seen is None:
             return None
         closing = grasp.pose.rotation[:, 1]
-        off = float((seen[0] - grasp.pose.position) @ closing) - self.offset(side)
+        off = float((seen - grasp.pose.position) @ closing) - self.offset(side)
         return off if abs(off) <= MAX_OFF else None
 
     def _across(
@@ -151,20 +147,26 @@ class AimAcross:
         since ``since`` (waiting for one at most :data:`HELD_LOOK`), in the hand's own
         frame; None if none came or it is implausibly far (:data:`MAX_HELD`)."""
         side = group.side
-        seen: list[Pose] = []
-
-        def looked() -> bool:
-            pose = perception.seen_from(obj.marker_id, side, since)
-            if pose is not None:
-                seen.append(pose)
-            return bool(seen)
-
-        group.robot.clock.wait_until(looked, HELD_LOOK)
-        if not seen:
+        seen = _first(group, lambda: perception.seen_from(obj.marker_id, side, since))
+        if seen is None:
             return None
         if side not in self._in_hand:
             self._in_hand[side] = camera_in_hand(group.robot.description, side)
-        across = float((self._in_hand[side] @ seen[0]).position[1])
+        across = float((self._in_hand[side] @ seen).position[1])
         if not np.isfinite(across) or abs(across) > MAX_HELD:
             return None
         return across
+
+
+def _first(group: MoveGroup, seen: Callable[[], T | None]) -> T | None:
+    """What ``seen()`` gives first, waiting (robot time, :data:`HELD_LOOK` at most)."""
+    got: list[T] = []
+
+    def looked() -> bool:
+        value = seen()
+        if value is not None:
+            got.append(value)
+        return bool(got)
+
+    group.robot.clock.wait_until(looked, HELD_LOOK)
+    return got[0] if got else None
