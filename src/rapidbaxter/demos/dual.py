@@ -151,19 +151,10 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         return table_area((x0 + depth / 2, y0 + (width / 2 + band) / 2, t.top_z),
                           (depth, width / 2 + band))  # fmt: skip
 
-    def far_hand_over(side: str, piece: PerceivedObject) -> bool:
-        """A piece ``side`` hands over, taken far from the border."""
-        far = abs(float(piece.position[1]) - decide.border) >= RESERVED
-        return far and boxes.arm_for(piece, decide.border) not in (side, None)
-
     def middle_for(side: str, piece: PerceivedObject) -> str | None:
-        """What of the middle ``side``'s work on ``piece`` holds throughout (None: none
-        of it; a hand-over taken far from the border holds it for the look over the
-        border, and again for the put-down, not while the piece is taken)."""
-        if far_hand_over(side, piece):
-            return None
+        """What of the middle ``side``'s work on ``piece`` holds (None: none of it)."""
         if boxes.arm_for(piece, decide.border) not in (side, None):
-            return "middle"  # a hand-over by the border: it goes down on the border
+            return "middle"  # a hand-over: it goes down on the border
         if abs(float(piece.position[1]) - decide.border) >= RESERVED:
             return None
         if (float(piece.position[1]) > decide.border) != (side == "left"):
@@ -188,13 +179,6 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
             return (middle_for(side, piece) if piece is not None else None) or "middle"
 
         return needs
-
-    def handing_over_from_afar(side: str) -> Callable[[TaskContext], bool]:
-        def far(ctx: TaskContext) -> bool:
-            piece = worked_on(ctx)
-            return piece is not None and far_hand_over(side, piece)
-
-        return far
 
     def hand_over(side: str) -> Callable[[TaskContext], bool]:
         def to_the_other_arm(ctx: TaskContext) -> bool:
@@ -253,16 +237,6 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         last.add("park", ParkArm(side), success="not_found", failure="failure")
         return Reserving(last.initial("look").build(), side, "middle", lambda ctx: True)
 
-    def waiting(side: str) -> State:
-        # Waiting for the middle, the arm sweeps the outer part of its half where no
-        # camera has looked yet, its turn kept (measured, seed 1: each arm waited 10 s
-        # at the start for the other's hand-over, and swept the rest of its half, 7 s,
-        # at the end). Not its views by the middle: there its hand blocked the other's
-        # put-downs on the border (measured, seeds 1, 2, 5, 7: 4 each, and 4 yields).
-        return LookWhileWaiting(area(side, MIDDLE), functools.partial(coordinator.turn, side),
-                                sweep=area(side, -RESERVED), predicate=functools.partial(team.takes, side),
-                                sides=[side])  # fmt: skip
-
     # One memory for both arms' looks over the hand-over spots (measured, seed 1: the
     # left arm's first look, 4.4 s holding the middle, looked again where the right
     # arm's had, nothing moved there since).
@@ -278,28 +252,15 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
             sides=[side],
             order=hand_overs_first,
         )
-
-        # A hand-over taken far from the border holds the middle to look over the
-        # border and to put the piece down there, not while the piece is taken: the
-        # other arm's hand-over goes on meanwhile (measured, bench dual at 909006c,
-        # seed 1: four hand-overs one after the other, 6–12 s each with the middle
-        # held, the other arm waiting 1.6–7.2 s for each).
-        def holding(state: State, side: str = side, meanwhile: State | None = None) -> State:
-            return Reserving(state, side, "middle", handing_over_from_afar(side),
-                             meanwhile=meanwhile)  # fmt: skip
-
-        work = pick_and_place(side, HandOver(boxes, side, x=t.center_x), at_once=True,
-                              place_in=holding)  # fmt: skip
+        work = pick_and_place(side, HandOver(boxes, side, x=t.center_x), at_once=True)
         # A hand-over goes down on the border, where neither half's sweep looks: the
         # arm looks there first (measured, seeds 0 and 4: a piece put down beside one
         # no camera had seen pushed it, and then neither could be grasped).
         hand = StateMachineBuilder(f"{side}_work", outcomes=work.outcomes)
         hand.add("hand_over", Branch(hand_over(side)), yes="look", no="work")
-        hand.add("look", holding(SearchState(area(side, MIDDLE), sweep=border,
-                                             predicate=search.predicate, sides=[side],
-                                             order=hand_overs_first, whole=True,
-                                             keeps=put_down_anywhere, memory=spots_seen),
-                             meanwhile=waiting(side)),
+        hand.add("look", SearchState(area(side, MIDDLE), sweep=border, predicate=search.predicate,
+                                     sides=[side], order=hand_overs_first, whole=True,
+                                     keeps=put_down_anywhere, memory=spots_seen),
                  found="work", not_found="lost", failure="failure")  # fmt: skip
         hand.add("work", work, placed="placed", lost="lost", skip="skip", failure="failure")
         b = StateMachineBuilder(f"{side}_loop")
@@ -308,7 +269,14 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         # but a camera saw it: taken from where it lies.
         b.add("lost", LostPieces(predicate=search.predicate, further=False), found="work",
               lost="free", none="free")  # fmt: skip
-        meanwhile = waiting(side)
+        # Waiting for the middle, the arm sweeps the outer part of its half where no
+        # camera has looked yet, its turn kept (measured, seed 1: each arm waited 10 s
+        # at the start for the other's hand-over, and swept the rest of its half, 7 s,
+        # at the end). Not its views by the middle: there its hand blocked the other's
+        # put-downs on the border (measured, seeds 1, 2, 5, 7: 4 each, and 4 yields).
+        meanwhile = LookWhileWaiting(area(side, MIDDLE), functools.partial(
+            coordinator.turn, side), sweep=area(side, -RESERVED),
+            predicate=search.predicate, sides=[side])  # fmt: skip
         # Two border pieces far enough apart are worked on at once (measured, bench
         # dual at 5065591: 111 reservations of the one middle, 83.4 s waited in 10
         # episodes).

@@ -14,7 +14,6 @@ from rapidbaxter.perception import PerceivedObject
 from rapidbaxter.scenario import TableSpec
 from rapidbaxter.tasks.builder import StateMachineBuilder
 from rapidbaxter.tasks.machine import StateMachine
-from rapidbaxter.tasks.state import State
 from rapidbaxter.tasks.states import (
     AimAtPlaced,
     ClearTheWayState,
@@ -47,7 +46,6 @@ def pick_and_place(
     *,
     clear_the_way: bool = False,
     at_once: bool = False,
-    place_in: Callable[[State], State] | None = None,
 ) -> StateMachine:
     """One arm takes the chosen piece to where it belongs: focus → grasp → place,
     after the other arm turned aside if it reached into the middle (``clear_the_way``:
@@ -58,8 +56,7 @@ def pick_and_place(
     finds no way to where it goes is put back where it was found and left for later
     (``skip``). Outcomes: ``placed``;
     ``lost`` (missed or dropped: search again); ``skip`` (it cannot be taken: give up
-    on it); ``failure``. ``place_in`` wraps the place state (a :class:`Reserving` of
-    where it goes down, say)."""
+    on it); ``failure``."""
     b = StateMachineBuilder(f"{side}_arm", outcomes=("placed", "lost", "skip", "failure"))
     b.add("use_arm", UseArm(side), success="clear" if clear_the_way else "focus",
           failure="failure")  # fmt: skip
@@ -68,9 +65,7 @@ def pick_and_place(
     no_grasp, no_place = ("yield_grasp", "yield_place") if at_once else ("skip", "put_back")
     b.add("focus", FocusState(), success="grasp", failure=no_grasp)
     b.add("grasp", GraspState(grasp), success="place", missed="lost", failure=no_grasp)
-    place: State = PlaceState(where)
-    b.add("place", place_in(place) if place_in is not None else place, success="placed",
-          dropped="lost", failure=no_place)  # fmt: skip
+    b.add("place", PlaceState(where), success="placed", dropped="lost", failure=no_place)
     if at_once:
         b.add("yield_grasp", YieldToTheOtherArm(side), again="focus", stuck="skip",
               failure="failure")  # fmt: skip
