@@ -226,7 +226,8 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         # middle go (measured: an arm that ended at its last view by the border left
         # the other's views unreachable) — but for the arm that ends last: none is left
         # to need room, and the run ends as the one-arm-at-a-time demo does, where it
-        # looked (measured, bench dual at 909006c: 15.1 s of parks in 10 episodes).
+        # looked. (Most runs' last park is an early look's, made while the other arm
+        # still works: bench dual at f12845d, parks 22.7 s in all, 22.6 before.)
         last = StateMachineBuilder(f"{side}_{name}", outcomes=("found", "not_found", "failure"))
         last.add("look", SearchState(area(side, MIDDLE), predicate=search.predicate,
                                      sides=[side], order=hand_overs_first),
