@@ -102,13 +102,20 @@ class AimAcross:
         """With the fingers closed on ``obj`` at robot time ``since``: wait (at most
         :data:`HELD_LOOK`) for the hand camera's image of it taken since, and keep how
         far across the fingers it sees it. Returns that (m), or None: the arm has
-        learnt enough (:data:`LEARN`), no image came, or the view was implausible."""
+        learnt enough (:data:`LEARN`), no image came, or the view was implausible
+        (:data:`MAX_HELD`)."""
         side = group.side
         if not self.learning(side):
             return None
-        across = self._across(group, obj, perception, since)
-        if across is not None:
-            self._seen.setdefault(side, []).append(across)
+        seen = _first(group, lambda: perception.seen_from(obj.marker_id, side, since))
+        if seen is None:
+            return None
+        if side not in self._in_hand:
+            self._in_hand[side] = camera_in_hand(group.robot.description, side)
+        across = float((self._in_hand[side] @ seen).position[1])
+        if not np.isfinite(across) or abs(across) > MAX_HELD:
+            return None  # a misread, not the camera's error
+        self._seen.setdefault(side, []).append(across)
         return across
 
     def off_centre(
@@ -139,23 +146,6 @@ class AimAcross:
         closing = grasp.pose.rotation[:, 1]
         off = float((seen - grasp.pose.position) @ closing) - self.offset(side)
         return off if abs(off) <= MAX_OFF else None
-
-    def _across(
-        self, group: MoveGroup, obj: PerceivedObject, perception: PerceptionService, since: float
-    ) -> float | None:
-        """m across the fingers the hand camera sees ``obj``'s marker in an image taken
-        since ``since`` (waiting for one at most :data:`HELD_LOOK`), in the hand's own
-        frame; None if none came or it is implausibly far (:data:`MAX_HELD`)."""
-        side = group.side
-        seen = _first(group, lambda: perception.seen_from(obj.marker_id, side, since))
-        if seen is None:
-            return None
-        if side not in self._in_hand:
-            self._in_hand[side] = camera_in_hand(group.robot.description, side)
-        across = float((self._in_hand[side] @ seen).position[1])
-        if not np.isfinite(across) or abs(across) > MAX_HELD:
-            return None
-        return across
 
 
 def _first(group: MoveGroup, seen: Callable[[], T | None]) -> T | None:

@@ -182,11 +182,12 @@ class PerceptionService:
                 return
             observations = self._known(self._detectors[frame.camera].detect(frame))
             self.caches[frame.camera].update(observations, self._excluded, in_view(frame))
+            to_camera = frame.camera_pose.inverse()
             for obs in observations:
                 if obs.marker_id not in self._excluded:
                     self._sightings[frame.camera, obs.marker_id] = obs
-                seen = frame.camera_pose.inverse() @ obs.pose  # held ones too
-                self._in_camera[frame.camera, obs.marker_id] = (obs.stamp, seen)
+                # Held ones too, in the camera's own frame.
+                self._in_camera[frame.camera, obs.marker_id] = (obs.stamp, to_camera @ obs.pose)
             self._stamps[frame.camera].append(frame.stamp)
             self.stats["frames"] += 1
         self._refresh()
