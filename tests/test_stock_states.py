@@ -683,3 +683,19 @@ def test_a_focus_that_sees_a_neighbour_where_the_fingers_go_takes_that_one_first
         assert "yellow piece beside the green one" in ctx.blackboard.get(PROBLEM)
     finally:
         robot.close()
+
+
+def test_a_missed_piece_found_again_within_its_estimate_s_error_lowers_the_next_grasps():
+    """After a miss that showed the fingers too high, a piece found again 16-23 mm from
+    where it was missed was there (harsh random seed 2: truly 0-7 mm away, its
+    estimates differing that much from one view to the next), so that arm's grasps
+    near it go lower; one found 4 cm away was moved, and they do not."""
+    from rapidbaxter.tasks.states import handling
+
+    for moved, lower in ((0.020, 0.008), (0.040, 0.0)):
+        grasp = handling.GraspState()
+        grasp._too_high.append(handling._TooHigh("right", 1, np.array([0.5, -0.1]), 0.008))
+        found = dataclasses.replace(_piece(1), pose=Pose(np.array([0.5 + moved, -0.1, -0.18])))
+        grasp._found_again("right", found)
+        assert grasp.lower_at("right", found.position) == lower
+        assert grasp.lower_at("left", found.position) == 0.0  # the other arm's own error
