@@ -66,7 +66,7 @@ SAME_SPOT = 0.025
 """m: a piece found again within this of where the fingers missed it was there then.
 A piece the fingers pushed away as they closed, or one moved (4 cm in the stock-states
 test), is found further away. Not less: from one view to the next an uncalibrated
-arm's estimates differ by more than the piece moved (harsh random seed 2 at c0e123a:
+arm's estimates differ by more than the piece moved (harsh random seed 2 at b0a3657:
 the missed pieces truly 0-7 mm from where the fingers closed, found again 16.2-22.7 mm
 from the missed spot in 5 of 6 checks). At 8 mm the lowering was kept off there; at
 25 mm seed 2's six layouts took 55 grasps, 15 missed, 5 of 6 episodes sorting every
