@@ -272,7 +272,8 @@ def test_a_grasp_that_found_the_fingers_too_high_goes_lower_there_next_time():
         state = GraspState(max_misses=5)
         outcomes = []
         for _ in range(4):
-            ctx.blackboard.set(TARGET, high)
+            # Found again, 15 mm high as before, by a look since the miss.
+            ctx.blackboard.set(TARGET, dataclasses.replace(high, last_seen=robot.clock.now()))
             ctx.blackboard.set(ARM, "right")
             outcomes.append(state.handle(ctx))
             if outcomes[-1] == "success":
@@ -281,9 +282,11 @@ def test_a_grasp_that_found_the_fingers_too_high_goes_lower_there_next_time():
         assert outcomes == ["missed", "success"] and robot.right.gripper.is_gripping
         assert "closed on nothing" in grasps[0].data["message"]
         assert grasps[1].data["grasp"].endswith(", 8 mm lower")  # 7 mm too high: held
-        # Near there, that arm only.
+        # Near there, that arm only; less further away.
         assert state.lower_at("right", piece.position + np.array([0.05, 0.0, 0.0])) >= 0.008
-        assert state.lower_at("right", piece.position + np.array([0.15, 0.0, 0.0])) == 0.0
+        further = state.lower_at("right", piece.position + np.array([0.15, 0.0, 0.0]))
+        assert 0.0 < further < state.lower_at("right", piece.position)
+        assert state.lower_at("right", piece.position + np.array([0.45, 0.0, 0.0])) == 0.0
         assert state.lower_at("left", piece.position) == 0.0
         assert [r for r in robot.sim.audit.records if not r.allowed] == []
     finally:

@@ -685,17 +685,36 @@ def test_a_focus_that_sees_a_neighbour_where_the_fingers_go_takes_that_one_first
         robot.close()
 
 
-def test_a_missed_piece_found_again_within_its_estimate_s_error_lowers_the_next_grasps():
-    """After a miss that showed the fingers too high, a piece found again 16-23 mm from
+def test_a_missed_piece_seen_again_within_its_estimate_s_error_lowers_the_next_grasps():
+    """After a miss that showed the fingers too high, a piece seen again 16-23 mm from
     where it was missed was there (harsh random seed 2: truly 0-7 mm away, its
     estimates differing that much from one view to the next), so that arm's grasps
-    near it go lower; one found 4 cm away was moved, and they do not."""
+    near it go lower, whichever piece it grasps next; one seen 4 cm away was moved, and
+    they do not, nor when the estimate is the one from before the miss (not seen
+    since: it is where the fingers were sent)."""
     from rapidbaxter.tasks.states import handling
 
-    for moved, lower in ((0.020, 0.008), (0.040, 0.0)):
+    for moved, seen_at, lower in ((0.020, 5.0, 0.008), (0.040, 5.0, 0.0), (0.0, 1.0, 0.0)):
         grasp = handling.GraspState()
-        grasp._too_high.append(handling._TooHigh("right", 1, np.array([0.5, -0.1]), 0.008))
-        found = dataclasses.replace(_piece(1), pose=Pose(np.array([0.5 + moved, -0.1, -0.18])))
-        grasp._found_again("right", found)
-        assert grasp.lower_at("right", found.position) == lower
+        miss = handling._TooHigh("right", 1, np.array([0.5, -0.1]), 0.008, since=2.0)
+        grasp._too_high.append(miss)
+        found = dataclasses.replace(
+            _piece(1), pose=Pose(np.array([0.5 + moved, -0.1, -0.18])), last_seen=seen_at
+        )
+        grasp._found_again("right", [found, dataclasses.replace(_piece(2), last_seen=5.0)])
+        assert grasp.lower_at("right", np.array([0.5, -0.12])) == lower  # beside it
         assert grasp.lower_at("left", found.position) == 0.0  # the other arm's own error
+
+
+def test_the_lowering_after_a_miss_fades_with_distance_beyond_its_radius():
+    """Within 10 cm of where the fingers were found too high the next grasps go the
+    whole lowering lower; beyond, 3 mm less per 10 cm (the height error of an
+    uncalibrated arm changes by about that much over the table), none 37 cm away."""
+    from rapidbaxter.tasks.states import handling
+
+    grasp = handling.GraspState()
+    grasp._too_high.append(
+        handling._TooHigh("right", 1, np.array([0.5, -0.1]), 0.008, confirmed=True)
+    )
+    lower = [grasp.lower_at("right", np.array([0.5, -0.1 + d])) for d in (0.09, 0.15, 0.25, 0.40)]
+    assert lower == pytest.approx([0.008, 0.0065, 0.0035, 0.0])

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,6 +59,7 @@ class _TooHigh:
     marker: int
     at: np.ndarray
     dz: float
+    since: float = 0.0  # robot time of the miss
     confirmed: bool = False  # the piece found again where it was missed
 
 
@@ -73,8 +74,18 @@ from the missed spot in 5 of 6 checks). At 8 mm the lowering was kept off there;
 piece (62, 22 and 3 of 6 at 8 mm), no finger on the table."""
 TOO_HIGH_RADIUS = 0.10
 """m around a grasp that found the fingers too high within which later grasps by that
-arm go lower. Measured, harsh seed 2's right arm: its height error changes by 11 mm
-over 40 cm of the table, about 3 mm in 10 cm."""
+arm go as much lower. Measured, harsh seed 2's right arm: its height error changes by
+11 mm over 40 cm of the table, about 3 mm in 10 cm."""
+TOO_HIGH_FADE = 0.03
+"""m less lowering per m beyond :data:`TOO_HIGH_RADIUS`: 3 mm in 10 cm, the same
+measured change of the height error. Fingers that were too high at the miss are, that
+far away, too high by at most that much less, and so lowered by that much less they
+clear the table by as much as at the radius. Measured, harsh seed 2 at 781c3e3: 5 of
+its 15 misses were 14.5-22 cm from an earlier one seen again where it was missed, and
+the fingers closed 10.1-12.7 mm above the piece's centre, unlowered (holds: 5.9-10.2).
+With this fade and any look counting as seen again, its six layouts took 50 grasps, 10
+missed (55 and 15 before), 4 of 6 episodes sorting every piece (5: in rotated, a piece
+held after a faded lowering slipped out on the way), no finger on the table."""
 TOO_HIGH_MAX = 0.012
 """m lower at most: with the arm as planned, the fingertips would then be 5.6 mm into
 the table, but at least two misses that showed them too high are needed to get there
@@ -94,9 +105,10 @@ class GraspState(TaskState):
     arm. Once the piece is found again where it was missed (within
     :data:`SAME_SPOT`: it was there, under the fingers, not moved away), later grasps
     by that arm within :data:`TOO_HIGH_RADIUS` go that much lower (added up,
-    :data:`TOO_HIGH_MAX` at most). An uncalibrated arm's height error changes slowly
-    over the table, so the next try at the piece, and at its neighbours, is taken
-    where the fingers hold it. A piece found elsewhere was missed for that reason.
+    :data:`TOO_HIGH_MAX` at most), and further away less (:data:`TOO_HIGH_FADE`). An
+    uncalibrated arm's height error changes slowly over the table, so the next try at
+    the piece, and at the pieces around it, is taken where the fingers hold it. A piece
+    found elsewhere was missed for that reason.
 
     With ``aim`` (the default), each arm's grasps move across the fingers by how far
     off its hand camera saw the pieces its fingers held, and, the fingers open around
@@ -118,21 +130,23 @@ class GraspState(TaskState):
 
     def lower_at(self, side: str, where: np.ndarray) -> float:
         """m the ``side`` arm's grasps at ``where`` (x, y) go lower than planned."""
-        near = [
-            m.dz
-            for m in self._too_high
-            if m.confirmed
-            and m.side == side
-            and float(np.linalg.norm(m.at - where[:2])) < TOO_HIGH_RADIUS
-        ]
-        return max(near, default=0.0)
-
-    def _found_again(self, side: str, target: PerceivedObject) -> None:
-        """The misses of ``target`` by ``side`` where it is found again now: the fingers
-        were too high there."""
+        lower = 0.0
         for m in self._too_high:
-            if m.side == side and m.marker == target.marker_id and not m.confirmed:
-                m.confirmed = float(np.linalg.norm(m.at - target.position[:2])) < SAME_SPOT
+            if m.confirmed and m.side == side:
+                beyond = max(0.0, float(np.linalg.norm(m.at - where[:2])) - TOO_HIGH_RADIUS)
+                lower = max(lower, m.dz - TOO_HIGH_FADE * beyond)
+        return lower
+
+    def _found_again(self, side: str, seen: Iterable[PerceivedObject]) -> None:
+        """The misses by ``side`` of pieces in ``seen`` that an image taken since the
+        miss showed where they were missed: the fingers were too high there. Any piece
+        seen, not only the one to grasp now: the arm's next grasp may be of another,
+        near it."""
+        now = {o.marker_id: o for o in seen}
+        for m in self._too_high:
+            o = now.get(m.marker)
+            if m.side == side and not m.confirmed and o is not None and o.last_seen >= m.since:
+                m.confirmed = float(np.linalg.norm(m.at - o.position[:2])) < SAME_SPOT
 
     def handle(self, ctx: TaskContext) -> str:
         group = arm_of(ctx)
@@ -144,7 +158,8 @@ class GraspState(TaskState):
                 return failed(ctx, "Nothing to grasp")
             target = nearest
         start = ctx.robot.clock.now()
-        self._found_again(group.side, target)
+        seen = ctx.world.objects() if isinstance(ctx.world, KnownEnvironment) else []
+        self._found_again(group.side, [*seen, target])
         lower = self.lower_at(group.side, target.position)
         generator = self.generator.lowered(lower) if lower else self.generator
         try:
@@ -155,7 +170,8 @@ class GraspState(TaskState):
             if exc.high:
                 dz = min(lower + exc.high, TOO_HIGH_MAX)
                 at = np.array(target.position[:2])
-                self._too_high.append(_TooHigh(group.side, target.marker_id, at, dz))
+                now = ctx.robot.clock.now()
+                self._too_high.append(_TooHigh(group.side, target.marker_id, at, dz, now))
             ctx.record("grasp", **piece_fields(target), arm=group.side, result="missed",
                        duration=ctx.robot.clock.now() - start, message=str(exc),
                        **({"lowered_mm": round(lower * 1000, 1)} if lower else {}))  # fmt: skip
