@@ -102,8 +102,9 @@ class GraspState(TaskState):
 
     A miss that may show the fingers were too high (they closed on nothing, or lost the
     piece on the lift: :attr:`MissedGrasp.high`) is remembered where it happened, per
-    arm. Once the piece is found again where it was missed (within
-    :data:`SAME_SPOT`: it was there, under the fingers, not moved away), later grasps
+    arm. Once a look since shows the piece where it was missed (within
+    :data:`SAME_SPOT`: it was there, under the fingers, not moved away; the world
+    model's estimates are checked before every grasp, whichever piece it is), grasps
     by that arm within :data:`TOO_HIGH_RADIUS` go that much lower (added up,
     :data:`TOO_HIGH_MAX` at most), and further away less (:data:`TOO_HIGH_FADE`). An
     uncalibrated arm's height error changes slowly over the table, so the next try at
