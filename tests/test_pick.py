@@ -252,6 +252,54 @@ def test_a_retreat_with_no_straight_way_up_backs_up_the_way_down():
         robot.close()
 
 
+def test_a_way_down_to_the_box_that_stops_short_backs_out_holding_the_piece():
+    """A way down into the box that stops short (the hand on the wall of a box standing
+    1 cm from where the cell says: harsh crowded seed 5 and random seed 7) goes back up
+    above the spot, the piece still held, before the place fails. Before, the arm stayed
+    where it stopped, every next plan started in the told wall, the put-back failed
+    too, and the demo ended with pieces on the table."""
+    from rapidbaxter.errors import ExecutionFailed
+    from rapidbaxter.manipulation import BoxPlace, place
+
+    robot = SimRobot("boxes", seed=2, realism="ideal")
+    try:
+        scene, objs = scene_from_truth(robot)
+        group, obj = MoveGroup(robot, "right", scene), objs[0]
+        boxes = BoxPlace.from_workcell(robot.workcell)
+        pick(group, obj)
+        straight, execute = group.plan_cartesian, group.execute
+        downs: set[int] = set()
+        stopped = []
+
+        def marked(waypoints, *args, **kwargs):
+            plan = straight(waypoints, *args, **kwargs)
+            if waypoints[0].position[2] < group.end_effector_pose().position[2] - 0.05:
+                downs.add(id(plan))  # a way down to the spot
+            return plan
+
+        def stopping_short(plan, *args, **kwargs):
+            if id(plan) not in downs:
+                return execute(plan, *args, **kwargs)
+            half = group.timed(plan.path[: max(2, len(plan.path) // 2)], stage="cartesian")
+            execute(half, settle=False)
+            stopped.append(group.end_effector_pose().position)
+            raise ExecutionFailed("right arm: the stage ended aborted (the arm did not settle)")
+
+        group.plan_cartesian, group.execute = marked, stopping_short
+        with pytest.raises(ExecutionFailed):
+            place(group, obj, boxes)
+        assert len(stopped) == 2  # the stage's two tries
+        hand = group.end_effector_pose().position
+        assert hand[2] > stopped[-1][2] + 0.03  # back up above the box
+        assert robot.right.gripper.is_gripping and obj.name in scene.attached()
+        group.plan_cartesian, group.execute = straight, execute
+        place(group, obj, boxes)  # from there, as a put-back would
+        assert not robot.right.gripper.is_gripping
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+    finally:
+        robot.close()
+
+
 @pytest.mark.slow
 def test_a_grasp_that_found_the_fingers_too_high_goes_lower_there_next_time():
     """The fingers closing on nothing, or losing the piece on the lift, show the hand
