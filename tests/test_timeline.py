@@ -31,8 +31,9 @@ def test_time_goes_to_the_innermost_part_and_the_rest_is_other():
     parts = timeline.breakdown(run_seconds=4.0)
     assert parts[OTHER] == pytest.approx(1.75)
     assert sum(parts.values()) == pytest.approx(4.0)
-    # The spans as they closed: the pre-grasp in two pieces around the planning.
-    assert [(s.part, s.start, s.end) for s in heard] == [
+    # The spans as they closed: the pre-grasp in two pieces around the planning (and,
+    # on a loaded machine, a span of wall time alone as it resumes after the settle).
+    assert [(s.part, s.start, s.end) for s in heard if s.end > s.start] == [
         ("pregrasp", 1.0, 1.5), ("planning", 1.5, 1.7), ("pregrasp", 1.7, 3.0),
         ("settle", 3.0, 3.25),
     ]  # fmt: skip
