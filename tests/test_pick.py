@@ -742,6 +742,42 @@ def test_an_approach_blocked_on_the_way_down_backs_off_so_the_arm_can_plan_again
         robot.close()
 
 
+def test_an_approach_blocked_with_no_straight_way_up_backs_up_the_way_it_came_down():
+    """The back-out after a blocked approach is the place's (``back_out``): with no
+    straight line up to the pre-grasp (refused here), the arm backs up the joint path
+    of the approach it was sent, what the fingers touch where they stopped allowed.
+    Before, the pick only tried the straight line, and the arm stayed down on the post."""
+    from rapidbaxter.errors import PlanningFailed, RobotFailure
+    from tests.helpers import one_piece_scenario
+
+    c, s = np.cos(0.3), np.sin(0.3)
+    post = {"x": 0.05 + 0.034 * c, "y": 0.15 + 0.034 * s, "yaw": 0.3, "size": [0.016, 0.016, 0.05]}
+    robot = SimRobot(one_piece_scenario(obstacles=[post]), seed=0, realism="ideal")
+    try:
+        scene, objs = scene_from_truth(robot)
+        scene.remove(next(n for n in scene.objects() if "obstacle" in n))
+        group = MoveGroup(robot, "left", scene)
+        straight = group.plan_cartesian
+        refused = []
+
+        def no_way_up(waypoints, *args, min_fraction=1.0, **kwargs):
+            if min_fraction == 0.3:  # the back-out's straight line up
+                refused.append(waypoints[0])
+                raise PlanningFailed("left arm: the straight way up is 0% possible")
+            return straight(waypoints, *args, min_fraction=min_fraction, **kwargs)
+
+        group.plan_cartesian = no_way_up
+        with pytest.raises(RobotFailure, match="stage ended"):
+            pick(group, objs[0], TopGrasp())
+        assert len(refused) == 1
+        # Backed up the way down: clear of the post, up where the approach began.
+        assert scene.is_free("left", group.sync())
+        assert group.end_effector_pose().position[2] > objs[0].position[2] + 0.07
+        assert not robot.left.gripper.is_gripping
+    finally:
+        robot.close()
+
+
 @pytest.mark.slow
 def test_a_lift_the_other_arm_is_in_the_way_of_waits_for_it_with_the_piece_held():
     """Both arms at once: the way up is where the other arm promised to be (stood in

@@ -9,9 +9,10 @@ controllers give them): a grasp is a grasp when the gripper is gripping.
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager, ExitStack
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 
@@ -218,7 +219,7 @@ def pick(
             if isinstance(exc, PlanningError) and not started:
                 raise ApproachBlocked(str(exc)) from exc  # it never went down
             with part("retreat"):
-                _back_off(group, grasp)
+                back_out(group, grasp.pregrasp, started)
             raise
         centred = 0.0
         if aim is not None and perception is not None:
@@ -271,7 +272,7 @@ def pick(
                 return run_stage(
                     group,
                     lambda: group.plan_cartesian([grasp.postgrasp]),
-                    lambda: back_up(group, started[-1]),
+                    lambda: back_up(group, *started),
                     settle=False,  # the transport starts from wherever it is
                 )
 
@@ -297,7 +298,7 @@ def pick(
                 gripper.open().wait(timeout=3.0)
             given_back(scene, obj, perception)
             with part("retreat"):
-                _back_off(group, grasp)
+                back_out(group, grasp.pregrasp, started)
             raise
     if not gripper.is_gripping:
         # Held as the fingers closed, not once lifted: the piece stayed on the table
@@ -430,27 +431,56 @@ def lying_beside(scene: PlanningScene, obj: PerceivedObject, at: np.ndarray) -> 
     ]
 
 
-def back_up(group: MoveGroup, approach: MotionPlan) -> MotionPlan:
-    """Back up the joint path of ``approach`` (the arm's way down, to a grasp or to
-    where it let a piece go) from where the arm is, checked in the scene as it is now
-    (with what the hand holds, if anything)."""
-    path = np.vstack([group.sync(), approach.path[::-1]])
-    if not group.planner.path_free(path):
+def back_up(group: MoveGroup, *approaches: MotionPlan) -> MotionPlan:
+    """Back up the joint paths of ``approaches`` (the arm's way down, to a grasp or to
+    where it let a piece go, each one sent from where the one before stopped), from
+    where the arm is, checked in the scene as it is now (with what the hand holds, if
+    anything). Each path is backed up from its configuration nearest the arm's, not from
+    its end: a way down that stopped short did not reach its end, and going there first
+    would go on down."""
+    at = group.sync()
+    path = [at[None, :]]
+    for approach in reversed(approaches):
+        nearest = int(np.argmin(np.linalg.norm(approach.path - at, axis=1)))
+        path.append(approach.path[: nearest + 1][::-1])
+        at = approach.path[0]
+    if not group.planner.path_free(np.vstack(path)):
         raise PlanningFailed(f"{group.side} arm: the way the fingers came down is blocked now")
-    return group.timed(path, stage="back up")
+    return group.timed(np.vstack(path), stage="back up")
 
 
-def _back_off(group: MoveGroup, grasp: Grasp) -> None:
-    """After an approach that did not end where it should (the arm blocked on the way
-    down: measured, a finger pressed on the table and every later plan started in
-    contact and failed), straight back up to the pre-grasp, the fingers allowed to
-    touch what they touch now; a failure to is logged, the approach's is what counts."""
-    try:
-        group.execute(group.plan_cartesian([grasp.pregrasp], min_fraction=0.3))
-    except RobotFailure as exc:
-        if exc.fatal:
-            raise
-        log.warning("%s arm: no way back up after the approach failed (%s)", group.side, exc)
+def back_out(group: MoveGroup, above: Pose, came_down: Sequence[MotionPlan]) -> None:
+    """After a way down that did not end where it should — to a grasp (the arm blocked
+    on the way: measured, a finger pressed on the table, and every later plan started in
+    contact and failed) or to a place (measured, ``harsh`` crowded seed 5 and random seed
+    7 at dc52d4b: the hand stopped on the wall of a box standing 1 cm from where the cell
+    says, and the demo ended with 7 and 2 pieces on the table; backing out, all 6 and 9
+    of 10) — straight back up to ``above``, or else back up the joint path of
+    ``came_down`` (the ways sent down), what the hand (and what it holds) touches now allowed: the way up must
+    touch nothing else. A failure to is logged; the way down's is what counts."""
+    scene = group.scene
+    ways: list[Callable[[], MotionPlan]] = [
+        partial(group.plan_cartesian, [above], min_fraction=0.3)
+    ]
+    if came_down:
+        ways.append(partial(back_up, group, *came_down))
+    with ExitStack() as stack:
+        # What the hand touches where it stopped (a wall of the box, or of the box
+        # beside it: measured, crowded seed 5, a fingertip in the yellow box's wall
+        # going into the red box).
+        for a, b in scene.collisions(group.side, group.sync()):
+            stack.enter_context(scene.allow(a, b))
+        for way in ways:
+            try:
+                report = group.execute(way())
+                assert isinstance(report, ExecutionReport)
+                if report.ok:
+                    return
+            except RobotFailure as exc:
+                if exc.fatal:
+                    raise
+                log.warning("%s arm: no way back up after the way down failed (%s)",
+                            group.side, exc)  # fmt: skip
 
 
 OTHER_ARM_WAIT = 10.0

@@ -19,11 +19,10 @@ from rapidbaxter.errors import PlanningFailed, RobotFailure
 from rapidbaxter.geometry import Pose, yaw_of
 from rapidbaxter.hri import FaceLogger, Faces
 from rapidbaxter.manipulation.grasp import PRE_POSTURES, TABLE, TopGrasp
-from rapidbaxter.manipulation.pick import back_up, given_back, lying_beside, run_stage
+from rapidbaxter.manipulation.pick import back_out, back_up, given_back, lying_beside, run_stage
 from rapidbaxter.manipulation.place_strategies import PlaceGenerator
 from rapidbaxter.model.reach import top_down_rotation
 from rapidbaxter.motion import (
-    ExecutionReport,
     MotionPlan,
     MoveGroup,
     PlanningScene,
@@ -228,7 +227,7 @@ def place(
             except RobotFailure as exc:
                 if exc.fatal or not descents:
                     raise
-                _back_out(group, above, descents[-1])
+                back_out(group, above, descents)
                 raise
         with parts.part(side, "release"):
             _let_go(group)
@@ -253,7 +252,7 @@ def place(
             run_stage(
                 group,
                 partial(group.plan_cartesian, [above], min_fraction=0.5),
-                lambda: back_up(group, descents[-1]),
+                lambda: back_up(group, *descents),
                 settle=False,
             )
     if generator is not None and generator.final(obj) and perception is not None:
@@ -306,38 +305,6 @@ def _seen_after(
     )
     group.check_cancelled()
     return perception.sighting(obj.marker_id, since, side)
-
-
-def _back_out(group: MoveGroup, above: Pose, descent: MotionPlan) -> None:
-    """After a way down that did not end where it should, the piece still held: straight
-    back up to ``above`` the spot, what the hand and the piece touch now allowed, or
-    else back up the joint path of ``descent``. Measured, ``harsh`` crowded seed 5 and
-    random seed 7 at dc52d4b: the hand stopped on the wall of a box standing 1 cm from
-    where the cell says (the arm "did not settle at the goal"), and every next plan
-    started with the fingers in that wall and failed — the piece's put-back too, and the
-    demo ended with 7 and 2 pieces on the table; backing out, random seed 7 sorts all 6
-    and crowded seed 5 9 of 10. A failure to is logged; the descent's is what counts."""
-    scene = group.scene
-    with ExitStack() as stack:
-        # What the hand touches where it stopped (a wall of the box, or of the box
-        # beside it: measured, crowded seed 5, a fingertip in the yellow box's wall
-        # going into the red box); the way up must touch nothing else.
-        for a, b in scene.collisions(group.side, group.sync()):
-            stack.enter_context(scene.allow(a, b))
-        for way in (
-            partial(group.plan_cartesian, [above], min_fraction=0.3),
-            partial(back_up, group, descent),
-        ):
-            try:
-                report = group.execute(way())
-                assert isinstance(report, ExecutionReport)
-                if report.ok:
-                    return
-            except RobotFailure as exc:
-                if exc.fatal:
-                    raise
-                log.warning("%s arm: no way back up after the way down failed (%s)",
-                            group.side, exc)  # fmt: skip
 
 
 RELEASE_CLEARANCE = 0.01
