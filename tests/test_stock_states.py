@@ -706,6 +706,35 @@ def test_a_missed_piece_seen_again_within_its_estimate_s_error_lowers_the_next_g
         assert grasp.lower_at("left", found.position) == 0.0  # the other arm's own error
 
 
+def test_a_piece_the_arm_s_own_camera_sees_below_the_table_is_grasped_lower():
+    """Nothing lies below the table: a piece the arm's own hand camera sees below it
+    shows that camera — and the hand it rides on — too high there (harsh seed 8's right
+    arm: pieces seen up to 25.8 mm below the table, the fingers closing 24.9 mm too
+    high, and one piece closed on nothing 9 times, the lowering after a miss at its 12
+    mm most). Its grasps go that much lower, less a 6 mm margin, 20 mm at most; not for
+    another camera's estimate, nor for one within the margin (realistic: 0.2-2.6 mm)."""
+    from types import SimpleNamespace
+
+    from rapidbaxter.manipulation.grasp import TABLE
+    from rapidbaxter.motion import Box, PlanningScene, WorldObject
+    from rapidbaxter.tasks.states import handling
+
+    scene = PlanningScene()
+    scene.add(WorldObject(TABLE, Box((1.0, 1.6, 0.02)), Pose(np.array([0.6, 0.0, -0.2]))))
+    right = SimpleNamespace(arm=SimpleNamespace(camera=SimpleNamespace(name="right_hand_camera")), scene=scene)  # fmt: skip
+    grasp = handling.GraspState()
+
+    def seen(below, camera="right_hand_camera"):
+        at = Pose(np.array([0.5, -0.1, -0.18 - below]))  # -0.18: lying on the table
+        return dataclasses.replace(_piece(1), pose=at, camera=camera)
+
+    assert [grasp.seen_low(right, seen(b)) for b in (0.0, 0.004, 0.020, 0.05)] == pytest.approx(
+        [0.0, 0.0, 0.014, 0.020]
+    )
+    assert grasp.seen_low(right, seen(0.020, "left_hand_camera")) == 0.0
+    assert grasp.seen_low(right, seen(-0.008)) == 0.0  # seen above: not raised
+
+
 def test_the_lowering_after_a_miss_fades_with_distance_beyond_its_radius():
     """Within 10 cm of where the fingers were found too high the next grasps go the
     whole lowering lower; beyond, 3 mm less per 10 cm (the height error of an

@@ -157,6 +157,15 @@ class GraspGenerator(ABC):
         at = np.array([obj.position[0], obj.position[1], centre])
         return replace(obj, pose=Pose(at, obj.pose.quaternion))
 
+    def seen_below(self, obj: PerceivedObject, scene: PlanningScene) -> float:
+        """m ``obj``'s estimate lies below where it would rest on the table (0 if it
+        does not): nothing lies below the table, so that much is the error of the
+        camera that saw it there (see :meth:`resting`)."""
+        table = scene.objects().get(TABLE)
+        if table is None:
+            return 0.0
+        return max(0.0, table.top + obj.size[2] / 2 - float(obj.position[2]))
+
     def candidates(self, obj: PerceivedObject) -> list[Grasp]:
         out = []
         for pose, approach, label in self.poses(obj):

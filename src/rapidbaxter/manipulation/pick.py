@@ -43,11 +43,14 @@ log = logging.getLogger(__name__)
 class MissedGrasp(RobotFailure):
     """The gripper closed on nothing, or lost the piece as it lifted it: the object was
     not where it was thought to be. ``high``: m by which the next grasp of it should go
-    lower, as the failure shows the fingers too high (see :data:`HIGH_IF_NOTHING`)."""
+    lower, as the failure shows the fingers too high (see :data:`HIGH_IF_NOTHING`);
+    ``seen_low``: m the grasp went lower for where the last look saw the piece (see
+    :func:`pick`'s ``seen_low``)."""
 
-    def __init__(self, message: str, high: float = 0.0) -> None:
+    def __init__(self, message: str, high: float = 0.0, seen_low: float = 0.0) -> None:
         super().__init__(message)
         self.high = high
+        self.seen_low = seen_low
 
 
 HIGH_IF_NOTHING = 0.008
@@ -90,13 +93,15 @@ class PickResult:
     stage is tried, retried once, then tried once more with its pose changed slightly);
     m the grasp moved across the fingers by what the hand camera showed of the pieces
     held before (:class:`~rapidbaxter.manipulation.aim.AimAcross`), and m the hand moved
-    across to centre the piece between the open fingers before they closed."""
+    across to centre the piece between the open fingers before they closed; m lower the
+    grasp went for where the last look saw the piece (``seen_low``; 0: as chosen)."""
 
     obj: PerceivedObject
     choice: GraspChoice
     retries: int
     across: float = 0.0
     centred: float = 0.0
+    seen_low: float = 0.0
 
 
 NUDGE = 0.01
@@ -110,6 +115,7 @@ def pick(
     perception: PerceptionService | None = None,
     face: FaceLogger | None = None,
     aim: AimAcross | None = None,
+    seen_low: Callable[[PerceivedObject], float] | None = None,
 ) -> PickResult:
     """Pick ``obj`` with ``group``'s arm; raises a typed :class:`RobotFailure` (no grasp
     reachable, no plan, a missed grasp) with the arm left clear above the table.
@@ -118,7 +124,12 @@ def pick(
     arm's hand camera showed of the pieces held before (when the piece's estimates are
     that camera's), the hand centres the piece between the open fingers when the camera
     sees it off their centre, and the piece, held, is looked at in turn (see
-    :class:`~rapidbaxter.manipulation.aim.AimAcross`)."""
+    :class:`~rapidbaxter.manipulation.aim.AimAcross`).
+
+    ``seen_low(estimate)``: m lower to grasp a piece estimated there (where this arm's
+    hand camera sees it below the table). Asked of the last look's estimate, from just
+    above the grasp, the camera's error nearest the hand's there; the grasp goes that
+    low if the generator's is not lower already."""
     generator = generator or TopGrasp()
     face = face or FaceLogger.get()
     scene, side = group.scene, group.side
@@ -157,9 +168,13 @@ def pick(
             settle=False,
         )
     with part("last_look"):
-        looked, by = (
-            _looked_again(group, obj, grasp, perception) if perception is not None else (grasp, "")
+        looked, by, last = (
+            _looked_again(group, obj, grasp, perception)
+            if perception is not None
+            else (grasp, "", None)
         )
+    low = seen_low(last) if seen_low is not None and last is not None else 0.0
+    deeper = max(0.0, low - generator.lower)
     # Where this arm's camera sees the held ones (measured, the realistic profile: the
     # camera's error pushed the pieces 2.4–6.6 mm as the fingers closed) — if the
     # estimates are its own: perception takes the nearer camera's (measured, parallel
@@ -171,6 +186,12 @@ def pick(
         aimed, checked = aim.aimed(looked, side), aim.aimed(grasp, side)
     else:
         across, aimed, checked = 0.0, looked, grasp
+    if deeper:
+        # Measured, harsh seed 8 at b29ace0: the last look saw the pieces 1.5-5.5 mm
+        # lower than the focused estimate did, and the fingers, lowered by the focused
+        # one, closed 8.3-11.9 mm above the pieces' centres (two missed, one dropped on
+        # the way); lowered by the last look's, 3.7-8.7 mm.
+        aimed, checked = _lowered(aimed, deeper), _lowered(checked, deeper)
     # The last centimetres: the fingers may touch the piece and the table surface, and
     # come nearer its neighbours than elsewhere (the line is straight, checked finely).
     with (
@@ -244,6 +265,7 @@ def pick(
                 f"{side} arm: the gripper closed on nothing at the {obj.colour} piece "
                 f"{obj.marker_id}: it is not where perception saw it",
                 high=HIGH_IF_NOTHING,
+                seen_low=low if deeper else 0.0,
             )
         if obj.name in scene.objects():
             scene.attach(obj.name, side)
@@ -312,8 +334,9 @@ def pick(
             f"{side} arm: the {obj.colour} piece {obj.marker_id} slipped out of the "
             "fingers as they lifted it: locate it again",
             high=HIGH_IF_SLIPPED,
+            seen_low=low if deeper else 0.0,
         )
-    return PickResult(obj, choice, retries, across, centred)
+    return PickResult(obj, choice, retries, across, centred, low if deeper else 0.0)
 
 
 def given_back(
@@ -348,10 +371,10 @@ refined (a misread, or the piece moved): the checked grasp stands."""
 
 def _looked_again(
     group: MoveGroup, obj: PerceivedObject, grasp: Grasp, perception: PerceptionService
-) -> tuple[Grasp, str]:
+) -> tuple[Grasp, str, PerceivedObject | None]:
     """``grasp`` moved across the fingers to the mean of the focused estimate of
-    ``obj`` and where the hand camera sees it from above the fingertips; and the
-    camera whose estimate that was (``""``: the focused estimate stands).
+    ``obj`` and where the hand camera sees it from above the fingertips; the camera
+    whose estimate that was (``""``: the focused estimate stands); and that estimate.
 
     Two views from different places: their errors — the arm's kinematic error (the
     encoder bias) and the camera mount's, seen from other distances and angles —
@@ -366,20 +389,22 @@ def _looked_again(
     )
     group.check_cancelled()
     if seen is None:
-        return grasp, ""  # out of sight from here: the focused estimate stands
+        return grasp, "", None  # out of sight from here: the focused estimate stands
     shift = np.asarray(seen.position - obj.position, dtype=float)
     if float(np.linalg.norm(shift[:2])) > LAST_LOOK_MAX_SHIFT:
         log.info("%s arm: the last look moved the %s piece %.1f mm: kept the focused estimate",
                  group.side, obj.colour, 1000 * float(np.linalg.norm(shift)))  # fmt: skip
-        return grasp, ""
+        return grasp, "", None
     # Across the fingers only, where an offset pushes the piece as they close: along
     # them the look from above the fingertips was worse than the focused one (4.5–6.5
     # mm off against 0–4 mm, six grasps), and the height comes from the table.
     closing = grasp.pose.rotation[:, 1]
     across = 0.5 * float(shift @ closing) * closing
-    return replace(
-        grasp, pose=Pose(grasp.pose.position + across, grasp.pose.quaternion)
-    ), seen.camera
+    return (
+        replace(grasp, pose=Pose(grasp.pose.position + across, grasp.pose.quaternion)),
+        seen.camera,
+        seen,
+    )
 
 
 CENTRED = 0.002
@@ -498,6 +523,10 @@ def _after_the_other_arm(group: MoveGroup) -> bool:
 
 def _raised(pose: Pose, dz: float) -> Pose:
     return Pose(pose.position + np.array([0.0, 0.0, dz]), pose.quaternion)
+
+
+def _lowered(grasp: Grasp, dz: float) -> Grasp:
+    return replace(grasp, pose=_raised(grasp.pose, -dz))
 
 
 def run_stage(

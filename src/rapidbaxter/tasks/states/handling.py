@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -25,6 +26,7 @@ from rapidbaxter.manipulation import (
     pick,
     place,
 )
+from rapidbaxter.motion import MoveGroup
 from rapidbaxter.perception import KnownEnvironment, PerceivedObject
 from rapidbaxter.tasks.context import TaskContext, TaskState
 from rapidbaxter.tasks.keys import (
@@ -90,6 +92,22 @@ TOO_HIGH_MAX = 0.012
 """m lower at most: with the arm as planned, the fingertips would then be 5.6 mm into
 the table, but at least two misses that showed them too high are needed to get there
 (``HIGH_IF_NOTHING``: closing on nothing, they were 12.8 mm or more too high)."""
+SEEN_LOW_MARGIN = 0.006
+"""m of a piece seen below the table by the arm's own hand camera that the arm's
+grasps there do not go lower for (see :class:`GraspState`): the most a camera's error
+there and its hand's differ by, measured, less the room the fingers have. Measured at
+b29ace0 against the simulator's truth, every grasp of five harsh random episodes and
+three realistic ones (seeds 0, 2, 3, 5, 6, 8; realistic: the pieces seen 0.2-2.6 mm
+below the table, so never lowered): the fingers closed unlowered from 6.3-8.3 mm
+lower (seeds 2 and 6) to 2.6 mm higher (seed 8) than the hand camera's estimate below
+the table said (seed 3's, 17.7 mm higher, saw its pieces 8.7 mm above the table:
+not lowered). They hold the piece closing up to 9.9 mm above its centre and touch the
+table below -5.4 mm; lowered by what the camera saw less 6 mm they close between
+-2.3 and 8.6 mm."""
+SEEN_LOW_MAX = 0.020
+"""m lower at most for what a camera saw (a piece seen 26 mm below the table; harsh
+seed 8's right hand camera saw them up to 25.8 mm below, its fingers then 24.9 mm too
+high)."""
 BACK = 0.01
 """m: a piece put down this near where it was found was put back (no change)."""
 
@@ -110,6 +128,10 @@ class GraspState(TaskState):
     uncalibrated arm's height error changes slowly over the table, so the next try at
     the piece, and at the pieces around it, is taken where the fingers hold it. A piece
     found elsewhere was missed for that reason.
+
+    Before any miss, a piece the arm's own hand camera sees below the table shows the
+    hand too high there (:meth:`seen_low`): its grasps go that much lower, less a margin,
+    and a miss then lowers them further from there.
 
     With ``aim`` (the default), each arm's grasps move across the fingers by how far
     off its hand camera saw the pieces its fingers held, and, the fingers open around
@@ -138,6 +160,24 @@ class GraspState(TaskState):
                 lower = max(lower, m.dz - TOO_HIGH_FADE * beyond)
         return lower
 
+    def seen_low(self, group: MoveGroup, target: PerceivedObject) -> float:
+        """m the arm's grasps of ``target`` go lower because its own hand camera saw the
+        piece below the table (beyond :data:`SEEN_LOW_MARGIN`,
+        :data:`SEEN_LOW_MAX` at most). The camera rides on the hand: what the arm's
+        model gets wrong (its joint offsets) puts the camera, and so the piece it
+        sees, lower than it truly is, as the hand is higher than the model says."""
+        if target.camera != group.arm.camera.name:
+            return 0.0
+        below = self.generator.seen_below(target, group.scene)
+        return min(max(0.0, below - SEEN_LOW_MARGIN), SEEN_LOW_MAX)
+
+    @staticmethod
+    def _lowered_fields(lower: float, seen_low: float) -> dict[str, float]:
+        out = {"lowered_mm": round(lower * 1000, 1)} if lower else {}
+        if seen_low:
+            out["seen_low_mm"] = round(seen_low * 1000, 1)
+        return out
+
     def _found_again(self, side: str, seen: Iterable[PerceivedObject]) -> None:
         """The misses by ``side`` of pieces in ``seen`` that an image taken since the
         miss showed where they were missed: the fingers were too high there. Any piece
@@ -161,21 +201,26 @@ class GraspState(TaskState):
         start = ctx.robot.clock.now()
         seen = ctx.world.objects() if isinstance(ctx.world, KnownEnvironment) else []
         self._found_again(group.side, [*seen, target])
-        lower = self.lower_at(group.side, target.position)
+        seen_low = self.seen_low(group, target)
+        lower = max(self.lower_at(group.side, target.position), seen_low)
         generator = self.generator.lowered(lower) if lower else self.generator
         try:
             with self.moving(group):
-                result = pick(group, target, generator, ctx.perception, ctx.face, self.aim)
+                result = pick(
+                    group, target, generator, ctx.perception, ctx.face, self.aim,
+                    seen_low=partial(self.seen_low, group),
+                )  # fmt: skip
         except MissedGrasp as exc:
             log.info("%s", exc)
+            lower, seen_low = max(lower, exc.seen_low), max(seen_low, exc.seen_low)
             if exc.high:
-                dz = min(lower + exc.high, TOO_HIGH_MAX)
+                dz = min(lower + exc.high, TOO_HIGH_MAX + seen_low)
                 at = np.array(target.position[:2])
                 now = ctx.robot.clock.now()
                 self._too_high.append(_TooHigh(group.side, target.marker_id, at, dz, now))
             ctx.record("grasp", **piece_fields(target), arm=group.side, result="missed",
                        duration=ctx.robot.clock.now() - start, message=str(exc),
-                       **({"lowered_mm": round(lower * 1000, 1)} if lower else {}))  # fmt: skip
+                       **self._lowered_fields(lower, seen_low))  # fmt: skip
             misses = misses_in_a_row(ctx, target.marker_id)
             if misses >= self.max_misses:
                 return failed(ctx, f"Missed the {target.colour} piece {misses} times")
@@ -199,12 +244,14 @@ class GraspState(TaskState):
                        duration=ctx.robot.clock.now() - start, message=str(exc),
                        unmoved=isinstance(exc, GraspNotTried))  # fmt: skip
             return failed(ctx, f"Cannot grasp the {target.colour} piece", exc)
+        seen_low = max(seen_low, result.seen_low)
         ctx.record(
             "grasp", **piece_fields(target), arm=group.side, result="success",
             duration=ctx.robot.clock.now() - start, stage_retries=result.retries,
             grasp=result.choice.grasp.label,
             **({"aimed_mm": round(result.across * 1000, 1)} if result.across else {}),
             **({"centred_mm": round(result.centred * 1000, 1)} if result.centred else {}),
+            **self._lowered_fields(max(lower, result.seen_low), seen_low),
         )  # fmt: skip
         ctx.blackboard.set(HELD, target)
         ctx.blackboard.set(LAST_ARM, group.side)
