@@ -711,7 +711,7 @@ def test_a_piece_the_arm_s_own_camera_sees_below_the_table_is_grasped_lower():
     shows that camera — and the hand it rides on — too high there (harsh seed 8's right
     arm: pieces seen up to 25.8 mm below the table, the fingers closing 24.9 mm too
     high, and one piece closed on nothing 9 times, the lowering after a miss at its 12
-    mm most). Its grasps go that much lower, less a 6 mm margin, 20 mm at most; not for
+    mm most). Its grasps go that much lower, less a 10 mm margin, 20 mm at most; not for
     another camera's estimate, nor for one within the margin (realistic: 0.2-2.6 mm)."""
     from types import SimpleNamespace
 
@@ -728,10 +728,10 @@ def test_a_piece_the_arm_s_own_camera_sees_below_the_table_is_grasped_lower():
         at = Pose(np.array([0.5, -0.1, -0.18 - below]))  # -0.18: lying on the table
         return dataclasses.replace(_piece(1), pose=at, camera=camera)
 
-    assert [grasp.seen_low(right, seen(b)) for b in (0.0, 0.004, 0.020, 0.05)] == pytest.approx(
+    assert [grasp.seen_low(right, seen(b)) for b in (0.0, 0.008, 0.024, 0.05)] == pytest.approx(
         [0.0, 0.0, 0.014, 0.020]
     )
-    assert grasp.seen_low(right, seen(0.020, "left_hand_camera")) == 0.0
+    assert grasp.seen_low(right, seen(0.024, "left_hand_camera")) == 0.0
     assert grasp.seen_low(right, seen(-0.008)) == 0.0  # seen above: not raised
 
 

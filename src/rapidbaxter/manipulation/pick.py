@@ -44,8 +44,8 @@ class MissedGrasp(RobotFailure):
     """The gripper closed on nothing, or lost the piece as it lifted it: the object was
     not where it was thought to be. ``high``: m by which the next grasp of it should go
     lower, as the failure shows the fingers too high (see :data:`HIGH_IF_NOTHING`);
-    ``seen_low``: m the grasp went lower for where the last look saw the piece (see
-    :func:`pick`'s ``seen_low``)."""
+    ``seen_low``: m lower the grasp was asked to go for where the camera saw the piece
+    (see :func:`pick`'s ``seen_low``)."""
 
     def __init__(self, message: str, high: float = 0.0, seen_low: float = 0.0) -> None:
         super().__init__(message)
@@ -93,8 +93,9 @@ class PickResult:
     stage is tried, retried once, then tried once more with its pose changed slightly);
     m the grasp moved across the fingers by what the hand camera showed of the pieces
     held before (:class:`~rapidbaxter.manipulation.aim.AimAcross`), and m the hand moved
-    across to centre the piece between the open fingers before they closed; m lower the
-    grasp went for where the last look saw the piece (``seen_low``; 0: as chosen)."""
+    across to centre the piece between the open fingers before they closed; m lower
+    ``seen_low`` asked the grasp to go for where the camera saw the piece (it went that
+    low if the generator's was not lower)."""
 
     obj: PerceivedObject
     choice: GraspChoice
@@ -128,8 +129,9 @@ def pick(
 
     ``seen_low(estimate)``: m lower to grasp a piece estimated there (where this arm's
     hand camera sees it below the table). Asked of the last look's estimate, from just
-    above the grasp, the camera's error nearest the hand's there; the grasp goes that
-    low if the generator's is not lower already."""
+    above the grasp, the camera's error nearest the hand's there (of ``obj``'s if the
+    last look saw nothing); the grasp goes that low if the generator's is not lower
+    already."""
     generator = generator or TopGrasp()
     face = face or FaceLogger.get()
     scene, side = group.scene, group.side
@@ -173,7 +175,7 @@ def pick(
             if perception is not None
             else (grasp, "", None)
         )
-    low = seen_low(last) if seen_low is not None and last is not None else 0.0
+    low = 0.0 if seen_low is None else seen_low(obj if last is None else last)
     deeper = max(0.0, low - generator.lower)
     # Where this arm's camera sees the held ones (measured, the realistic profile: the
     # camera's error pushed the pieces 2.4–6.6 mm as the fingers closed) — if the
@@ -187,10 +189,12 @@ def pick(
     else:
         across, aimed, checked = 0.0, looked, grasp
     if deeper:
-        # Measured, harsh seed 8 at b29ace0: the last look saw the pieces 1.5-5.5 mm
-        # lower than the focused estimate did, and the fingers, lowered by the focused
-        # one, closed 8.3-11.9 mm above the pieces' centres (two missed, one dropped on
-        # the way); lowered by the last look's, 3.7-8.7 mm.
+        # By the last look's estimate, not the focused one's. Measured, harsh random
+        # seed 8: the last look saw the pieces 1.5-5.5 mm lower than the focused
+        # estimate did, and the fingers, lowered by the focused one, closed 8.3-11.9 mm
+        # above the pieces' centres (two missed, one dropped on the way); but in
+        # centre seed 2 the focused estimate was 1.9 mm lower, and the fingers lowered
+        # by it touched the table.
         aimed, checked = _lowered(aimed, deeper), _lowered(checked, deeper)
     # The last centimetres: the fingers may touch the piece and the table surface, and
     # come nearer its neighbours than elsewhere (the line is straight, checked finely).
@@ -265,7 +269,7 @@ def pick(
                 f"{side} arm: the gripper closed on nothing at the {obj.colour} piece "
                 f"{obj.marker_id}: it is not where perception saw it",
                 high=HIGH_IF_NOTHING,
-                seen_low=low if deeper else 0.0,
+                seen_low=low,
             )
         if obj.name in scene.objects():
             scene.attach(obj.name, side)
@@ -334,9 +338,9 @@ def pick(
             f"{side} arm: the {obj.colour} piece {obj.marker_id} slipped out of the "
             "fingers as they lifted it: locate it again",
             high=HIGH_IF_SLIPPED,
-            seen_low=low if deeper else 0.0,
+            seen_low=low,
         )
-    return PickResult(obj, choice, retries, across, centred, low if deeper else 0.0)
+    return PickResult(obj, choice, retries, across, centred, low)
 
 
 def given_back(

@@ -92,20 +92,22 @@ TOO_HIGH_MAX = 0.012
 """m lower at most: with the arm as planned, the fingertips would then be 5.6 mm into
 the table, but at least two misses that showed them too high are needed to get there
 (``HIGH_IF_NOTHING``: closing on nothing, they were 12.8 mm or more too high)."""
-SEEN_LOW_MARGIN = 0.006
+SEEN_LOW_MARGIN = 0.010
 """m of a piece seen below the table by the arm's own hand camera that the arm's
-grasps there do not go lower for (see :class:`GraspState`): the most a camera's error
-there and its hand's differ by, measured, less the room the fingers have. Measured at
-b29ace0 against the simulator's truth, every grasp of five harsh random episodes and
-three realistic ones (seeds 0, 2, 3, 5, 6, 8; realistic: the pieces seen 0.2-2.6 mm
-below the table, so never lowered): the fingers closed unlowered from 6.3-8.3 mm
-lower (seeds 2 and 6) to 2.6 mm higher (seed 8) than the hand camera's estimate below
-the table said (seed 3's, 17.7 mm higher, saw its pieces 8.7 mm above the table:
-not lowered). They hold the piece closing up to 9.9 mm above its centre and touch the
-table below -5.4 mm; lowered by what the camera saw less 6 mm they close between
--2.3 and 8.6 mm."""
+grasps there do not go lower for (see :class:`GraspState`): the camera's error and its
+hand's are not the same (the camera's mount, its angle), and the grasp has room.
+Measured against the simulator's truth at b29ace0 and 3acca54 (harsh random seeds 0,
+2, 3, 5, 6, 8, centre seed 2; realistic random 0 and crowded 1): unlowered, the
+fingers closed 3.9-10 mm lower than the camera's depth below the table said, in seeds
+2, 6 and 8, whose cameras saw the pieces 8-26 mm below it (the realistic arms' 0.2-2.6
+mm: never lowered; seeds 0, 3 and 5 saw them at most 4 mm below, or above). A grasp
+closing more than 9.9 mm above the piece's centre lost it, and fingers closing 2 mm
+below it touched the table. With 6 mm, seeds 2 and 8 closed 2.2-4.0 mm below (11
+touches of the table in two episodes); with 10 mm, by the last look, 0.3-7 mm above
+(none). A piece seen 10.2 mm low that was grasped 1 cm low (realistic crowded seed 4,
+see :meth:`GraspGenerator.resting`) would go 0.2 mm lower."""
 SEEN_LOW_MAX = 0.020
-"""m lower at most for what a camera saw (a piece seen 26 mm below the table; harsh
+"""m lower at most for what a camera saw (a piece seen 30 mm below the table; harsh
 seed 8's right hand camera saw them up to 25.8 mm below, its fingers then 24.9 mm too
 high)."""
 BACK = 0.01
@@ -201,8 +203,9 @@ class GraspState(TaskState):
         start = ctx.robot.clock.now()
         seen = ctx.world.objects() if isinstance(ctx.world, KnownEnvironment) else []
         self._found_again(group.side, [*seen, target])
-        seen_low = self.seen_low(group, target)
-        lower = max(self.lower_at(group.side, target.position), seen_low)
+        # Lower for a miss here before; for what the camera saw, the pick decides (by
+        # its last look, or this estimate).
+        lower = self.lower_at(group.side, target.position)
         generator = self.generator.lowered(lower) if lower else self.generator
         try:
             with self.moving(group):
@@ -212,7 +215,7 @@ class GraspState(TaskState):
                 )  # fmt: skip
         except MissedGrasp as exc:
             log.info("%s", exc)
-            lower, seen_low = max(lower, exc.seen_low), max(seen_low, exc.seen_low)
+            lower, seen_low = max(lower, exc.seen_low), exc.seen_low
             if exc.high:
                 dz = min(lower + exc.high, TOO_HIGH_MAX + seen_low)
                 at = np.array(target.position[:2])
@@ -244,14 +247,13 @@ class GraspState(TaskState):
                        duration=ctx.robot.clock.now() - start, message=str(exc),
                        unmoved=isinstance(exc, GraspNotTried))  # fmt: skip
             return failed(ctx, f"Cannot grasp the {target.colour} piece", exc)
-        seen_low = max(seen_low, result.seen_low)
         ctx.record(
             "grasp", **piece_fields(target), arm=group.side, result="success",
             duration=ctx.robot.clock.now() - start, stage_retries=result.retries,
             grasp=result.choice.grasp.label,
             **({"aimed_mm": round(result.across * 1000, 1)} if result.across else {}),
             **({"centred_mm": round(result.centred * 1000, 1)} if result.centred else {}),
-            **self._lowered_fields(max(lower, result.seen_low), seen_low),
+            **self._lowered_fields(max(lower, result.seen_low), result.seen_low),
         )  # fmt: skip
         ctx.blackboard.set(HELD, target)
         ctx.blackboard.set(LAST_ARM, group.side)
