@@ -692,19 +692,33 @@ def test_a_hand_over_goes_further_into_the_other_arms_side_when_the_border_is_ta
 
 
 @pytest.mark.slow
+def _beside_an_unknown_post(offset, width):
+    """The one-piece cell with a post ``offset`` m from the piece's centre, ``width`` m
+    wide, where a finger comes down, that the robot does not know of (taken out of its
+    planning scene): the robot, the scene, the pieces and the left arm's move group."""
+    from tests.helpers import one_piece_scenario
+
+    c, s = np.cos(0.3), np.sin(0.3)
+    post = {
+        "x": 0.05 + offset * c,
+        "y": 0.15 + offset * s,
+        "yaw": 0.3,
+        "size": [width, width, 0.05],
+    }
+    robot = SimRobot(one_piece_scenario(obstacles=[post]), seed=0, realism="ideal")
+    scene, objs = scene_from_truth(robot)
+    unknown = [n for n in scene.objects() if "obstacle" in n]
+    assert len(unknown) == 1
+    scene.remove(unknown[0])
+    return robot, scene, objs, MoveGroup(robot, "left", scene)
+
+
 def test_a_piece_lost_as_it_is_lifted_is_a_missed_grasp():
     """A post the robot does not know of, just beside the piece where a finger comes
     down: the finger presses on it, the fingers hold the piece as they close and lose it
     on the lift. The pick says so (it had returned as if it held the piece)."""
-    from tests.helpers import one_piece_scenario
-
-    c, s = np.cos(0.3), np.sin(0.3)
-    post = {"x": 0.05 + 0.030 * c, "y": 0.15 + 0.030 * s, "yaw": 0.3, "size": [0.012, 0.012, 0.05]}
-    robot = SimRobot(one_piece_scenario(obstacles=[post]), seed=0, realism="ideal")
+    robot, scene, objs, group = _beside_an_unknown_post(0.030, 0.012)
     try:
-        scene, objs = scene_from_truth(robot)
-        scene.remove(next(n for n in scene.objects() if "obstacle" in n))
-        group = MoveGroup(robot, "left", scene)
         with pytest.raises(MissedGrasp, match="as they lifted it"):
             pick(group, objs[0], TopGrasp())
         assert not robot.left.gripper.is_gripping
@@ -716,21 +730,12 @@ def test_a_piece_lost_as_it_is_lifted_is_a_missed_grasp():
 @pytest.mark.slow
 def test_an_approach_blocked_on_the_way_down_backs_off_so_the_arm_can_plan_again():
     from rapidbaxter.errors import RobotFailure
-    from tests.helpers import one_piece_scenario
 
-    # A post beside the piece, where a finger comes down, that the robot does not know
-    # of (it is taken out of the planning scene): the approach is blocked on the way.
-    # (16 mm wide: a 12 mm one let the retried approach, 2 mm above the piece's centre,
-    # slide past its edge.)
-    c, s = np.cos(0.3), np.sin(0.3)
-    post = {"x": 0.05 + 0.034 * c, "y": 0.15 + 0.034 * s, "yaw": 0.3, "size": [0.016, 0.016, 0.05]}
-    robot = SimRobot(one_piece_scenario(obstacles=[post]), seed=0, realism="ideal")
+    # A post beside the piece that the robot does not know of: the approach is blocked
+    # on the way. (16 mm wide: a 12 mm one let the retried approach, 2 mm above the
+    # piece's centre, slide past its edge.)
+    robot, scene, objs, group = _beside_an_unknown_post(0.034, 0.016)
     try:
-        scene, objs = scene_from_truth(robot)
-        unknown = [n for n in scene.objects() if "obstacle" in n]
-        assert len(unknown) == 1
-        scene.remove(unknown[0])
-        group = MoveGroup(robot, "left", scene)
         with pytest.raises(RobotFailure, match="stage ended"):
             pick(group, objs[0], TopGrasp())
         # Backed off straight up: the arm is clear of what it ran into and plans again.
@@ -748,15 +753,9 @@ def test_an_approach_blocked_with_no_straight_way_up_backs_up_the_way_it_came_do
     of the approach it was sent, what the fingers touch where they stopped allowed.
     Before, the pick only tried the straight line, and the arm stayed down on the post."""
     from rapidbaxter.errors import PlanningFailed, RobotFailure
-    from tests.helpers import one_piece_scenario
 
-    c, s = np.cos(0.3), np.sin(0.3)
-    post = {"x": 0.05 + 0.034 * c, "y": 0.15 + 0.034 * s, "yaw": 0.3, "size": [0.016, 0.016, 0.05]}
-    robot = SimRobot(one_piece_scenario(obstacles=[post]), seed=0, realism="ideal")
+    robot, scene, objs, group = _beside_an_unknown_post(0.034, 0.016)
     try:
-        scene, objs = scene_from_truth(robot)
-        scene.remove(next(n for n in scene.objects() if "obstacle" in n))
-        group = MoveGroup(robot, "left", scene)
         straight = group.plan_cartesian
         refused = []
 
