@@ -342,6 +342,24 @@ def test_a_grasp_that_found_the_fingers_too_high_goes_lower_there_next_time():
 
 
 @pytest.mark.slow
+def test_a_lowered_first_of_says_how_much_lower_its_grasps_go():
+    """The pick reads a generator's ``lower`` to know how far its grasps already go
+    below plan. ``FirstOf`` lowered its strategies but said 0 (3acca54-e9820dd: the
+    pick then lowered the grasp again by as much, and the fingers pressed on the table)."""
+    from rapidbaxter.manipulation import default_grasp
+    from rapidbaxter.perception import PerceivedObject
+
+    obj = PerceivedObject(3, "piece_3", "red", DUPLO_SIZE, Pose(np.array([0.6, -0.1, -0.17])), 0.0, "c")  # fmt: skip
+    plain, lower = default_grasp(), default_grasp().lowered(0.004).lowered(0.006)
+    assert lower.lower == pytest.approx(0.010)
+    for a, b in zip(plain.candidates(obj), lower.candidates(obj), strict=True):
+        assert b.pose.position[2] == pytest.approx(a.pose.position[2] - 0.010)
+    low_top = lower.strategies[0].candidates(obj)[0]  # what its choose() uses
+    assert low_top.pose.position[2] == pytest.approx(
+        plain.candidates(obj)[0].pose.position[2] - 0.010
+    )
+
+
 def test_a_piece_no_upright_grasp_reaches_is_taken_leaning():
     """The grasp states' strategy tries the top grasp, then the same leaning 15° away
     from the robot, before a piece is given up. The edge layout's seed 1 puts a green

@@ -706,33 +706,42 @@ def test_a_missed_piece_seen_again_within_its_estimate_s_error_lowers_the_next_g
         assert grasp.lower_at("left", found.position) == 0.0  # the other arm's own error
 
 
-def test_a_piece_the_arm_s_own_camera_sees_below_the_table_is_grasped_lower():
-    """Nothing lies below the table: a piece the arm's own hand camera sees below it
-    shows that camera — and the hand it rides on — too high there (harsh seed 8's right
-    arm: pieces seen up to 25.8 mm below the table, the fingers closing 24.9 mm too
-    high, and one piece closed on nothing 9 times, the lowering after a miss at its 12
-    mm most). Its grasps go that much lower, less a 10 mm margin, 20 mm at most; not for
-    another camera's estimate, nor for one within the margin (realistic: 0.2-2.6 mm)."""
+def test_a_miss_s_lowering_is_carried_over_by_how_much_lower_the_arm_s_camera_sees_a_piece():
+    """The hand camera rides on the hand: how much lower it sees one piece than another
+    (below the table, where nothing lies) is how much higher the hand is there, wherever
+    they are (harsh seed 8's right arm: within 1.6 mm over 7 pieces, its height error
+    11.3-23.7 mm, and one piece closed on nothing 9 times, the lowering at its 12 mm
+    most). So a miss's lowering is carried over by that, instead of fading with
+    distance, up to 25 mm; without a miss, a camera seeing pieces low lowers nothing
+    (harsh seed 4's, its mount 17 mm off, sees them 25 mm low and the arm holds them)."""
     from types import SimpleNamespace
 
     from rapidbaxter.manipulation.grasp import TABLE
     from rapidbaxter.motion import Box, PlanningScene, WorldObject
     from rapidbaxter.tasks.states import handling
 
+    grasp = handling.GraspState()
+    far = np.array([0.5, 0.25])  # 35 cm from the miss
+    assert grasp.lower_at("right", far, seen=0.025) == 0.0  # no miss yet
+    grasp._too_high.append(
+        handling._TooHigh("right", 1, np.array([0.5, -0.1]), 0.008, confirmed=True, seen=0.010)
+    )
+    lower = [grasp.lower_at("right", far, seen=s) for s in (0.022, 0.004, -0.003, 0.05)]
+    assert lower == pytest.approx([0.020, 0.002, 0.0, 0.025])
+    assert grasp.lower_at("right", far) == pytest.approx(0.0005)  # another camera's: faded
+    assert grasp.lower_at("left", far, seen=0.022) == 0.0  # the other arm's own error
+
     scene = PlanningScene()
     scene.add(WorldObject(TABLE, Box((1.0, 1.6, 0.02)), Pose(np.array([0.6, 0.0, -0.2]))))
     right = SimpleNamespace(arm=SimpleNamespace(camera=SimpleNamespace(name="right_hand_camera")), scene=scene)  # fmt: skip
-    grasp = handling.GraspState()
 
     def seen(below, camera="right_hand_camera"):
         at = Pose(np.array([0.5, -0.1, -0.18 - below]))  # -0.18: lying on the table
         return dataclasses.replace(_piece(1), pose=at, camera=camera)
 
-    assert [grasp.seen_low(right, seen(b)) for b in (0.0, 0.008, 0.024, 0.05)] == pytest.approx(
-        [0.0, 0.0, 0.014, 0.020]
-    )
-    assert grasp.seen_low(right, seen(0.024, "left_hand_camera")) == 0.0
-    assert grasp.seen_low(right, seen(-0.008)) == 0.0  # seen above: not raised
+    assert grasp._seen(right, seen(0.012)) == pytest.approx(0.012)
+    assert grasp._seen(right, seen(-0.004)) == pytest.approx(-0.004)  # seen above it
+    assert grasp._seen(right, seen(0.012, "left_hand_camera")) is None
 
 
 def test_the_lowering_after_a_miss_fades_with_distance_beyond_its_radius():

@@ -157,14 +157,14 @@ class GraspGenerator(ABC):
         at = np.array([obj.position[0], obj.position[1], centre])
         return replace(obj, pose=Pose(at, obj.pose.quaternion))
 
-    def seen_below(self, obj: PerceivedObject, scene: PlanningScene) -> float:
-        """m ``obj``'s estimate lies below where it would rest on the table (0 if it
-        does not): nothing lies below the table, so that much is the error of the
-        camera that saw it there (see :meth:`resting`)."""
+    def seen_below(self, obj: PerceivedObject, scene: PlanningScene) -> float | None:
+        """m ``obj``'s estimate lies below where it would rest on the table (negative:
+        above; None: no table in the scene). For a piece lying on the table, that is
+        the error of the camera that saw it (see :meth:`resting`)."""
         table = scene.objects().get(TABLE)
         if table is None:
-            return 0.0
-        return max(0.0, table.top + obj.size[2] / 2 - float(obj.position[2]))
+            return None
+        return table.top + obj.size[2] / 2 - float(obj.position[2])
 
     def candidates(self, obj: PerceivedObject) -> list[Grasp]:
         out = []
@@ -346,7 +346,9 @@ class FirstOf(GraspGenerator):
         return None
 
     def lowered(self, dz: float) -> GraspGenerator:
-        return FirstOf(*(s.lowered(dz) for s in self.strategies))
+        out = FirstOf(*(s.lowered(dz) for s in self.strategies))
+        out.lower = self.lower + dz  # what the pick reads (its own poses' are each one's)
+        return out
 
 
 LEANING = np.radians(15.0)

@@ -44,13 +44,17 @@ class MissedGrasp(RobotFailure):
     """The gripper closed on nothing, or lost the piece as it lifted it: the object was
     not where it was thought to be. ``high``: m by which the next grasp of it should go
     lower, as the failure shows the fingers too high (see :data:`HIGH_IF_NOTHING`);
-    ``seen_low``: m lower the grasp was asked to go for where the camera saw the piece
-    (see :func:`pick`'s ``seen_low``)."""
+    ``lowered``: m the grasp went lower than planned; ``estimate``: the estimate of the
+    piece its height came from (the last look's, if any)."""
 
-    def __init__(self, message: str, high: float = 0.0, seen_low: float = 0.0) -> None:
+    def __init__(
+        self, message: str, high: float = 0.0, lowered: float = 0.0,
+        estimate: PerceivedObject | None = None,
+    ) -> None:  # fmt: skip
         super().__init__(message)
         self.high = high
-        self.seen_low = seen_low
+        self.lowered = lowered
+        self.estimate = estimate
 
 
 HIGH_IF_NOTHING = 0.008
@@ -93,16 +97,15 @@ class PickResult:
     stage is tried, retried once, then tried once more with its pose changed slightly);
     m the grasp moved across the fingers by what the hand camera showed of the pieces
     held before (:class:`~rapidbaxter.manipulation.aim.AimAcross`), and m the hand moved
-    across to centre the piece between the open fingers before they closed; m lower
-    ``seen_low`` asked the grasp to go for where the camera saw the piece (it went that
-    low if the generator's was not lower)."""
+    across to centre the piece between the open fingers before they closed; m the
+    grasp went lower than planned (see :func:`pick`'s ``lower_for``)."""
 
     obj: PerceivedObject
     choice: GraspChoice
     retries: int
     across: float = 0.0
     centred: float = 0.0
-    seen_low: float = 0.0
+    lowered: float = 0.0
 
 
 NUDGE = 0.01
@@ -116,7 +119,7 @@ def pick(
     perception: PerceptionService | None = None,
     face: FaceLogger | None = None,
     aim: AimAcross | None = None,
-    seen_low: Callable[[PerceivedObject], float] | None = None,
+    lower_for: Callable[[PerceivedObject], float] | None = None,
 ) -> PickResult:
     """Pick ``obj`` with ``group``'s arm; raises a typed :class:`RobotFailure` (no grasp
     reachable, no plan, a missed grasp) with the arm left clear above the table.
@@ -127,11 +130,10 @@ def pick(
     sees it off their centre, and the piece, held, is looked at in turn (see
     :class:`~rapidbaxter.manipulation.aim.AimAcross`).
 
-    ``seen_low(estimate)``: m lower to grasp a piece estimated there (where this arm's
-    hand camera sees it below the table). Asked of the last look's estimate, from just
-    above the grasp, the camera's error nearest the hand's there (of ``obj``'s if the
-    last look saw nothing); the grasp goes that low if the generator's is not lower
-    already."""
+    ``lower_for(estimate)``: m lower than planned to grasp a piece estimated there (the
+    grasp state's, after a miss). Asked again of the last look's estimate, from just
+    above the grasp, where the camera's error is nearest the hand's: the grasp then
+    goes that much lower than planned instead of the generator's ``lower``."""
     generator = generator or TopGrasp()
     face = face or FaceLogger.get()
     scene, side = group.scene, group.side
@@ -175,8 +177,10 @@ def pick(
             if perception is not None
             else (grasp, "", None)
         )
-    low = 0.0 if seen_low is None else seen_low(obj if last is None else last)
-    deeper = max(0.0, low - generator.lower)
+    lowered, estimate = generator.lower, obj
+    if lower_for is not None and last is not None:
+        lowered, estimate = lower_for(last), last
+    deeper = lowered - generator.lower
     # Where this arm's camera sees the held ones (measured, the realistic profile: the
     # camera's error pushed the pieces 2.4–6.6 mm as the fingers closed) — if the
     # estimates are its own: perception takes the nearer camera's (measured, parallel
@@ -189,12 +193,10 @@ def pick(
     else:
         across, aimed, checked = 0.0, looked, grasp
     if deeper:
-        # By the last look's estimate, not the focused one's. Measured, harsh random
-        # seed 8: the last look saw the pieces 1.5-5.5 mm lower than the focused
-        # estimate did, and the fingers, lowered by the focused one, closed 8.3-11.9 mm
-        # above the pieces' centres (two missed, one dropped on the way); but in
-        # centre seed 2 the focused estimate was 1.9 mm lower, and the fingers lowered
-        # by it touched the table.
+        # By the last look's estimate, from just above the grasp, not the focused
+        # one's (measured, harsh random seed 8: the last look saw the pieces 1.5-5.5
+        # mm lower than the focused estimate; at the last look the camera's depth below
+        # the table matched the fingers' height error within 1.6 mm).
         aimed, checked = _lowered(aimed, deeper), _lowered(checked, deeper)
     # The last centimetres: the fingers may touch the piece and the table surface, and
     # come nearer its neighbours than elsewhere (the line is straight, checked finely).
@@ -269,7 +271,8 @@ def pick(
                 f"{side} arm: the gripper closed on nothing at the {obj.colour} piece "
                 f"{obj.marker_id}: it is not where perception saw it",
                 high=HIGH_IF_NOTHING,
-                seen_low=low,
+                lowered=lowered,
+                estimate=estimate,
             )
         if obj.name in scene.objects():
             scene.attach(obj.name, side)
@@ -338,9 +341,10 @@ def pick(
             f"{side} arm: the {obj.colour} piece {obj.marker_id} slipped out of the "
             "fingers as they lifted it: locate it again",
             high=HIGH_IF_SLIPPED,
-            seen_low=low,
+            lowered=lowered,
+            estimate=estimate,
         )
-    return PickResult(obj, choice, retries, across, centred, low)
+    return PickResult(obj, choice, retries, across, centred, lowered)
 
 
 def given_back(

@@ -63,6 +63,7 @@ class _TooHigh:
     dz: float
     since: float = 0.0  # robot time of the miss
     confirmed: bool = False  # the piece found again where it was missed
+    seen: float | None = None  # m the arm's own camera saw the piece below the table
 
 
 SAME_SPOT = 0.025
@@ -92,24 +93,9 @@ TOO_HIGH_MAX = 0.012
 """m lower at most: with the arm as planned, the fingertips would then be 5.6 mm into
 the table, but at least two misses that showed them too high are needed to get there
 (``HIGH_IF_NOTHING``: closing on nothing, they were 12.8 mm or more too high)."""
-SEEN_LOW_MARGIN = 0.010
-"""m of a piece seen below the table by the arm's own hand camera that the arm's
-grasps there do not go lower for (see :class:`GraspState`): the camera's error and its
-hand's are not the same (the camera's mount, its angle), and the grasp has room.
-Measured against the simulator's truth at b29ace0 and 3acca54 (harsh random seeds 0,
-2, 3, 5, 6, 8, centre seed 2; realistic random 0 and crowded 1): unlowered, the
-fingers closed 3.9-10 mm lower than the camera's depth below the table said, in seeds
-2, 6 and 8, whose cameras saw the pieces 8-26 mm below it (the realistic arms' 0.2-2.6
-mm: never lowered; seeds 0, 3 and 5 saw them at most 4 mm below, or above). A grasp
-closing more than 9.9 mm above the piece's centre lost it, and fingers closing 2 mm
-below it touched the table. With 6 mm, seeds 2 and 8 closed 2.2-4.0 mm below (11
-touches of the table in two episodes); with 10 mm, by the last look, 0.3-7 mm above
-(none). A piece seen 10.2 mm low that was grasped 1 cm low (realistic crowded seed 4,
-see :meth:`GraspGenerator.resting`) would go 0.2 mm lower."""
-SEEN_LOW_MAX = 0.020
-"""m lower at most for what a camera saw (a piece seen 30 mm below the table; harsh
-seed 8's right hand camera saw them up to 25.8 mm below, its fingers then 24.9 mm too
-high)."""
+LOWER_MAX = 0.025
+"""m lower at most, carried over by the camera (see :meth:`GraspState.lower_at`):
+harsh seed 8's right fingers closed up to 24.9 mm too high."""
 BACK = 0.01
 """m: a piece put down this near where it was found was put back (no change)."""
 
@@ -131,9 +117,9 @@ class GraspState(TaskState):
     the piece, and at the pieces around it, is taken where the fingers hold it. A piece
     found elsewhere was missed for that reason.
 
-    Before any miss, a piece the arm's own hand camera sees below the table shows the
-    hand too high there (:meth:`seen_low`): its grasps go that much lower, less a margin,
-    and a miss then lowers them further from there.
+    Where the arm's own hand camera saw both pieces — the one missed and the one to
+    grasp — the lowering is carried over by how much lower that camera saw the one than
+    the other, instead of fading with distance (:meth:`lower_at`).
 
     With ``aim`` (the default), each arm's grasps move across the fingers by how far
     off its hand camera saw the pieces its fingers held, and, the fingers open around
@@ -153,32 +139,42 @@ class GraspState(TaskState):
         self.max_misses = max_misses
         self._too_high: list[_TooHigh] = []
 
-    def lower_at(self, side: str, where: np.ndarray) -> float:
-        """m the ``side`` arm's grasps at ``where`` (x, y) go lower than planned."""
+    def lower_at(self, side: str, where: np.ndarray, seen: float | None = None) -> float:
+        """m the ``side`` arm's grasps at ``where`` (x, y) go lower than planned;
+        ``seen``: m that arm's hand camera sees the piece there below the table (None:
+        not that camera's estimate).
+
+        The camera rides on the hand: what the arm's model gets wrong (its joint
+        offsets) puts the camera too, and so the pieces it sees, lower than they are,
+        as the hand is higher than the model says. Its mount's error adds the same
+        amount everywhere, so how much lower the camera sees one piece than another is
+        how much higher the hand is at the one than at the other, wherever they are
+        (:data:`LOWER_MAX` at most). Measured against the simulator's truth at b29ace0
+        (harsh random seed 8's right arm, 7 pieces): the camera's depth below the table
+        at the last look and the fingers' height error at the close differed by -1.3 to
+        +1.6 mm, the height error 11.3-23.7 mm; but one camera seeing the pieces 25 mm
+        low is not an arm 25 mm too high (seed 4's right camera, its mount 17 mm off,
+        sees them so, and the arm holds them all unlowered), so only a miss tells how
+        high the hand is."""
         lower = 0.0
         for m in self._too_high:
             if m.confirmed and m.side == side:
-                beyond = max(0.0, float(np.linalg.norm(m.at - where[:2])) - TOO_HIGH_RADIUS)
-                lower = max(lower, m.dz - TOO_HIGH_FADE * beyond)
+                if m.seen is not None and seen is not None:
+                    lower = max(lower, min(m.dz + seen - m.seen, LOWER_MAX))
+                else:
+                    beyond = max(0.0, float(np.linalg.norm(m.at - where[:2])) - TOO_HIGH_RADIUS)
+                    lower = max(lower, m.dz - TOO_HIGH_FADE * beyond)
         return lower
 
-    def seen_low(self, group: MoveGroup, target: PerceivedObject) -> float:
-        """m the arm's grasps of ``target`` go lower because its own hand camera saw the
-        piece below the table (beyond :data:`SEEN_LOW_MARGIN`,
-        :data:`SEEN_LOW_MAX` at most). The camera rides on the hand: what the arm's
-        model gets wrong (its joint offsets) puts the camera, and so the piece it
-        sees, lower than it truly is, as the hand is higher than the model says."""
-        if target.camera != group.arm.camera.name:
-            return 0.0
-        below = self.generator.seen_below(target, group.scene)
-        return min(max(0.0, below - SEEN_LOW_MARGIN), SEEN_LOW_MAX)
+    def _seen(self, group: MoveGroup, obj: PerceivedObject) -> float | None:
+        """m the arm's own hand camera sees ``obj`` below the table (None: another
+        camera's estimate)."""
+        if obj.camera != group.arm.camera.name:
+            return None
+        return self.generator.seen_below(obj, group.scene)
 
-    @staticmethod
-    def _lowered_fields(lower: float, seen_low: float) -> dict[str, float]:
-        out = {"lowered_mm": round(lower * 1000, 1)} if lower else {}
-        if seen_low:
-            out["seen_low_mm"] = round(seen_low * 1000, 1)
-        return out
+    def _lower_for(self, group: MoveGroup, obj: PerceivedObject) -> float:
+        return self.lower_at(group.side, obj.position, self._seen(group, obj))
 
     def _found_again(self, side: str, seen: Iterable[PerceivedObject]) -> None:
         """The misses by ``side`` of pieces in ``seen`` that an image taken since the
@@ -203,27 +199,29 @@ class GraspState(TaskState):
         start = ctx.robot.clock.now()
         seen = ctx.world.objects() if isinstance(ctx.world, KnownEnvironment) else []
         self._found_again(group.side, [*seen, target])
-        # Lower for a miss here before; for what the camera saw, the pick decides (by
-        # its last look, or this estimate).
-        lower = self.lower_at(group.side, target.position)
+        lower = self._lower_for(group, target)
         generator = self.generator.lowered(lower) if lower else self.generator
         try:
             with self.moving(group):
                 result = pick(
                     group, target, generator, ctx.perception, ctx.face, self.aim,
-                    seen_low=partial(self.seen_low, group),
+                    lower_for=partial(self._lower_for, group),
                 )  # fmt: skip
         except MissedGrasp as exc:
             log.info("%s", exc)
-            lower, seen_low = max(lower, exc.seen_low), exc.seen_low
+            lower = exc.lowered
             if exc.high:
-                dz = min(lower + exc.high, TOO_HIGH_MAX + seen_low)
+                # Lower there by as much again, up to TOO_HIGH_MAX; never less than a
+                # camera's carried-over lowering that missed.
+                dz = max(min(lower + exc.high, TOO_HIGH_MAX), lower)
                 at = np.array(target.position[:2])
-                now = ctx.robot.clock.now()
-                self._too_high.append(_TooHigh(group.side, target.marker_id, at, dz, now))
+                by = self._seen(group, exc.estimate or target)
+                self._too_high.append(
+                    _TooHigh(group.side, target.marker_id, at, dz, ctx.robot.clock.now(), seen=by)
+                )
             ctx.record("grasp", **piece_fields(target), arm=group.side, result="missed",
                        duration=ctx.robot.clock.now() - start, message=str(exc),
-                       **self._lowered_fields(lower, seen_low))  # fmt: skip
+                       **({"lowered_mm": round(lower * 1000, 1)} if lower else {}))  # fmt: skip
             misses = misses_in_a_row(ctx, target.marker_id)
             if misses >= self.max_misses:
                 return failed(ctx, f"Missed the {target.colour} piece {misses} times")
@@ -253,7 +251,7 @@ class GraspState(TaskState):
             grasp=result.choice.grasp.label,
             **({"aimed_mm": round(result.across * 1000, 1)} if result.across else {}),
             **({"centred_mm": round(result.centred * 1000, 1)} if result.centred else {}),
-            **self._lowered_fields(max(lower, result.seen_low), result.seen_low),
+            **({"lowered_mm": round(result.lowered * 1000, 1)} if result.lowered else {}),
         )  # fmt: skip
         ctx.blackboard.set(HELD, target)
         ctx.blackboard.set(LAST_ARM, group.side)
