@@ -488,9 +488,10 @@ def back_out(group: MoveGroup, above: Pose, came_down: Sequence[MotionPlan]) -> 
     contact and failed) or to a place (measured, ``harsh`` crowded seed 5 and random seed
     7 at dc52d4b: the hand stopped on the wall of a box standing 1 cm from where the cell
     says, and the demo ended with 7 and 2 pieces on the table; backing out, all 6 and 9
-    of 10) — straight back up to ``above``, or else back up the joint path of
-    ``came_down`` (the ways sent down), what the hand (and what it holds) touches now allowed: the way up must
-    touch nothing else. A failure to is logged; the way down's is what counts."""
+    of 10) — straight back up to ``above``, or else back up the joint paths of
+    ``came_down`` (the ways sent down), what the hand (and what it holds) touches now
+    allowed: the way up must touch nothing else. A failure to is logged; the way down's
+    is what counts."""
     scene = group.scene
     ways: list[Callable[[], MotionPlan]] = [
         partial(group.plan_cartesian, [above], min_fraction=0.3)
