@@ -118,6 +118,12 @@ class GraspChoice:
     q_grasp: FloatArray
 
 
+def _lying_height(obj: PerceivedObject, scene: PlanningScene) -> float | None:
+    """m: the height of ``obj``'s centre lying on the scene's table (None: no table)."""
+    table = scene.objects().get(TABLE)
+    return None if table is None else table.top + obj.size[2] / 2
+
+
 class GraspGenerator(ABC):
     """The grasp strategy. Subclasses say where the gripper can hold an object
     (:meth:`poses`); the base class makes them grasps and picks a feasible one."""
@@ -148,11 +154,8 @@ class GraspGenerator(ABC):
         seen (on another piece, say); one seen lower lies on it, however low: nothing
         lies below the table (measured, crowded boxes seed 4: a piece across the body
         seen 10.2 mm low was grasped 1 cm low, and both fingers touched the table)."""
-        table = scene.objects().get(TABLE)
-        if table is None:
-            return obj
-        centre = table.top + obj.size[2] / 2
-        if float(obj.position[2]) - centre > REST_SNAP:
+        centre = _lying_height(obj, scene)
+        if centre is None or float(obj.position[2]) - centre > REST_SNAP:
             return obj
         at = np.array([obj.position[0], obj.position[1], centre])
         return replace(obj, pose=Pose(at, obj.pose.quaternion))
@@ -161,10 +164,8 @@ class GraspGenerator(ABC):
         """m ``obj``'s estimate lies below where it would rest on the table (negative:
         above; None: no table in the scene). For a piece lying on the table, that is
         the error of the camera that saw it (see :meth:`resting`)."""
-        table = scene.objects().get(TABLE)
-        if table is None:
-            return None
-        return table.top + obj.size[2] / 2 - float(obj.position[2])
+        centre = _lying_height(obj, scene)
+        return None if centre is None else centre - float(obj.position[2])
 
     def candidates(self, obj: PerceivedObject) -> list[Grasp]:
         out = []
