@@ -173,6 +173,7 @@ def test_campaign_options_name_what_is_wrong(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("processes")  # as tests/test_ros.py's
 def test_a_small_campaign_on_a_local_ray_and_each_episode_alone(tmp_path):
     options = CampaignOptions("rainbow", 2, tmp_path, pieces=1, workers=2, time_limit=120)
     seen = []

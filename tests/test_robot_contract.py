@@ -7,7 +7,11 @@ import pytest
 from rapidbaxter.errors import ConfigurationError, TrajectoryError, UnknownName
 from rapidbaxter.robot import ActionStatus, JointTrajectory, Robot, SimRobot
 
-BACKENDS = ["sim", pytest.param("ros", marks=pytest.mark.slow)]
+# Through ROS, a sim-server of its own: on tests/test_ros.py's worker, in turn.
+BACKENDS = [
+    "sim",
+    pytest.param("ros", marks=[pytest.mark.slow, pytest.mark.xdist_group("processes")]),
+]
 
 
 @pytest.fixture(scope="module", params=BACKENDS)

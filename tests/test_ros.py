@@ -19,7 +19,14 @@ from rapidbaxter.errors import (
 from rapidbaxter.robot import JointTrajectory
 from rapidbaxter.tasks import State, StateMachineBuilder
 
-pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("ros_installed")]
+# The tests that start processes of their own (a sim-server, Chromium, a local Ray) run
+# on one xdist worker, one after another (``--dist loadgroup``): two at once on a
+# two-core machine starved a sim-server for 25 s (CI at c168f54).
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.usefixtures("ros_installed"),
+    pytest.mark.xdist_group("processes"),
+]
 
 
 def _connect(**server):
