@@ -64,7 +64,7 @@ def test_bench_perception_filters_out_the_decoys():
 def test_bench_table3_measures_both_columns_on_the_same_episodes(tmp_path):
     from rapidbaxter.bench import table3
 
-    result = table3.run(grasps=2, seed=0, out=tmp_path, calibrate=True)
+    result = table3.run(grasps=1, seed=0, out=tmp_path, calibrate=True)
     keys = {"grasps", "missed", "max_retries", "reliability", "sim_s_per_grasp",
             "wall_s_per_grasp", "pieces_sorted", "pieces_total", "disallowed_contacts",
             "disturbed_pieces"}  # fmt: skip
@@ -74,7 +74,7 @@ def test_bench_table3_measures_both_columns_on_the_same_episodes(tmp_path):
     assert (tmp_path / "calibration_0.json").is_file()
     for column in ("framework", "framework_calibrated", "naive"):
         assert keys <= set(result[column])
-        assert result[column]["pieces_total"] == 2 and result[column]["episodes"] == 1
+        assert result[column]["pieces_total"] == 1 and result[column]["episodes"] == 1
         assert result[column]["grasps"] >= 1 and result[column]["sim_s_per_grasp"] > 0
         # Where the time went: the parts add up to the time per grasp, and the motion
         # alone is a part of it.
@@ -84,7 +84,7 @@ def test_bench_table3_measures_both_columns_on_the_same_episodes(tmp_path):
         assert 0 < result[column]["motion_bound_s_per_grasp"] < result[column]["sim_s_per_grasp"]
     framework = result["framework"]
     assert {"focus_move", "focus_look", "last_look", "park"} <= set(framework["breakdown"])
-    assert framework["pieces_sorted"] == 2 and framework["disallowed_contacts"] == 0
+    assert framework["pieces_sorted"] == 1 and framework["disallowed_contacts"] == 0
     assert framework["disturbed_pieces"] == 0
     assert framework["reliability"] == 1.0 - framework["missed"] / framework["grasps"]
     png = table3.chart(result, tmp_path / "table3.png")

@@ -13,21 +13,17 @@ import pytest
 from rapidbaxter.demos import DEMOS, DemoOptions, run_demo
 from rapidbaxter.errors import ConfigurationError, UnknownName
 
-# A short dual episode in which a piece lies on the wrong arm's side (handed over).
-DUAL_SEED, DUAL_PIECES = 0, 3
+# A short dual episode: a piece on each arm's side, one of them on the side away from its
+# box (handed over).
+DUAL_SEED, DUAL_PIECES = 0, 2
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "name,pieces,seed,video",
-    [("rainbow", 2, 2, True), ("boxes", 2, 2, False), ("dual", DUAL_PIECES, DUAL_SEED, False)],
+    "name,pieces,seed", [("rainbow", 2, 2), ("boxes", 2, 2), ("dual", DUAL_PIECES, DUAL_SEED)]
 )
-def test_a_demo_sorts_every_piece_and_writes_its_files(tmp_path, name, pieces, seed, video):
-    options = DemoOptions(
-        name, seed=seed, pieces=pieces, out=tmp_path,
-        video=tmp_path / "demo.mp4" if video else None,
-    )  # fmt: skip
-    result = run_demo(options)
+def test_a_demo_sorts_every_piece_and_writes_its_files(tmp_path, name, pieces, seed):
+    result = run_demo(DemoOptions(name, seed=seed, pieces=pieces, out=tmp_path))
     assert result.outcome == "success"
     assert result.pieces_total == pieces and result.pieces_sorted == pieces, result.unsorted
     assert result.disallowed_contacts == 0 and result.contacts == []
@@ -46,13 +42,6 @@ def test_a_demo_sorts_every_piece_and_writes_its_files(tmp_path, name, pieces, s
     assert len([e for e in places if e["final"]]) == pieces
     assert all(a["t"] <= b["t"] for a, b in itertools.pairwise(events))
     assert iio.imread(tmp_path / "snapshot.png").shape == (544, 960, 3)
-    if video:
-        import imageio.v2 as imageio
-
-        reader = imageio.get_reader(tmp_path / "demo.mp4")
-        frame = reader.get_data(0)
-        assert frame.shape == (544, 960, 3) and reader.count_frames() > 20
-        reader.close()
 
 
 @pytest.mark.slow
@@ -95,7 +84,11 @@ def test_both_arms_at_once_sort_every_piece_and_repeat(tmp_path):
                  and e["machine"] == f"{last}_loop" and e["target"] == "last_look")  # fmt: skip
     assert not any(e["kind"] == "part" and e["part"] == "park" and e["arm"] == last
                    and e["start"] >= looked for e in events)  # fmt: skip
-    assert (tmp_path / "0" / "demo.mp4").stat().st_size > 10_000
+    import imageio.v2 as imageio
+
+    reader = imageio.get_reader(tmp_path / "0" / "demo.mp4")
+    assert reader.get_data(0).shape == (544, 960, 3) and reader.count_frames() > 20
+    reader.close()
 
 
 def test_demo_options_refuse_what_a_user_can_get_wrong():

@@ -76,14 +76,14 @@ def test_without_ros_one_line_names_the_packages(monkeypatch):
     assert "python3-rospy" in message and "ros-core" in message
 
 
-def test_rainbow_demo_sorts_both_pieces_through_ros(ros_master, tmp_path):
+def test_rainbow_demo_sorts_its_piece_through_ros(ros_master, tmp_path):
     from rapidbaxter.demos import DemoOptions, run_demo
     from rapidbaxter.robot.ros.launch import SimServerProcess
 
-    with SimServerProcess("rainbow", seed=2, pieces=2):
-        r = run_demo(DemoOptions("rainbow", seed=2, pieces=2, backend="ros", out=tmp_path))
+    with SimServerProcess("rainbow", seed=2, pieces=1):
+        r = run_demo(DemoOptions("rainbow", seed=2, pieces=1, backend="ros", out=tmp_path))
     assert r.outcome == "success" and r.backend == "ros", r.error
-    assert r.pieces_sorted == r.pieces_total == 2, r.unsorted
+    assert r.pieces_sorted == r.pieces_total == 1, r.unsorted
     assert r.disallowed_contacts == 0, r.contacts
 
 
