@@ -1,10 +1,13 @@
-"""Test helpers: a tiny top-down pick without the motion layer (which has its own issue)."""
+"""Test helpers: a tiny top-down pick without the motion layer (which has its own issue),
+and a simulated robot's own errors as a calibration."""
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
-from rapidbaxter.model import load_description
+from rapidbaxter.geometry import Pose
+from rapidbaxter.model import SIDES, KinematicCalibration, load_description
 from rapidbaxter.model.reach import TopDownReach, top_down_rotation
 from rapidbaxter.robot import ActionResult, JointTrajectory, SimRobot
 from rapidbaxter.scenario import Scenario, scenario_from_dict
@@ -64,3 +67,23 @@ def scene_from_truth(robot: SimRobot):
         colour = robot.sim.layout.piece_colors[name]
         objs.append(PerceivedObject(mid, f"piece_{mid}", colour, DUPLO_SIZE, pose, 0.0, "truth"))
     return scene, objs
+
+
+def true_calibration(robot: SimRobot) -> KinematicCalibration:
+    """The simulated robot's own errors, read from the simulator, as a calibration."""
+    sim = robot.sim
+    offsets = {
+        j: float(b)
+        for s in SIDES
+        for j, b in zip(sim.desc.arm(s).joints, sim.encoder_bias[s], strict=True)
+    }
+    mounts = {}
+    to_mujoco = np.diag([1.0, -1.0, -1.0])
+    for s in SIDES:
+        cam = sim.desc.arm(s).camera
+        cid = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_CAMERA, cam)
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, sim.model.cam_quat[cid])
+        in_link = Pose.from_rotation(sim.model.cam_pos[cid], R.reshape(3, 3) @ to_mujoco)
+        mounts[cam] = in_link @ sim.desc.optical_frame(cam).inverse()
+    return KinematicCalibration.of(offsets, mounts)

@@ -27,6 +27,7 @@ from rapidbaxter.perception.calibration import (
 )
 from rapidbaxter.perception.calibration_run import plan_views
 from rapidbaxter.robot import SimRobot
+from tests.helpers import true_calibration
 
 DESC = load_description()
 
@@ -171,26 +172,6 @@ def test_the_fit_needs_views_and_says_so():
         solve(DESC, [])
 
 
-def _true_calibration(robot: SimRobot) -> KinematicCalibration:
-    """The simulated robot's own errors, read from the simulator, as a calibration."""
-    sim = robot.sim
-    offsets = {
-        j: float(b)
-        for s in SIDES
-        for j, b in zip(sim.desc.arm(s).joints, sim.encoder_bias[s], strict=True)
-    }
-    mounts = {}
-    to_mujoco = np.diag([1.0, -1.0, -1.0])
-    for s in SIDES:
-        cam = sim.desc.arm(s).camera
-        cid = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_CAMERA, cam)
-        R = np.zeros(9)
-        mujoco.mju_quat2Mat(R, sim.model.cam_quat[cid])
-        in_link = Pose.from_rotation(sim.model.cam_pos[cid], R.reshape(3, 3) @ to_mujoco)
-        mounts[cam] = in_link @ sim.desc.optical_frame(cam).inverse()
-    return KinematicCalibration.of(offsets, mounts)
-
-
 def _true_camera_pose(robot: SimRobot, camera: str) -> Pose:
     sim = robot.sim
     cid = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
@@ -200,7 +181,7 @@ def _true_camera_pose(robot: SimRobot, camera: str) -> Pose:
 
 def test_a_robot_calibrated_with_its_true_errors_reports_the_true_camera_poses():
     plain = SimRobot("perception", seed=0, realism="realistic")
-    cal = _true_calibration(plain)
+    cal = true_calibration(plain)
     calibrated = SimRobot("perception", seed=0, realism="realistic", calibration=cal)
     try:
         assert calibrated.description.calibration == cal
@@ -235,7 +216,7 @@ def test_rapidbaxter_calibrate_measures_a_calibration_that_brings_the_cameras_tr
     assert cal.views >= 10 and cal.residual_px < 1.0
     # The same robot (seed 0) with and without it: where does each say its cameras are?
     plain = SimRobot("perception", seed=0, realism="realistic")
-    truth = _true_calibration(plain)
+    truth = true_calibration(plain)
     try:
         errs = {"plain": [], "calibrated": []}
         desc = {"plain": plain.description, "calibrated": plain.description.calibrated(cal)}

@@ -46,7 +46,8 @@ PARTS = (
     "wait",
 )
 """The parts of a pick-and-place cycle, in the order they come (``place_look``: a look
-at the pieces beside the spot, when their estimates block the way down;
+from above the spot, at the box the piece goes into (a calibrated robot) or at the
+pieces beside the spot, when their estimates block the way down;
 ``place_check``: the still image after the retreat that shows the piece stayed where
 it was put; ``centring``: the
 hand camera's look at the piece between the open fingers, and the hand moved across to

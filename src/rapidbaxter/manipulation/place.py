@@ -1,8 +1,9 @@
 """Place: the pick's stages in reverse, with a strategy for where (thesis §4.4; the
 strategies are in :mod:`~rapidbaxter.manipulation.place_strategies`). The place itself:
-above the spot, straight down, open, let the scene and perception have the piece back,
-straight up; where the piece belongs (a box, a strip slot), a still image that shows it
-stayed there.
+above the spot (into a box, on a calibrated robot: a look at where the box truly
+stands, :mod:`~rapidbaxter.perception.box_rim`), straight down, open, let the scene and
+perception have the piece back, straight up; where the piece belongs (a box, a strip
+slot), a still image that shows it stayed there.
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ from rapidbaxter.motion import (
     TimingOptions,
 )
 from rapidbaxter.perception import PerceivedObject, PerceptionService, look_until_steady
+from rapidbaxter.perception.box_rim import look_at_box
+from rapidbaxter.scenario.fixed import FixedObject
 
 log = logging.getLogger(__name__)
 
@@ -164,10 +167,25 @@ def place(
     swing, down, above, q_above = min(ways, key=lambda w: w[0])
     timing = CARRY_TIMING if swing > CARRY_SWING else None
     parts = group.timeline
+    walls = _box_walls(group, generator, obj) if perception is not None else []
     with parts.part(side, "transport"):
         # Not settled above the spot (unless it looks): the descent starts from there.
         run_stage(group, partial(group.plan_to_joints, q_above, timing=timing),
-                  settle=look_first)  # fmt: skip
+                  settle=look_first or bool(walls))  # fmt: skip
+    if walls and group.arm.gripper.is_gripping:
+        # Where the box truly stands (``harsh``: put down by hand to ±1 cm after the cell
+        # was measured), from above it: the piece goes into the box's middle as seen.
+        with parts.part(side, "place_look"):
+            moved = look_at_box(group.arm.camera, group.robot.clock, walls, obj.colour,
+                                stop=group.cancelled)  # fmt: skip
+        group.check_cancelled()
+        if moved is not None:
+            shift = np.array([*moved, 0.0])
+            log.info("%s arm: the %s box seen %.1f, %.1f mm from where it was told",
+                     side, obj.colour, 1000 * moved[0], 1000 * moved[1])  # fmt: skip
+            target = Pose(target.position + shift, target.quaternion)
+            down = Pose(down.position + shift, down.quaternion)
+            above = Pose(above.position + shift, above.quaternion)
 
     def look_beside() -> None:
         """Look at the pieces beside the spot from above it, still, until their
@@ -277,6 +295,22 @@ def place(
             )
     face.show(Faces.HAPPY, f"The {obj.colour} piece is in place")
     return target
+
+
+def _box_walls(
+    group: MoveGroup, generator: PlaceGenerator | None, obj: PerceivedObject
+) -> list[FixedObject]:
+    """The told walls of the box ``obj`` goes into, where a look at it is worth its time
+    (none: not into a box, or a robot not calibrated). The look measures the box from
+    the camera's reported pose, which only a calibrated robot knows to a millimetre:
+    measured (boxes seed 5, ``harsh`` without calibration), the fits were 20–30 mm off
+    across the hand, worse than the box's ±1 cm; from the camera's true pose, within
+    3 mm in ``harsh``'s images."""
+    if generator is None or not generator.final(obj) or group.scene.desc.calibration is None:
+        return []
+    names = set(generator.contacts(obj))
+    walls = [o for o in group.robot.workcell if o.name in names]
+    return walls if any(w.name.endswith("_wall0") for w in walls) else []
 
 
 PLACE_CHECK = 0.5
