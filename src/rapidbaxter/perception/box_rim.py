@@ -35,8 +35,8 @@ colour (a piece beside the box) or to what hides the box (the fingers, the held 
 The first pass reaches as far as :data:`BOX_LOOK_MAX`; the next only refine."""
 
 MIN_SIDE_POINTS = 30
-"""Outline points a side needs to tell where it is (a few millimetres of wall at the
-hand camera's 20–30 cm)."""
+"""Outline points a side needs to tell where it is (a few centimetres of wall, seen
+from the 14 cm above the box's middle a place looks from)."""
 
 BORDER_PX = 3
 """Outline points this near the image's edge are where the image cuts the box, not
@@ -110,6 +110,9 @@ def box_offset(frame: CameraFrame, walls: Sequence[FixedObject], colour: str) ->
     cam = frame.camera_pose
     cam_local = rotation.T @ (cam.position - centre)
     rays = _rays(frame, pixels)
+    rays = rays[rays[:, 2] < -1e-3]  # those that come down to the box
+    if len(rays) == 0:
+        return None
 
     def on_plane(z: float) -> np.ndarray:
         t = (z - cam.position[2]) / rays[:, 2]
