@@ -133,3 +133,31 @@ def test_only_a_calibrated_robot_looks_at_the_box(tmp_path):
     finally:
         plain.close()
         calibrated.close()
+
+
+def test_the_spot_moves_only_as_far_as_a_straight_way_down_goes():
+    """The other boxes stand where they are told in the planning scene: a spot moved
+    into one of them is moved less, or not at all."""
+    import importlib
+    from contextlib import ExitStack
+
+    place = importlib.import_module("rapidbaxter.manipulation.place")
+    robot = SimRobot(load_scenario("boxes", seed=5, pieces=1), seed=5, realism="ideal")
+    cell = open_cell(robot, sides=["right"])
+    try:
+        group = cell.ctx.moves["right"]
+        floor = next(o for o in robot.workcell if o.name == "box0_red_wall0")
+        # Where the hand lets a piece go on the floor (its centre 2 cm up).
+        down = Pose.from_rotation(floor.pose.position + [0, 0, 0.022], top_down_rotation(0.0))
+        group.move_to_pose(Pose(down.position + [0, 0, 0.10], down.quaternion))
+        small = np.array([0.01, -0.005, 0.0])
+        assert place._way_down_shifted(group, down, small, ExitStack) == pytest.approx(small)
+        # Onto the nearest wall of the next box.
+        walls = [o for o in robot.workcell if "_wall" in o.name and "red" not in o.name]
+        wall = min(walls, key=lambda o: np.linalg.norm(o.pose.position[:2] - down.position[:2]))
+        onto = np.array([*(wall.pose.position[:2] - down.position[:2]), 0.0])
+        moved = place._way_down_shifted(group, down, onto, ExitStack)
+        assert np.linalg.norm(moved) <= 0.5 * np.linalg.norm(onto) + 1e-9, (wall.name, moved)
+    finally:
+        cell.close()
+        robot.close()

@@ -180,9 +180,10 @@ def place(
                                 stop=group.cancelled)  # fmt: skip
         group.check_cancelled()
         if moved is not None:
-            shift = np.array([*moved, 0.0])
-            log.info("%s arm: the %s box seen %.1f, %.1f mm from where it was told",
-                     side, obj.colour, 1000 * moved[0], 1000 * moved[1])  # fmt: skip
+            shift = _way_down_shifted(group, down, np.array([*moved, 0.0]), allowances)
+            log.info("%s arm: the %s box seen %.1f, %.1f mm from where it was told; the "
+                     "spot moved %.1f, %.1f mm", side, obj.colour, 1000 * moved[0],
+                     1000 * moved[1], 1000 * shift[0], 1000 * shift[1])  # fmt: skip
             target = Pose(target.position + shift, target.quaternion)
             down = Pose(down.position + shift, down.quaternion)
             above = Pose(above.position + shift, above.quaternion)
@@ -295,6 +296,26 @@ def place(
             )
     face.show(Faces.HAPPY, f"The {obj.colour} piece is in place")
     return target
+
+
+def _way_down_shifted(
+    group: MoveGroup, down: Pose, shift: np.ndarray, allowances: Callable[[], ExitStack]
+) -> np.ndarray:
+    """``shift``, or half of it, or none: the most of it with a straight way down from
+    where the arm is. The neighbouring boxes stand where they are told in the planning
+    scene, though the hand that measured the cell moved them alike (measured: ``harsh``
+    random seed 8, calibrated: the red box seen 2–4 cm off, its piece's way down ran
+    into the yellow box's told walls, and the piece, never put in, was dropped later)."""
+    for share in (1.0, 0.5):
+        with allowances():
+            try:
+                group.plan_cartesian([Pose(down.position + share * shift, down.quaternion)])
+            except RobotFailure as exc:
+                if exc.fatal:
+                    raise
+                continue
+        return share * shift
+    return np.zeros(3)
 
 
 def _box_walls(
