@@ -52,9 +52,8 @@ def test_each_box_is_found_where_it_truly_stands():
             seen = look_at_box(robot.right.camera, robot.clock, walls, colour)
             assert seen is not None, body
             assert np.linalg.norm(seen - np.array(moved[body])) < 0.004, (body, seen, moved[body])
-            # Another colour's box is not this one: nothing of its colour there.
-            other = "purple"
-            assert box_offset(robot.right.camera.latest(), walls, other) is None
+            # Nothing of another colour there (no purple piece or box): no box seen.
+            assert box_offset(robot.right.camera.latest(), walls, "purple") is None
     finally:
         cell.close()
         robot.close()
