@@ -519,6 +519,43 @@ def test_a_piece_that_slips_out_on_the_way_is_reported_dropped_and_given_back():
 
 
 @pytest.mark.slow
+def test_a_piece_that_slips_out_on_the_way_down_is_not_taken_as_put():
+    """The grip is checked at the bottom of the way down, before the gripper opens: a
+    piece gone from the fingers by then is dropped, not put (harsh crowded boxes seed
+    9, calibrated: a green piece shot out of the fingers as the descent into its box
+    began and fell on the table, and the place counted it as put)."""
+    from contextlib import contextmanager
+
+    from rapidbaxter.manipulation import BoxPlace, DroppedPiece, place
+    from rapidbaxter.perception import PerceptionService
+
+    robot = SimRobot("boxes", seed=2, realism="ideal")
+    perception = PerceptionService(robot).start()
+    try:
+        scene, group, obj, names = _right_arm_on_the_first_piece(robot)
+        pick(group, obj)
+        timeline, part = group.timeline, group.timeline.part
+
+        @contextmanager
+        def slipping(arm, name):
+            if name == "place_descent":  # out of the hand, back on the table
+                robot.sim.move_piece(names[obj.marker_id], obj.pose)
+            with part(arm, name):
+                yield
+
+        timeline.part = slipping
+        with pytest.raises(DroppedPiece, match="on the way down"):
+            place(group, obj, BoxPlace.from_workcell(robot.workcell), perception)
+        del timeline.part
+        assert obj.name not in scene.attached() and not robot.right.gripper.is_gripping
+        assert FaceLogger.get().current.face == "surprised"
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+    finally:
+        perception.stop()
+        robot.close()
+
+
+@pytest.mark.slow
 def test_a_piece_that_slips_out_over_its_box_and_lies_in_it_is_placed():
     """A piece lost from the fingers on the way may fall into its box: the hand camera
     above the box looks, and one seen in it is placed (harsh crowded boxes seed 2: the

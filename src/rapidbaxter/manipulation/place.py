@@ -201,26 +201,30 @@ def place(
             group.check_cancelled()
             group.robot.clock.sleep(0.1)  # the scene takes the estimates (10 Hz)
 
-    if look_first:
-        look_beside()
-    if not group.arm.gripper.is_gripping:  # it slipped out on the way
+    def slipped_out(where: str) -> Pose:
+        """The piece is no longer in the gripper (it slipped out ``where``): it may lie
+        in its place (measured, harsh crowded boxes seed 2: a red piece slipped out
+        over the red box, and the demo ended saying it was lost, with every piece
+        sorted), which the hand camera's next still image tells; else it is dropped."""
         given_back(scene, obj, perception)
-        # Above its box now: it may have fallen in (measured, harsh crowded boxes seed
-        # 2: a red piece slipped out over the red box, and the demo ended saying it was
-        # lost, with every piece sorted). The hand camera's next still image tells.
         if generator is not None and generator.final(obj) and perception is not None:
             with parts.part(side, "place_check"):
                 seen = _seen_after(group, perception, obj)
             if seen is not None and generator.holds(obj, seen):
-                log.info("%s arm: the %s piece %d slipped out over its place and lies in it",
-                         side, obj.colour, obj.marker_id)  # fmt: skip
+                log.info("%s arm: the %s piece %d slipped out %s and lies in its place",
+                         side, obj.colour, obj.marker_id, where)  # fmt: skip
                 face.show(Faces.HAPPY, f"The {obj.colour} piece fell into its place")
                 return Pose(seen, target.quaternion)
         face.failure(f"I dropped the {obj.colour} piece", Faces.SURPRISED)
         raise DroppedPiece(
             f"{side} arm: the {obj.colour} piece {obj.marker_id} slipped out of the "
-            "gripper on the way to its place: locate it again"
+            f"gripper {where}: locate it again"
         )
+
+    if look_first:
+        look_beside()
+    if not group.arm.gripper.is_gripping:
+        return slipped_out("on the way to its place")
     descents: list[MotionPlan] = []  # ways down planned (and so sent to the arm)
 
     def descent() -> MotionPlan:
@@ -248,9 +252,15 @@ def place(
                     raise
                 back_out(group, above, descents)
                 raise
-        with parts.part(side, "release"):
-            _let_go(group)
-        if obj.name in scene.attached():
+        # Out of the fingers on the way down (measured, harsh crowded boxes seed 9,
+        # calibrated: a green piece held 2 s over its box shot out sideways as the
+        # descent began and fell on its side on the table; the gripper, closed on
+        # nothing, was opened there, and the place counted the piece as put).
+        held_down = group.arm.gripper.is_gripping
+        if held_down:
+            with parts.part(side, "release"):
+                _let_go(group)
+        if held_down and obj.name in scene.attached():
             # Put down for later (a hand-over, back where it was): it stays in the scene
             # where the hand let go until perception reports it, so that the next piece
             # put down keeps clear of it (measured: the dual demo's second hand-over, the
@@ -261,7 +271,9 @@ def place(
             if let_go is not None:  # where the hand let go of it, down on the table
                 at = np.array([*let_go.pose.position[:2], target.position[2]])
                 scene.add(replace(let_go, pose=Pose(at, let_go.pose.quaternion)))
-        if perception is not None:
+        if not held_down:
+            given_back(scene, obj, perception)
+        elif perception is not None:
             perception.include(obj.marker_id)
         with parts.part(side, "retreat"):
             # Straight up; failing that, back up the joint path it came down (measured,
@@ -274,6 +286,8 @@ def place(
                 lambda: back_up(group, *descents),
                 settle=False,
             )
+    if not held_down:
+        return slipped_out("on the way down")
     if generator is not None and generator.final(obj) and perception is not None:
         with parts.part(side, "place_check"):
             seen = _seen_after(group, perception, obj)
