@@ -66,6 +66,36 @@ def test_every_failure_of_a_log_is_named():
     assert [(f.mode, f.detail) for f in failed] == [("demo_failure", "lost")]
 
 
+def test_a_piece_left_that_the_demo_did_not_name_is_unreported():
+    """The demo's end names the pieces it knows are left; the referee finds every one.
+    Harsh crowded boxes seed 9, calibrated: the face said 1 left, but a piece the place
+    had taken as put lay on the table too."""
+    said = [
+        {
+            "t": 106.1,
+            "kind": "left",
+            "pieces": [{"marker": 30, "colour": "green", "what": "dropped", "why": "..."}],
+        }
+    ]
+    summary = {"outcome": "failure", "error": "1 pieces not sorted", "unsorted": [
+        {"piece": "piece2_green_30", "colour": "green", "at": [0.582, -0.101, -0.183],
+         "marker": 30},
+        {"piece": "piece6_green_31", "colour": "green", "at": [0.623, -0.258, -0.183],
+         "marker": 31},
+    ]}  # fmt: skip
+    failures = classify(said, summary, table_z=-0.198)
+    assert [f.mode for f in failures] == [
+        "demo_failure",
+        "unsorted_piece",
+        "unsorted_piece",
+        "unreported_piece",
+    ]
+    assert failures[-1].marker == 31 and "piece6_green_31" in failures[-1].detail
+    # Named, every one: nothing unreported.
+    both = [{**said[0], "pieces": [*said[0]["pieces"], {"marker": 31, "colour": "green"}]}]
+    assert "unreported_piece" not in [f.mode for f in classify(both, summary, -0.198)]
+
+
 def _record(seed, layout="random", profile="realistic", success=True, grasps=4, missed=0,
             modes=None):  # fmt: skip
     spec = EpisodeSpec("boxes", seed, profile, None if layout == "random" else layout)

@@ -85,4 +85,7 @@ def test_ctrl_c_during_a_demo_stops_the_robot_writes_the_summary_and_exits_130(t
     assert proc.returncode == 130, err
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["outcome"] == "cancelled" and summary["interrupted"] is True
+    # The piece, not sorted, with its marker (the campaign tells the pieces the demo named).
+    [left] = summary["unsorted"]
+    assert isinstance(left["marker"], int) and left["piece"].endswith(f"_{left['marker']}")
     assert "leaked" not in err and "Traceback" not in err, err

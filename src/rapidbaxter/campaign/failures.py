@@ -3,7 +3,9 @@
 Every failed grasp, dropped piece, planning failure, place without room, timeout,
 disallowed contact, disturbed piece and unsorted piece of an episode is one
 :class:`Failure`; a demo that ends ``success`` with pieces left on the table is one
-too (``false_success``: the face said "All done!" when it was not)."""
+too (``false_success``: the face said "All done!" when it was not), and so is each
+piece left that a demo ending in failure did not name as left (``unreported_piece``:
+it took the piece as put, or never saw it)."""
 
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ FAILURE_MODES: dict[str, str] = {
     "unsorted_piece": "a piece left where its colour does not belong",
     "held_at_end": "an arm ended the run holding a piece",
     "false_success": "the demo said it was done with pieces unsorted",
+    "unreported_piece": "a piece left unsorted that the demo's end did not name as left",
 }
 """Mode → what it means (the report's legend)."""
 
@@ -85,4 +88,13 @@ def classify(
         out.append(Failure(mode, detail=f"{u['colour']} {u['piece']} at {u['at']} m"))
     if outcome == "success" and unsorted:
         out.append(Failure("false_success", detail=f"{len(unsorted)} pieces unsorted"))
+    named = [e for e in events if e.get("kind") == "left"]
+    if outcome != "success" and named:
+        said = {p.get("marker") for p in named[-1].get("pieces", [])}
+        for u in unsorted:
+            marker = u.get("marker")
+            if marker is not None and marker not in said:
+                at = u["at"]
+                out.append(Failure("unreported_piece", marker=int(marker),
+                                   detail=f"{u['colour']} {u['piece']} at {at} m"))  # fmt: skip
     return out

@@ -163,6 +163,8 @@ def run_demo(
         in_place = set(pieces_in_place(referee, scenario)) if referee is not None else set()
         poses = referee.piece_poses() if referee is not None else {}
         colours = referee.piece_colours() if referee is not None else {}
+        # The referee's piece → its marker, to tell the pieces left that the demo named.
+        markers = robot.sim.layout.piece_markers if isinstance(robot, SimRobot) else {}
         lost = getattr(machine, "fatal_error", None)
         result = DemoResult(
             demo=options.demo,
@@ -202,7 +204,12 @@ def run_demo(
             contacts=bad,
             disturbances=knocked,
             unsorted=[
-                {"piece": n, "colour": colours[n], "at": [round(float(v), 3) for v in p.position]}
+                {
+                    "piece": n,
+                    "colour": colours[n],
+                    "at": [round(float(v), 3) for v in p.position],
+                    **({"marker": markers[n]} if n in markers else {}),
+                }
                 for n, p in poses.items()
                 if n not in in_place
             ],
