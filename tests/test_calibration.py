@@ -27,6 +27,8 @@ from rapidbaxter.perception.calibration import (
 )
 from rapidbaxter.perception.calibration_run import plan_views
 from rapidbaxter.robot import SimRobot
+from rapidbaxter.scenario.fixed import table_top_of
+from rapidbaxter.workpieces import DUPLO_SIZE
 from tests.helpers import true_calibration
 
 DESC = load_description()
@@ -68,9 +70,16 @@ def test_calibration_files_round_trip_and_bad_ones_say_what_is_wrong(tmp_path):
         {"left_hand_camera": Pose(np.array([0.001, 0.0, -0.002]))},
         residual_px=0.4,
         views=30,
+        table_top=-0.1975,
     )
     path = cal.save(tmp_path / "cal.json")
     assert KinematicCalibration.load(path) == cal
+    assert (
+        KinematicCalibration.load(KinematicCalibration().save(tmp_path / "no.json")).table_top
+        is None
+    )
+    with pytest.raises(ConfigurationError, match="table_top_m is nan m"):
+        KinematicCalibration.of(table_top=float("nan"))
     assert cal.offset("left_e0") == 0.0 and cal.mount("right_hand_camera") is None
     with pytest.raises(ConfigurationError, match=r"within ±0\.05 rad"):
         KinematicCalibration.of({"left_s0": 0.2})
@@ -165,6 +174,41 @@ def test_the_fit_finds_the_offsets_and_mounts_the_views_were_taken_with():
     assert np.median(err_after) < 0.0015
     for mid, pose in result.markers.items():
         assert np.linalg.norm(pose.position - markers[mid][:3]) < 0.003
+    # The table surveyed: the markers lie on the pieces' tops.
+    assert result.calibration.table_top == pytest.approx(z - DUPLO_SIZE[2], abs=0.002)
+
+
+def test_a_robot_calibrated_with_a_surveyed_table_plans_on_that_table():
+    """Harsh seed 9: the cell was measured with the arm before it was calibrated, and
+    its told table stands 8.7 mm above the true one; calibrated, the arm went where it
+    planned, so every grasp closed that much high, on the pieces' top millimetres. A
+    calibration that surveyed the table moves the told cell onto it."""
+    from rapidbaxter.manipulation import TopGrasp
+    from rapidbaxter.motion import PlanningScene
+    from rapidbaxter.perception import PerceivedObject
+    from rapidbaxter.scenario.fixed import table_top_of
+
+    told = SimRobot("boxes", seed=9, realism="harsh")
+    told_top, dz = table_top_of(told.workcell), told.sim.workcell_error.table_dz
+    before = {o.name: o.pose.position for o in told.workcell}
+    told.close()
+    assert dz < -0.008
+    true_top = told_top + dz
+    robot = SimRobot("boxes", seed=9, realism="harsh",
+                     calibration=KinematicCalibration(table_top=true_top))  # fmt: skip
+    try:
+        assert table_top_of(robot.workcell) == pytest.approx(true_top, abs=1e-9)
+        for o in robot.workcell:  # everything on the table comes down with it
+            assert o.pose.position - before[o.name] == pytest.approx([0, 0, dz])
+        scene = PlanningScene(robot.description)
+        scene.add_workcell(robot.workcell)
+        # A piece seen 6 mm above the true table (a camera's depth error) lies on it.
+        at = Pose(np.array([0.6, 0.0, true_top + 0.006]))
+        seen = PerceivedObject(3, "piece_3", "red", DUPLO_SIZE, at, 0.0, "camera")
+        rest = TopGrasp().resting(seen, scene)
+        assert rest.position[2] == pytest.approx(true_top + DUPLO_SIZE[2] / 2, abs=1e-6)
+    finally:
+        robot.close()
 
 
 def test_the_fit_needs_views_and_says_so():
@@ -218,6 +262,9 @@ def test_rapidbaxter_calibrate_measures_a_calibration_that_brings_the_cameras_tr
     plain = SimRobot("perception", seed=0, realism="realistic")
     truth = true_calibration(plain)
     try:
+        # And where is the table? Surveyed within 2 mm of where it truly is.
+        true_top = table_top_of(plain.workcell) + plain.sim.workcell_error.table_dz
+        assert cal.table_top == pytest.approx(true_top, abs=0.002)
         errs = {"plain": [], "calibrated": []}
         desc = {"plain": plain.description, "calibrated": plain.description.calibrated(cal)}
         rng = np.random.default_rng(0)

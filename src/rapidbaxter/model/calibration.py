@@ -37,7 +37,9 @@ MAX_MOUNT_SHIFT = 0.03
 """m: the same for a camera mount's position correction."""
 MAX_MOUNT_TURN = 0.1
 """rad: and for its rotation."""
-_KEYS = frozenset({"joint_offsets_rad", "camera_mounts", "residual_px", "views"})
+MAX_TABLE_TOP = 2.0
+"""m: a surveyed table top further from the base is not a table the arms reach."""
+_KEYS = frozenset({"joint_offsets_rad", "camera_mounts", "residual_px", "views", "table_top_m"})
 
 
 @dataclass(frozen=True)
@@ -53,14 +55,27 @@ class KinematicCalibration:
         residual_px: the RMS reprojection error the calibration left, px (0 if not
             measured).
         views: how many images it was measured from.
+        table_top: the table top's height in the base frame as the calibration
+            surveyed it (the markers' fitted poses less the pieces' height), m; None:
+            not surveyed. The cell was measured with the arm before it was calibrated,
+            and its told table carries that arm's error; a calibrated robot works on
+            this one instead (see :func:`~rapidbaxter.scenario.fixed.resurveyed`).
     """
 
     joint_offsets: tuple[tuple[str, float], ...] = ()
     camera_mounts: tuple[tuple[str, tuple[float, float, float, float, float, float]], ...] = ()
     residual_px: float = 0.0
     views: int = 0
+    table_top: float | None = None
 
     def __post_init__(self) -> None:
+        if self.table_top is not None and not (
+            math.isfinite(self.table_top) and abs(self.table_top) < MAX_TABLE_TOP
+        ):
+            raise ConfigurationError(
+                f"calibration table_top_m is {self.table_top} m; it must be a finite height "
+                f"within ±{MAX_TABLE_TOP} m of the robot's base (or left out)"
+            )
         for joint, offset in self.joint_offsets:
             if not math.isfinite(offset) or abs(offset) > MAX_JOINT_OFFSET:
                 raise ConfigurationError(
@@ -90,6 +105,7 @@ class KinematicCalibration:
         *,
         residual_px: float = 0.0,
         views: int = 0,
+        table_top: float | None = None,
     ) -> KinematicCalibration:
         """From mappings (offsets in rad, mounts as poses in the camera link)."""
         mounts = tuple(
@@ -107,6 +123,7 @@ class KinematicCalibration:
             mounts,  # type: ignore[arg-type]
             float(residual_px),
             int(views),
+            None if table_top is None else float(table_top),
         )
 
     def offset(self, joint: str) -> float:
@@ -131,6 +148,7 @@ class KinematicCalibration:
             },
             "residual_px": self.residual_px,
             "views": self.views,
+            **({"table_top_m": self.table_top} if self.table_top is not None else {}),
         }
 
     @classmethod
@@ -153,6 +171,7 @@ class KinematicCalibration:
                 mounts,  # type: ignore[arg-type]
                 float(data.get("residual_px", 0.0)),
                 int(data.get("views", 0)),
+                None if data.get("table_top_m") is None else float(data["table_top_m"]),
             )
         except (AttributeError, KeyError, TypeError, ValueError) as exc:
             raise ConfigurationError(

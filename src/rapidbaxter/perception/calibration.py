@@ -43,7 +43,7 @@ from rapidbaxter.camera_model import CameraIntrinsics
 from rapidbaxter.errors import ConfigurationError
 from rapidbaxter.geometry import FloatArray, Pose
 from rapidbaxter.model import BaxterDescription, KinematicCalibration, pinocchio_model
-from rapidbaxter.workpieces import MARKER_SIZE
+from rapidbaxter.workpieces import DUPLO_SIZE, MARKER_SIZE
 
 log = logging.getLogger(__name__)
 
@@ -82,6 +82,8 @@ class CalibrationOptions:
     mount_prior: the same for a mount correction, (m, rad).
     pixel_noise: the corners' expected error, px (it weighs the prior).
     outlier_px: a sighting whose corners miss the first fit by more is dropped, px.
+    piece_height: how high the tagged pieces are, m: their markers lie on their tops,
+        so the table the calibration surveys lies this far below the markers.
     """
 
     markers: int = 4
@@ -93,6 +95,7 @@ class CalibrationOptions:
     mount_prior: tuple[float, float] = (0.01, 0.05)
     pixel_noise: float = 0.5
     outlier_px: float = 5.0
+    piece_height: float = DUPLO_SIZE[2]
 
     def __post_init__(self) -> None:
         if self.markers < 1 or self.frames < 1:
@@ -322,13 +325,21 @@ def solve(
         )
         for s in model.sides
     }
+    # The table as the calibrated arms see it: its pieces' markers, fitted, less the
+    # pieces' height (the median: a piece on another one, or tipped, does not move it).
+    table_top = float(np.median([m[2] for m in marks.values()])) - options.piece_height
     log.info(
-        "calibration: %d views, %d markers, %d sightings dropped, RMS %.2f → %.2f px",
-        len(problem.views), len(problem.ids), dropped, before, after,
+        "calibration: %d views, %d markers, %d sightings dropped, RMS %.2f → %.2f px; "
+        "the table top at %.1f mm", len(problem.views), len(problem.ids), dropped, before,
+        after, 1000 * table_top,
     )  # fmt: skip
     return CalibrationResult(
         KinematicCalibration.of(
-            joint_offsets, camera_mounts, residual_px=after, views=len(problem.views)
+            joint_offsets,
+            camera_mounts,
+            residual_px=after,
+            views=len(problem.views),
+            table_top=table_top,
         ),
         problem.views,
         (before, after),

@@ -35,7 +35,7 @@ from rapidbaxter.perception.filters import (
 from rapidbaxter.perception.visibility import in_view
 from rapidbaxter.perception.world import KnownEnvironment, MarkerRegistry, PerceivedObject
 from rapidbaxter.robot import CameraFrame, Robot, Subscription
-from rapidbaxter.scenario.fixed import TABLE_TOP
+from rapidbaxter.scenario.fixed import table_top_of
 
 log = logging.getLogger(__name__)
 
@@ -69,14 +69,6 @@ class PerceptionOptions:
             )
 
 
-def _table_top(robot: Robot) -> float | None:
-    """The top of the robot's table (its workcell's ``table_top``; None: it has none)."""
-    for o in robot.workcell:
-        if o.name == TABLE_TOP:
-            return float(o.pose.position[2] + o.size[2] / 2)
-    return None
-
-
 def piece_name(marker_id: int) -> str:
     """The planning-scene name of the piece with marker ``marker_id``."""
     return f"piece_{marker_id}"
@@ -102,7 +94,7 @@ class PerceptionService:
         self._cameras = {side: robot.arm(side).camera for side in cameras}
         filters = self.options.filters
         if filters.table_z is None:  # the table the robot works at
-            filters = dataclasses.replace(filters, table_z=_table_top(robot))
+            filters = dataclasses.replace(filters, table_z=table_top_of(robot.workcell))
         self.caches = {c.name: CameraCache(c.name, filters) for c in self._cameras.values()}
         self._detectors = {name: MarkerDetector(self.options.detector) for name in self.caches}
         self._subs: list[Subscription] = []

@@ -35,6 +35,7 @@ from rapidbaxter.robot.types import (
     FixedObject,
 )
 from rapidbaxter.scenario import Scenario, load_scenario
+from rapidbaxter.scenario.fixed import resurveyed
 from rapidbaxter.scenario.realism import RealismProfile
 from rapidbaxter.sim.physics import Simulation
 
@@ -145,8 +146,11 @@ class SimRobot:
     @property
     def workcell(self) -> tuple[FixedObject, ...]:
         """The table and boxes as the scenario says they are (a measurement: the realism
-        profile's workcell error is in the true ones)."""
-        return tuple(FixedObject(n, size, pose) for n, size, pose in self.sim.told_boxes())
+        profile's workcell error is in the true ones), at the table's height as the
+        robot's calibration surveyed it, when it did."""
+        told = tuple(FixedObject(n, size, pose) for n, size, pose in self.sim.told_boxes())
+        calibration = self._desc.calibration
+        return resurveyed(told, calibration.table_top if calibration is not None else None)
 
     def close(self) -> None:
         self.sim.close()

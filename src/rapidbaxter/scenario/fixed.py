@@ -6,7 +6,8 @@ its bodies from these numbers, and a robot's backend plans around
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -111,3 +112,26 @@ def fixed_objects(s: Scenario) -> tuple[FixedObject, ...]:
 
 def _full(half: Half) -> tuple[float, float, float]:
     return (2 * half[0], 2 * half[1], 2 * half[2])
+
+
+def table_top_of(objects: Sequence[FixedObject]) -> float | None:
+    """The height of the table top's surface among ``objects`` (None: no table)."""
+    for o in objects:
+        if o.name == TABLE_TOP:
+            return float(o.pose.position[2] + o.size[2] / 2)
+    return None
+
+
+def resurveyed(objects: Sequence[FixedObject], table_top: float | None) -> tuple[FixedObject, ...]:
+    """The fixed ``objects`` of a cell with its table top at ``table_top`` (m; None: as
+    they are): all of them raised or lowered alike, for everything in a cell stands on
+    its table. A cell is measured with the robot before the robot is calibrated (see
+    :class:`~rapidbaxter.model.KinematicCalibration`'s ``table_top``): measured,
+    ``harsh`` boxes seed 9, the told table 8.7 mm above the true one, so a calibrated
+    arm closed every grasp that much higher than planned, on the pieces' top few
+    millimetres, and two of its eight pieces slipped out on the way."""
+    told = table_top_of(objects)
+    if table_top is None or told is None:
+        return tuple(objects)
+    dz = np.array([0.0, 0.0, table_top - told])
+    return tuple(replace(o, pose=Pose(o.pose.position + dz, o.pose.quaternion)) for o in objects)

@@ -69,7 +69,7 @@ from rapidbaxter.robot.ros.topics import (
 from rapidbaxter.robot.ros.truth import GroundTruth
 from rapidbaxter.robot.types import FixedObject
 from rapidbaxter.scenario import Scenario, load_scenario
-from rapidbaxter.scenario.fixed import fixed_objects
+from rapidbaxter.scenario.fixed import fixed_objects, resurveyed
 
 __all__ = ["LIVENESS_TIMEOUT", "STAMP_TOLERANCE", "RosRobot", "check_master"]
 
@@ -122,7 +122,12 @@ class RosRobot:
         self._desc = load_description().calibrated(as_calibration(calibration))
         self._kinematics = Kinematics(self._desc)
         self._kin_lock = threading.Lock()
-        self._workcell = fixed_objects(scenario)  # where the scenario puts them
+        # Where the scenario puts them, at the table's height as the calibration
+        # surveyed it (when it did).
+        calibrated = self._desc.calibration
+        self._workcell = resurveyed(
+            fixed_objects(scenario), calibrated.table_top if calibrated is not None else None
+        )
         self._joints: dict[str, tuple[float, float]] = {}
         self._history: collections.deque[tuple[float, dict[str, float]]] = collections.deque(
             maxlen=300
