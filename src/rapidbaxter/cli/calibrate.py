@@ -26,9 +26,11 @@ def calibrate(
     markers: Annotated[int, typer.Option(min=1, help="markers to look at closely")] = 4,
 ) -> None:
     """Measure the arms' joint offsets and the hand cameras' mounts from views of the
-    tagged pieces on the table (a bundle adjustment), and write them to OUT; give the
-    file to `rapidbaxter demo --calibration OUT`. Put a few pieces where both arms'
-    cameras see them, and keep the table still while it runs (a minute or two)."""
+    tagged pieces on the table (a bundle adjustment), and the table's height from the
+    pieces' markers, and write them to OUT; give the file to `rapidbaxter demo
+    --calibration OUT` (the robot then works on the table surveyed, not the one the
+    cell file tells). Put a few pieces where both arms' cameras see them, lying on the
+    table, and keep the table still while it runs (a minute or two)."""
     import numpy as np
 
     from rapidbaxter.errors import ConfigurationError
@@ -65,6 +67,8 @@ def calibrate(
         "views": len(result.views), "views unreached": result.skipped,
         "markers": len(result.markers), "sightings dropped": result.dropped,
         "RMS before (px)": round(before, 2), "RMS after (px)": round(after, 2),
+        "table top (mm)": f"{1000 * cal.table_top:.1f} surveyed, {1000 * table.top_z:.1f} told"
+        if cal.table_top is not None else "not surveyed",
     })  # fmt: skip
     for side in SIDES:
         arm = robot.description.arm(side)
