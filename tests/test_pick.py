@@ -556,6 +556,53 @@ def test_a_piece_that_slips_out_on_the_way_down_is_not_taken_as_put():
 
 
 @pytest.mark.slow
+def test_a_grip_flag_off_for_a_moment_at_the_bottom_is_not_a_slip(monkeypatch):
+    """The gripping flag is off while the fingers move (the arm stopping shakes them):
+    the grip check waits for the gripper to tell (harsh crowded boxes seed 8,
+    calibrated: the flag off at the bottom of the way down with the piece held, the
+    place took it as slipped out, and the arm rose holding it)."""
+    from contextlib import contextmanager
+
+    from rapidbaxter.manipulation import BoxPlace, place
+    from rapidbaxter.perception import PerceptionService
+    from rapidbaxter.robot.sim_parts import SimGripper
+
+    robot = SimRobot("boxes", seed=2, realism="ideal")
+    perception = PerceptionService(robot).start()
+    try:
+        scene, group, obj, names = _right_arm_on_the_first_piece(robot)
+        boxes = BoxPlace.from_workcell(robot.workcell)
+        pick(group, obj)
+        flicker = {"on": False}
+        real = SimGripper.is_gripping
+
+        def gripping(self):
+            if flicker["on"]:
+                flicker["on"] = False
+                return False
+            return real.fget(self)
+
+        monkeypatch.setattr(SimGripper, "is_gripping", property(gripping))
+        timeline, part = group.timeline, group.timeline.part
+
+        @contextmanager
+        def shaking(arm, name):
+            with part(arm, name):
+                yield
+            flicker["on"] = name == "place_descent"  # off once, at the bottom
+
+        timeline.part = shaking
+        place(group, obj, boxes, perception)
+        del timeline.part
+        truth = robot.sim.piece_poses()[names[obj.marker_id]].position
+        assert boxes.holds(obj, truth) is True  # let go in its box
+        assert not robot.right.gripper.is_gripping and obj.name not in scene.attached()
+    finally:
+        perception.stop()
+        robot.close()
+
+
+@pytest.mark.slow
 def test_a_piece_that_slips_out_over_its_box_and_lies_in_it_is_placed():
     """A piece lost from the fingers on the way may fall into its box: the hand camera
     above the box looks, and one seen in it is placed (harsh crowded boxes seed 2: the

@@ -223,7 +223,7 @@ def place(
 
     if look_first:
         look_beside()
-    if not group.arm.gripper.is_gripping:
+    if not _still_held(group):
         return slipped_out("on the way to its place")
     descents: list[MotionPlan] = []  # ways down planned (and so sent to the arm)
 
@@ -256,7 +256,7 @@ def place(
         # calibrated: a green piece held 2 s over its box shot out sideways as the
         # descent began and fell on its side on the table; the gripper, closed on
         # nothing, was opened there, and the place counted the piece as put).
-        held_down = group.arm.gripper.is_gripping
+        held_down = _still_held(group)
         if held_down:
             with parts.part(side, "release"):
                 _let_go(group)
@@ -374,6 +374,32 @@ def _seen_after(
     )
     group.check_cancelled()
     return perception.sighting(obj.marker_id, since, side)
+
+
+GRIP_SETTLE = 0.5
+"""s at most a grip check waits for the gripper to tell: its gripping flag is off while
+the fingers move, and they move when the arm stops (measured, ``harsh`` crowded boxes
+seed 8, calibrated: at the bottom of a way down the flag was off with the piece in the
+fingers; the place took it as slipped out, the arm rose holding it and planned from
+inside it for the rest of the run). A piece truly gone lets the fingers close on
+nothing (from a brick's width, 0.35 s)."""
+
+CLOSED_ON_NOTHING = 10.0
+"""% open: the fingers nearer than this to closed have nothing between them (a brick
+across them holds them 76 % open; the simulated gripper grips nothing under 2 mm a
+finger, 9.6 %)."""
+
+
+def _still_held(group: MoveGroup) -> bool:
+    """Whether the piece is still in the gripper: gripping, or, its flag off, gripping
+    again before the fingers close on nothing (within :data:`GRIP_SETTLE`)."""
+    gripper = group.arm.gripper
+    if gripper.is_gripping:
+        return True
+    group.robot.clock.wait_until(
+        lambda: gripper.is_gripping or gripper.position < CLOSED_ON_NOTHING, GRIP_SETTLE
+    )
+    return gripper.is_gripping
 
 
 RELEASE_CLEARANCE = 0.01
