@@ -196,7 +196,7 @@ class CameraRenderer:
             self.glare_frames += 1
         if noisy and (p.image_noise_std > 0 or p.exposure_jitter > 0):
             gain = 1.0 + self.rng.normal(0.0, p.exposure_jitter)
-            # In place (a fifth less time than image * gain + noise, the same bytes).
+            # In place: one temporary array fewer than image * gain + noise, the same bytes.
             noisy_image = image * gain
             noisy_image += self.rng.normal(0.0, p.image_noise_std, image.shape)
             image = np.clip(noisy_image, 0, 255, out=noisy_image).astype(np.uint8)
