@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rapidbaxter.errors import ExecutionFailed, NoIKSolution
+from rapidbaxter.errors import ConfigurationError, ExecutionFailed, NoIKSolution
 from rapidbaxter.geometry import Pose
 from rapidbaxter.model.reach import top_down_rotation
 from rapidbaxter.motion import Box, MoveGroup, PlanningScene, WorldObject
@@ -59,6 +59,23 @@ def test_cartesian_descent_and_retreat_are_straight(setup):
     assert np.linalg.norm(group.end_effector_pose().position - down.position) < 0.003
     group.execute(group.plan_cartesian([start]))
     assert np.linalg.norm(group.end_effector_pose().position - start.position) < 0.003
+
+
+def test_a_plan_through_waypoints_passes_each_and_stops_only_at_the_last(setup):
+    robot, _, group = setup
+    q0 = group.sync()
+    via = [q0 + np.array([0.3, 0, 0, 0, 0, 0, 0]), q0 + np.array([0.3, 0, 0, 0, 0, 0.4, 0])]
+    plan = group.plan_through(via)
+    assert plan.stage == "through"
+    for q in via:  # each waypoint is on the path
+        assert min(float(np.max(np.abs(row - q))) for row in plan.path) < 1e-9
+    speeds = [np.abs(p.velocities).max() for p in plan.trajectory.points[1:-1]]
+    assert min(speeds) > 0  # no stop on the way
+    t0 = robot.clock.now()
+    assert group.execute(plan).ok and not _unallowed(robot, t0)
+    assert float(np.max(np.abs(group.joint_positions - via[-1]))) < 0.01
+    with pytest.raises(ConfigurationError, match="at least one waypoint"):
+        group.plan_through([])
 
 
 def test_move_to_named_and_unreachable_goals(setup):

@@ -1055,3 +1055,45 @@ def test_the_hand_camera_sees_a_held_piece_off_the_fingers_centre_by_its_mount_e
     finally:
         perception.stop()
         robot.close()
+
+
+def test_a_transport_planned_round_the_table_leaning_the_hand_goes_over_it_raised():
+    """A friction grasp holds a brick hanging below the fingers: a transport that leans
+    the hand over lets it slide out (realistic rotated boxes, seed 6: the planner's way
+    round the table to the red box leant the hand 62°, and the brick shot out). Such a
+    way is not taken: the piece is raised, goes over, and goes into its box. (Taken,
+    the way below lets this piece slip out of the fingers: a DroppedPiece.)"""
+    import importlib
+
+    from rapidbaxter.manipulation import BoxPlace, place
+
+    module = importlib.import_module("rapidbaxter.manipulation.place")
+    robot = SimRobot("boxes", seed=2, realism="realistic")
+    try:
+        _, group, obj, names = _right_arm_on_the_first_piece(robot)
+        pick(group, obj)
+        plan_to_joints, executed = group.plan_to_joints, []
+
+        def round_the_table(goal, start=None, timing=None):
+            # The wrist bent 1.2 rad halfway: the hand leant ~70° from the vertical.
+            start = group.sync() if start is None else start
+            bent = (start + goal) / 2 + np.array([0, 0, 0, 0, 0, 1.2, 0])
+            return group.timed(np.stack([start, bent, goal]), timing=timing)
+
+        group.plan_to_joints = round_the_table
+        execute = group.execute
+        group.execute = lambda plan, **kw: executed.append(plan) or execute(plan, **kw)
+        place(group, obj, BoxPlace.from_workcell(robot.workcell))
+        group.plan_to_joints = plan_to_joints
+        transport = executed[0]
+        assert transport.stage == "through"
+        way_round = round_the_table(transport.path[-1], transport.path[0])
+        assert module._lean_on(group, way_round.path) > module.CARRY_LEAN
+        assert module._lean_on(group, transport.path) <= module.CARRY_LEAN
+        now = robot.sim.piece_poses()[names[obj.marker_id]].position
+        floor = BoxPlace.from_workcell(robot.workcell).boxes[obj.colour][0].position
+        assert np.linalg.norm(now[:2] - floor[:2]) < 0.02  # in its box
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+        assert robot.sim.audit.disturbances == []
+    finally:
+        robot.close()

@@ -8,6 +8,7 @@ slot), a still image that shows it stayed there.
 
 from __future__ import annotations
 
+import itertools
 import logging
 from collections.abc import Callable, Sequence
 from contextlib import ExitStack
@@ -16,7 +17,7 @@ from functools import partial
 
 import numpy as np
 
-from rapidbaxter.errors import PlanningFailed, RobotFailure
+from rapidbaxter.errors import NoIKSolution, PlanningError, PlanningFailed, RobotFailure
 from rapidbaxter.geometry import Pose, yaw_of
 from rapidbaxter.hri import FaceLogger, Faces
 from rapidbaxter.manipulation.grasp import PRE_POSTURES, TABLE, TopGrasp
@@ -64,6 +65,18 @@ up to 1.24 rad held."""
 CARRY_TIMING = TimingOptions(velocity_scaling=0.5)
 """Half the velocity and acceleration limits, for a transport that turns the arm round."""
 
+CARRY_LEAN = np.radians(30.0)
+"""rad the hand may lean from the vertical on the way to the spot, beyond how it leans
+at either end. A friction grasp holds a brick hanging below the fingers; leant over, the
+brick slides along the pads. Measured (realistic rotated boxes, seed 6, the red box by
+the robot's body): a transport the planner took round the table (the elbow turning
+round 2.1 rad, at half speed) leant the hand 62°, and the brick crept 11 mm towards
+the fingertips and then shot out, thrown off the table; transports leaning up to 21°
+held. Such a way goes over the table instead, the piece raised first
+(:data:`CARRY_RAISE`): there, 25°, and the brick went into its box."""
+
+_LEAN_STEP = 0.05  # rad of joint travel between the points where a path's lean is computed
+
 
 def place(
     group: MoveGroup,
@@ -90,6 +103,11 @@ def place(
             else np.array([0.0, 0.0, -TopGrasp().height])
         )
         return Pose.from_rotation(target.position - offset + lift, R)
+
+    def way_at(gripper_yaw: float) -> tuple[Pose, Pose]:
+        """The way down the gripper turned ``gripper_yaw`` goes: its bottom, its top."""
+        down = release_pose(gripper_yaw)
+        return down, Pose(down.position + np.array([0.0, 0.0, approach]), down.quaternion)
 
     face.show(Faces.CONCENTRATING, f"Placing the {obj.colour} piece")
     face.look_at(target.position)
@@ -124,8 +142,7 @@ def place(
         nonlocal error
         ways = []
         for gripper_yaw in (yaw, yaw + np.pi):
-            down = release_pose(gripper_yaw)
-            above = Pose(down.position + np.array([0.0, 0.0, approach]), down.quaternion)
+            down, above = way_at(gripper_yaw)
             try:
                 postures = group.ik_goals(above, q_now)[:PRE_POSTURES]
             except RobotFailure as exc:
@@ -166,12 +183,28 @@ def place(
         )
     swing, down, above, q_above = min(ways, key=lambda w: w[0])
     timing = CARRY_TIMING if swing > CARRY_SWING else None
+    carry: Callable[[], MotionPlan] = partial(group.plan_to_joints, q_above, timing=timing)
+    try:
+        planned = [carry()]  # the first try's plan, to see how far it leans the hand
+    except PlanningError:
+        planned = []  # the stage tries again, as any stage does
+    if planned and _lean_on(group, planned[0].path) > CARRY_LEAN:
+        # Round the table, the hand leant over: over it instead, the piece raised first.
+        raised = _raised_carry(group, q_now, q_above, timing)
+        if raised is not None:
+            log.info("%s arm: the %s piece is raised %.0f cm to go over (the planned "
+                     "way leans the hand over)", side, obj.colour, 100 * raised[0])  # fmt: skip
+            carry = partial(group.plan_through, raised[1], timing=timing)
+            planned = [raised[2]]
+
+    def first_carry() -> MotionPlan:
+        return planned.pop() if planned else carry()
+
     parts = group.timeline
     walls = _box_walls(group, generator, obj) if perception is not None else []
     with parts.part(side, "transport"):
         # Not settled above the spot (unless it looks): the descent starts from there.
-        run_stage(group, partial(group.plan_to_joints, q_above, timing=timing),
-                  settle=look_first or bool(walls))  # fmt: skip
+        run_stage(group, first_carry, settle=look_first or bool(walls))
     if walls and group.arm.gripper.is_gripping:
         # Where the box truly stands (``harsh``: put down by hand to ±1 cm after the cell
         # was measured), from above it: the piece goes into the box's middle as seen.
@@ -310,6 +343,57 @@ def place(
             )
     face.show(Faces.HAPPY, f"The {obj.colour} piece is in place")
     return target
+
+
+def _lean_on(group: MoveGroup, path: np.ndarray) -> float:
+    """rad the hand leans from the vertical along the joint ``path`` (its rows joined by
+    straight joint lines), beyond how it leans at either end."""
+    points = [path[0]]
+    for a, b in itertools.pairwise(path):
+        steps = max(1, int(np.ceil(np.max(np.abs(b - a)) / _LEAN_STEP)))
+        points += list(np.linspace(a, b, steps + 1)[1:])
+    leans = [float(np.arccos(np.clip(-group.ik.fk(q).rotation[2, 2], -1.0, 1.0))) for q in points]
+    return max(leans) - max(leans[0], leans[-1])
+
+
+CARRY_RAISE = (0.15, 0.3)
+"""m the hand may raise a piece, straight up, before a transport that would otherwise
+lean it over, and lower it again over the spot: a joint line between two postures far
+apart dips (measured, the seed-6 transport of :data:`CARRY_LEAN`: by 11 cm, into the
+table), and the planner's way round leans the hand."""
+
+
+def _raised_carry(
+    group: MoveGroup, start: np.ndarray, goal: np.ndarray, timing: TimingOptions | None
+) -> tuple[float, list[np.ndarray], MotionPlan] | None:
+    """A way from ``start`` to ``goal`` through the postures with the hand raised
+    :data:`CARRY_RAISE` above each (the lowest that leans the hand no more than
+    :data:`CARRY_LEAN`): the height, the via postures, the plan; None: none does."""
+    up = np.array([0.0, 0.0, 1.0])
+    for height in CARRY_RAISE:
+        via: list[np.ndarray] = []
+        for q in (start, goal):
+            hand = group.ik.fk(q)
+            try:
+                raised = group.ik.solve(
+                    Pose(hand.position + height * up, hand.quaternion), q, group.options.ik,
+                    group.rng,
+                )  # fmt: skip
+            except NoIKSolution:
+                break
+            if not group.scene.is_free(group.side, raised):
+                break
+            via.append(raised)
+        if len(via) < 2:
+            continue
+        waypoints = [*via, goal]
+        try:
+            plan = group.plan_through(waypoints, start=start, timing=timing)
+        except PlanningError:
+            continue
+        if _lean_on(group, plan.path) <= CARRY_LEAN:
+            return height, waypoints, plan
+    return None
 
 
 def _way_down_shifted(

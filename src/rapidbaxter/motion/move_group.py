@@ -114,6 +114,27 @@ class MoveGroup:
             res = self.planner.plan(start, [np.asarray(goal, dtype=float)])
         return self.timed(res.path, res.planning_time, res.stage, timing=timing)
 
+    def plan_through(
+        self,
+        waypoints: Sequence[FloatArray],
+        start: FloatArray | None = None,
+        timing: TimingOptions | None = None,
+    ) -> MotionPlan:
+        """Plan through joint ``waypoints`` in turn (each leg collision-free, the last
+        the goal), timed as one motion that stops nowhere on the way."""
+        self.check_cancelled()
+        if not waypoints:
+            raise ConfigurationError("plan_through needs at least one waypoint")
+        t0 = time.perf_counter()
+        start = self.sync() if start is None else np.asarray(start, dtype=float)
+        legs = [start[None, :]]
+        with self._planning():
+            for goal in waypoints:
+                res = self.planner.plan(legs[-1][-1], [np.asarray(goal, dtype=float)])
+                legs.append(res.path[1:])
+        path = np.concatenate(legs)
+        return self.timed(path, time.perf_counter() - t0, "through", timing=timing)
+
     def plan_to_pose(
         self,
         pose: Pose,
