@@ -1057,12 +1057,14 @@ def test_the_hand_camera_sees_a_held_piece_off_the_fingers_centre_by_its_mount_e
         robot.close()
 
 
-def test_a_transport_planned_round_the_table_leaning_the_hand_goes_over_it_raised():
+@pytest.mark.parametrize("leaning", ["every way", "the nearest way"])
+def test_a_transport_planned_round_the_table_leaning_the_hand_is_not_taken(leaning):
     """A friction grasp holds a brick hanging below the fingers: a transport that leans
     the hand over lets it slide out (realistic rotated boxes, seed 6: the planner's way
     round the table to the red box leant the hand 62°, and the brick shot out). Such a
-    way is not taken: the piece is raised, goes over, and goes into its box. (Taken,
-    the way below lets this piece slip out of the fingers: a DroppedPiece.)"""
+    way is not taken: the other way round is, where it does not lean; else the piece is
+    raised and goes over. Either way it goes into its box. (Taken, the way below lets
+    this piece slip out of the fingers: a DroppedPiece.)"""
     import importlib
 
     from rapidbaxter.manipulation import BoxPlace, place
@@ -1072,13 +1074,18 @@ def test_a_transport_planned_round_the_table_leaning_the_hand_goes_over_it_raise
     try:
         _, group, obj, names = _right_arm_on_the_first_piece(robot)
         pick(group, obj)
-        plan_to_joints, executed = group.plan_to_joints, []
+        plan_to_joints, executed, goals = group.plan_to_joints, [], []
+
+        def bent(start, goal, timing=None):
+            # The wrist bent 1.2 rad halfway: the hand leant ~70° from the vertical.
+            halfway = (start + goal) / 2 + np.array([0, 0, 0, 0, 0, 1.2, 0])
+            return group.timed(np.stack([start, halfway, goal]), timing=timing)
 
         def round_the_table(goal, start=None, timing=None):
-            # The wrist bent 1.2 rad halfway: the hand leant ~70° from the vertical.
-            start = group.sync() if start is None else start
-            bent = (start + goal) / 2 + np.array([0, 0, 0, 0, 0, 1.2, 0])
-            return group.timed(np.stack([start, bent, goal]), timing=timing)
+            goals.append(goal)
+            if leaning == "the nearest way" and len(goals) > 1:
+                return plan_to_joints(goal, start, timing)
+            return bent(group.sync() if start is None else start, goal, timing)
 
         group.plan_to_joints = round_the_table
         execute = group.execute
@@ -1086,8 +1093,12 @@ def test_a_transport_planned_round_the_table_leaning_the_hand_goes_over_it_raise
         place(group, obj, BoxPlace.from_workcell(robot.workcell))
         group.plan_to_joints = plan_to_joints
         transport = executed[0]
-        assert transport.stage == "through"
-        way_round = round_the_table(transport.path[-1], transport.path[0])
+        if leaning == "every way":
+            assert transport.stage == "through"
+        else:  # to the other way's posture above the box
+            assert transport.stage != "through" and len(goals) == 2
+            assert np.allclose(transport.path[-1], goals[1])
+        way_round = bent(transport.path[0], transport.path[-1])
         assert module._lean_on(group, way_round.path) > module.CARRY_LEAN
         assert module._lean_on(group, transport.path) <= module.CARRY_LEAN
         now = robot.sim.piece_poses()[names[obj.marker_id]].position

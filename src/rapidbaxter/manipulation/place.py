@@ -16,6 +16,7 @@ from dataclasses import replace
 from functools import partial
 
 import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
 
 from rapidbaxter.errors import NoIKSolution, PlanningError, PlanningFailed, RobotFailure
 from rapidbaxter.geometry import Pose, yaw_of
@@ -181,21 +182,7 @@ def place(
             f"{side} arm: no way to put the {obj.colour} piece down at "
             f"({', '.join(f'{v:.3f}' for v in target.position)}) m ({error})"
         )
-    swing, down, above, q_above = min(ways, key=lambda w: w[0])
-    timing = CARRY_TIMING if swing > CARRY_SWING else None
-    carry: Callable[[], MotionPlan] = partial(group.plan_to_joints, q_above, timing=timing)
-    try:
-        planned = [carry()]  # the first try's plan, to see how far it leans the hand
-    except PlanningError:
-        planned = []  # the stage tries again, as any stage does
-    if planned and _lean_on(group, planned[0].path) > CARRY_LEAN:
-        # Round the table, the hand leant over: over it instead, the piece raised first.
-        raised = _raised_carry(group, q_now, q_above, timing)
-        if raised is not None:
-            log.info("%s arm: the %s piece is raised %.0f cm to go over (the planned "
-                     "way leans the hand over)", side, obj.colour, 100 * raised[0])  # fmt: skip
-            carry = partial(group.plan_through, raised[1], timing=timing)
-            planned = [raised[2]]
+    down, above, carry, planned = _carry(group, q_now, ways, obj.colour)
 
     def first_carry() -> MotionPlan:
         return planned.pop() if planned else carry()
@@ -345,6 +332,51 @@ def place(
     return target
 
 
+def _carry(
+    group: MoveGroup,
+    start: np.ndarray,
+    ways: Sequence[tuple[float, Pose, Pose, np.ndarray]],
+    colour: str,
+) -> tuple[Pose, Pose, Callable[[], MotionPlan], list[MotionPlan]]:
+    """Which of ``ways`` (swing, way down, above it, the posture above) to take, and how
+    the piece goes there: the smallest swing's, if its planned transport leans the hand
+    no more than :data:`CARRY_LEAN`; else the next way's that does not lean so (measured,
+    realistic crowded boxes seed 6: the red piece's way of a 2.2 rad swing, planned
+    round the table, leant the hand 80°; the other way round, a 2.5 rad turn of the
+    wrist, does not lean it); else the smallest swing's raised over the table
+    (:func:`_raised_carry`); else as planned. Returns the way down, above it, what plans
+    the transport (again, on a retry) and its first plan (none: its planning failed,
+    and the stage tries again, as any stage does)."""
+    leaning: tuple[Pose, Pose, Callable[[], MotionPlan], MotionPlan, np.ndarray] | None = None
+    timing: TimingOptions | None = None
+    for i, (swing, down, above, q_above) in enumerate(sorted(ways, key=lambda w: w[0])):
+        how = CARRY_TIMING if swing > CARRY_SWING else None
+        carry: Callable[[], MotionPlan] = partial(group.plan_to_joints, q_above, timing=how)
+        try:
+            plan = carry()
+        except PlanningError:
+            if i == 0:
+                return down, above, carry, []
+            continue
+        if _lean_on(group, plan.path) <= CARRY_LEAN:
+            if leaning is not None:
+                log.info("%s arm: the %s piece goes the other way round (the planned way "
+                         "leans the hand over)", group.side, colour)  # fmt: skip
+            return down, above, carry, [plan]
+        if leaning is None:
+            leaning, timing = (down, above, carry, plan, q_above), how
+    assert leaning is not None
+    down, above, planned_carry, plan, q_above = leaning
+    raised = _raised_carry(group, start, q_above, timing)
+    if raised is not None:
+        log.info("%s arm: the %s piece is raised %.0f cm to go over (the planned way "
+                 "leans the hand over)", group.side, colour, 100 * raised[0])  # fmt: skip
+        return down, above, partial(group.plan_through, raised[1], timing=timing), [raised[2]]
+    log.warning("%s arm: the %s piece goes a way that leans the hand %.0f° over (no "
+                "upright way found)", group.side, colour, np.degrees(_lean_on(group, plan.path)))  # fmt: skip
+    return down, above, planned_carry, [plan]
+
+
 def _lean_on(group: MoveGroup, path: np.ndarray) -> float:
     """rad the hand leans from the vertical along the joint ``path`` (its rows joined by
     straight joint lines), beyond how it leans at either end."""
@@ -363,30 +395,27 @@ apart dips (measured, the seed-6 transport of :data:`CARRY_LEAN`: by 11 cm, into
 table), and the planner's way round leans the hand."""
 
 
+UPRIGHT_SPLITS = 3
+"""Times a leaning joint line is split at most (:func:`_upright_between`): up to seven
+postures between its ends."""
+
+
 def _raised_carry(
     group: MoveGroup, start: np.ndarray, goal: np.ndarray, timing: TimingOptions | None
 ) -> tuple[float, list[np.ndarray], MotionPlan] | None:
     """A way from ``start`` to ``goal`` through the postures with the hand raised
-    :data:`CARRY_RAISE` above each (the lowest that leans the hand no more than
-    :data:`CARRY_LEAN`): the height, the via postures, the plan; None: none does."""
-    up = np.array([0.0, 0.0, 1.0])
+    :data:`CARRY_RAISE` above each, and between them where their joint line leans the
+    hand over, postures holding the hand upright on the way (the lowest height whose
+    way leans the hand no more than :data:`CARRY_LEAN`): the height, the via postures,
+    the plan; None: none does."""
     for height in CARRY_RAISE:
-        via: list[np.ndarray] = []
-        for q in (start, goal):
-            hand = group.ik.fk(q)
-            try:
-                raised = group.ik.solve(
-                    Pose(hand.position + height * up, hand.quaternion), q, group.options.ik,
-                    group.rng,
-                )  # fmt: skip
-            except NoIKSolution:
-                break
-            if not group.scene.is_free(group.side, raised):
-                break
-            via.append(raised)
-        if len(via) < 2:
+        ends = [_posture_at(group, _raised(group.ik.fk(q), height), q) for q in (start, goal)]
+        if ends[0] is None or ends[1] is None:
             continue
-        waypoints = [*via, goal]
+        between = _upright_between(group, ends[0], ends[1], UPRIGHT_SPLITS)
+        if between is None:
+            continue
+        waypoints = [ends[0], *between, ends[1], goal]
         try:
             plan = group.plan_through(waypoints, start=start, timing=timing)
         except PlanningError:
@@ -394,6 +423,45 @@ def _raised_carry(
         if _lean_on(group, plan.path) <= CARRY_LEAN:
             return height, waypoints, plan
     return None
+
+
+def _raised(pose: Pose, height: float) -> Pose:
+    return Pose(pose.position + np.array([0.0, 0.0, height]), pose.quaternion)
+
+
+def _posture_at(group: MoveGroup, pose: Pose, near: np.ndarray) -> np.ndarray | None:
+    """A collision-free posture of the hand at ``pose``, solved from ``near``; None:
+    none found there."""
+    try:
+        q = group.ik.solve(pose, near, group.options.ik, group.rng)
+    except NoIKSolution:
+        return None
+    return q if group.scene.is_free(group.side, q) else None
+
+
+def _upright_between(
+    group: MoveGroup, a: np.ndarray, b: np.ndarray, splits: int
+) -> list[np.ndarray] | None:
+    """Postures between ``a`` and ``b`` whose joint lines, in turn, are free and lean
+    the hand no more than :data:`CARRY_LEAN`: none when the line a–b is so; else the
+    posture with the hand halfway between (its orientation halfway round), solved from
+    the joints halfway, and what each half needs, split at most ``splits`` times. None:
+    no such postures (no free posture halfway, or a line still leaning or blocked)."""
+    if _lean_on(group, np.stack([a, b])) <= CARRY_LEAN and group.planner.segment_free(a, b):
+        return []
+    if splits == 0:
+        return None
+    ha, hb = group.ik.fk(a), group.ik.fk(b)
+    turn = Slerp([0.0, 1.0], Rotation.from_matrix([ha.rotation, hb.rotation]))(0.5)
+    halfway = Pose.from_rotation((ha.position + hb.position) / 2, turn.as_matrix())
+    m = _posture_at(group, halfway, (a + b) / 2)
+    if m is None:
+        return None
+    first = _upright_between(group, a, m, splits - 1)
+    second = _upright_between(group, m, b, splits - 1) if first is not None else None
+    if first is None or second is None:
+        return None
+    return [*first, m, *second]
 
 
 def _way_down_shifted(
