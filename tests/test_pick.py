@@ -2,6 +2,7 @@
 ground truth here, or by a deliberately wrong one)."""
 
 import dataclasses
+import itertools
 
 import numpy as np
 import pytest
@@ -1106,5 +1107,37 @@ def test_a_transport_planned_round_the_table_leaning_the_hand_is_not_taken(leani
         assert np.linalg.norm(now[:2] - floor[:2]) < 0.02  # in its box
         assert [r for r in robot.sim.audit.records if not r.allowed] == []
         assert robot.sim.audit.disturbances == []
+    finally:
+        robot.close()
+
+
+def test_a_joint_line_between_far_postures_is_split_where_the_hand_stays_upright():
+    """Between two postures far apart (the red box by the body of realistic crowded
+    boxes seed 6, from a pick across the table, both raised 20 cm), the straight joint
+    line is blocked or leans the hand over; the postures with the hand halfway between
+    split it into lines that are free and lean it no more than the carry allows."""
+    import importlib
+
+    from rapidbaxter.scenario import load_scenario
+
+    module = importlib.import_module("rapidbaxter.manipulation.place")
+    robot = SimRobot(load_scenario("boxes", seed=6, layout="crowded"), seed=6, realism="ideal")
+    try:
+        scene, _ = scene_from_truth(robot)
+        group = MoveGroup(robot, "right", scene)
+        picked = np.array([0.43, -0.79, 0.8, 2.24, -1.13, 0.6, 0.2])
+        over_box = np.array([1.49, 0.13, -1.4, 2.49, -1.35, -1.57, 1.34])
+        a, b = (module._posture_at(group, module._raised(group.ik.fk(q), 0.2), q)
+                for q in (picked, over_box))  # fmt: skip
+        line = np.stack([a, b])
+        assert (
+            not group.planner.segment_free(a, b) or module._lean_on(group, line) > module.CARRY_LEAN
+        )
+        between = module._upright_between(group, a, b, module.UPRIGHT_SPLITS)
+        assert between
+        for p, q in itertools.pairwise([a, *between, b]):
+            assert group.planner.segment_free(p, q)
+            assert module._lean_on(group, np.stack([p, q])) <= module.CARRY_LEAN
+            assert scene.is_free("right", q)
     finally:
         robot.close()

@@ -73,8 +73,9 @@ brick slides along the pads. Measured (realistic rotated boxes, seed 6, the red 
 the robot's body): a transport the planner took round the table (the elbow turning
 round 2.1 rad, at half speed) leant the hand 62°, and the brick crept 11 mm towards
 the fingertips and then shot out, thrown off the table; transports leaning up to 21°
-held. Such a way goes over the table instead, the piece raised first
-(:data:`CARRY_RAISE`): there, 25°, and the brick went into its box."""
+held. Such a way is passed for another way above the spot that does not lean so, else
+goes over the table, the piece raised first (:data:`CARRY_RAISE`; there, 25°, and the
+brick went into its box): see :func:`_carry`."""
 
 _LEAN_STEP = 0.05  # rad of joint travel between the points where a path's lean is computed
 
