@@ -1127,8 +1127,12 @@ def test_a_joint_line_between_far_postures_is_split_where_the_hand_stays_upright
         group = MoveGroup(robot, "right", scene)
         picked = np.array([0.43, -0.79, 0.8, 2.24, -1.13, 0.6, 0.2])
         over_box = np.array([1.49, 0.13, -1.4, 2.49, -1.35, -1.57, 1.34])
-        a, b = (module._posture_at(group, module._raised(group.ik.fk(q), 0.2), q)
-                for q in (picked, over_box))  # fmt: skip
+
+        def raised(q):
+            hand = group.ik.fk(q)
+            return module._posture_at(group, Pose(hand.position + [0, 0, 0.2], hand.quaternion), q)
+
+        a, b = raised(picked), raised(over_box)
         line = np.stack([a, b])
         assert (
             not group.planner.segment_free(a, b) or module._lean_on(group, line) > module.CARRY_LEAN

@@ -106,11 +106,6 @@ def place(
         )
         return Pose.from_rotation(target.position - offset + lift, R)
 
-    def way_at(gripper_yaw: float) -> tuple[Pose, Pose]:
-        """The way down the gripper turned ``gripper_yaw`` goes: its bottom, its top."""
-        down = release_pose(gripper_yaw)
-        return down, Pose(down.position + np.array([0.0, 0.0, approach]), down.quaternion)
-
     face.show(Faces.CONCENTRATING, f"Placing the {obj.colour} piece")
     face.look_at(target.position)
     generator = where if isinstance(where, PlaceGenerator) else None
@@ -144,7 +139,8 @@ def place(
         nonlocal error
         ways = []
         for gripper_yaw in (yaw, yaw + np.pi):
-            down, above = way_at(gripper_yaw)
+            down = release_pose(gripper_yaw)
+            above = Pose(down.position + np.array([0.0, 0.0, approach]), down.quaternion)
             try:
                 postures = group.ik_goals(above, q_now)[:PRE_POSTURES]
             except RobotFailure as exc:
@@ -410,7 +406,11 @@ def _raised_carry(
     way leans the hand no more than :data:`CARRY_LEAN`): the height, the via postures,
     the plan; None: none does."""
     for height in CARRY_RAISE:
-        ends = [_posture_at(group, _raised(group.ik.fk(q), height), q) for q in (start, goal)]
+        up = np.array([0.0, 0.0, height])
+        ends = [
+            _posture_at(group, Pose(hand.position + up, hand.quaternion), q)
+            for q, hand in ((q, group.ik.fk(q)) for q in (start, goal))
+        ]
         if ends[0] is None or ends[1] is None:
             continue
         between = _upright_between(group, ends[0], ends[1], UPRIGHT_SPLITS)
@@ -424,10 +424,6 @@ def _raised_carry(
         if _lean_on(group, plan.path) <= CARRY_LEAN:
             return height, waypoints, plan
     return None
-
-
-def _raised(pose: Pose, height: float) -> Pose:
-    return Pose(pose.position + np.array([0.0, 0.0, height]), pose.quaternion)
 
 
 def _posture_at(group: MoveGroup, pose: Pose, near: np.ndarray) -> np.ndarray | None:
