@@ -706,14 +706,58 @@ def test_a_missed_piece_seen_again_within_its_estimate_s_error_lowers_the_next_g
         assert grasp.lower_at("left", found.position) == 0.0  # the other arm's own error
 
 
+@pytest.mark.slow
+def test_a_hand_camera_seeing_the_pieces_below_the_table_lowers_the_first_grasp():
+    """The hand camera rides on the hand: one that sees the pieces below the table sees
+    from higher than the arm's model says, and the fingers there are likely as high
+    (realistic centre seed 8's right arm: seen 5.9-9.9 mm low, the hand 4.6-7.6 mm too
+    high, a piece held by its top 3.5 mm slipped out on its transport). The first grasp
+    goes half of it lower, 4 mm at most. Here the camera's mount alone is 10 mm off,
+    along its view, the arm exact: the fingertips still clear the table."""
+    import mujoco
+
+    robot = SimRobot("boxes", seed=2, realism="ideal")
+    desc = robot.description
+    camera = desc.arm("right").camera
+    cid = mujoco.mj_name2id(robot.sim.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+    robot.sim.model.cam_pos[cid] = -0.010 * desc.optical_frame(camera).rotation[:, 2]
+    try:
+        perception, ctx = _boxes_cell(robot)
+        grasp = GraspState()
+        machine = (
+            StateMachineBuilder("take_one")
+            .add(
+                "search",
+                SearchState(AREA, sides=["right"]),
+                found="focus",
+                not_found="failure",
+                failure="failure",
+            )
+            .add("focus", FocusState(), success="grasp", failure="failure")
+            .add("grasp", grasp, success="success", missed="failure", failure="failure")
+            .initial("search")
+            .build()
+        )
+        outcome = machine.run(ctx)
+        assert outcome == "success", [(r.source, r.outcome) for r in machine.history]
+        (event,) = ctx.log.events("grasp")
+        assert event.data["grasp"].endswith(", 4 mm lower")
+        assert robot.right.gripper.is_gripping
+        assert [r for r in robot.sim.audit.records if not r.allowed] == []
+        perception.stop()
+    finally:
+        robot.close()
+
+
 def test_a_miss_s_lowering_is_carried_over_by_how_much_lower_the_arm_s_camera_sees_a_piece():
     """The hand camera rides on the hand: how much lower it sees one piece than another
     (below the table, where nothing lies) is how much higher the hand is there, wherever
     they are (harsh seed 8's right arm: within 1.6 mm over 7 pieces, its height error
     11.3-23.7 mm, and one piece closed on nothing 9 times, the lowering at its 12 mm
     most). So a miss's lowering is carried over by that, instead of fading with
-    distance, up to 25 mm; without a miss, a camera seeing pieces low lowers nothing
-    (harsh seed 4's, its mount 17 mm off, sees them 25 mm low and the arm holds them)."""
+    distance, up to 25 mm; without a miss, a camera seeing pieces low lowers the grasps
+    by half of it, 4 mm at most (harsh seed 4's, its mount 17 mm off, sees them 25 mm
+    low, its hand 4-6 mm too high)."""
     from types import SimpleNamespace
 
     from rapidbaxter.manipulation.grasp import TABLE
@@ -722,14 +766,17 @@ def test_a_miss_s_lowering_is_carried_over_by_how_much_lower_the_arm_s_camera_se
 
     grasp = handling.GraspState()
     far = np.array([0.5, 0.25])  # 35 cm from the miss
-    assert grasp.lower_at("right", far, seen=0.025) == 0.0  # no miss yet
+    # No miss yet: half of what the camera sees below the table, 4 mm at most.
+    lower = [grasp.lower_at("right", far, seen=s) for s in (0.025, 0.006, -0.003)]
+    assert lower == pytest.approx([0.004, 0.003, 0.0])
+    assert grasp.lower_at("right", far) == 0.0  # another camera's
     grasp._too_high.append(
         handling._TooHigh("right", 1, np.array([0.5, -0.1]), 0.008, confirmed=True, seen=0.010)
     )
     lower = [grasp.lower_at("right", far, seen=s) for s in (0.022, 0.004, -0.003, 0.05)]
     assert lower == pytest.approx([0.020, 0.002, 0.0, 0.025])
     assert grasp.lower_at("right", far) == pytest.approx(0.0005)  # another camera's: faded
-    assert grasp.lower_at("left", far, seen=0.022) == 0.0  # the other arm's own error
+    assert grasp.lower_at("left", far, seen=0.022) == 0.004  # the other arm's: no miss
 
     scene = PlanningScene()
     scene.add(WorldObject(TABLE, Box((1.0, 1.6, 0.02)), Pose(np.array([0.6, 0.0, -0.2]))))

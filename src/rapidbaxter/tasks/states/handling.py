@@ -96,6 +96,20 @@ the table, but at least two misses that showed them too high are needed to get t
 LOWER_MAX = 0.025
 """m lower at most, carried over by the camera (see :meth:`GraspState.lower_at`):
 harsh seed 8's right fingers closed up to 24.9 mm too high."""
+SEEN_SHARE = 0.5
+"""Of how far below the table the arm's own hand camera sees a piece, the share its
+grasps go lower before any miss (:data:`SEEN_LOWER_MAX` at most). The camera rides on
+the hand, so what it sees below the table is the hand's height error there plus its
+mount's error: measured against the simulator's truth at 3753c5d (the fingers' height
+error at the close, 23 grasps), realistic crowded boxes seed 3's right arm: seen
+-3.1 to -1.7 mm, the hand -1.7 to -1.0 mm; realistic centre seed 8's: seen 5.9-9.9 mm,
+the hand 4.6-7.6 mm too high, holding the brick by its top 3.5-6.5 mm, and a piece
+held so slipped out on its transport; harsh random seed 4's: seen 23.5-25.5 mm (its
+mount off), the hand 4.0-6.0 mm too high. Half of it, as the mount's share is not
+known before a miss."""
+SEEN_LOWER_MAX = 0.004
+"""m lower at most by the camera's view alone: were all of it the camera's error, the
+fingertips would still end 2.4 mm above the table (6.4 mm as planned)."""
 BACK = 0.01
 """m: a piece put down this near where it was found was put back (no change)."""
 
@@ -119,7 +133,9 @@ class GraspState(TaskState):
 
     Where the arm's own hand camera saw both pieces — the one missed and the one to
     grasp — the lowering is carried over by how much lower that camera saw the one than
-    the other, instead of fading with distance (:meth:`lower_at`).
+    the other, instead of fading with distance (:meth:`lower_at`). Before any miss, a
+    piece that camera sees below the table is grasped half as much lower, 4 mm at most:
+    the hand is likely that high there.
 
     With ``aim`` (the default), each arm's grasps move across the fingers by how far
     off its hand camera saw the pieces its fingers held, and, the fingers open around
@@ -154,9 +170,10 @@ class GraspState(TaskState):
         at the last look and the fingers' height error at the close differed by -1.3 to
         +1.6 mm, the height error 11.3-23.7 mm; but one camera seeing the pieces 25 mm
         low is not an arm 25 mm too high (seed 4's right camera, its mount 17 mm off,
-        sees them so, and the arm holds them all unlowered), so only a miss tells how
-        high the hand is."""
-        lower = 0.0
+        sees them so, and the hand is 4-6 mm too high), so only a miss tells how high
+        the hand is. Before one, the grasps go :data:`SEEN_SHARE` of what the camera
+        sees below the table lower, :data:`SEEN_LOWER_MAX` at most."""
+        lower = 0.0 if seen is None else min(max(SEEN_SHARE * seen, 0.0), SEEN_LOWER_MAX)
         for m in self._too_high:
             if m.confirmed and m.side == side:
                 if m.seen is not None and seen is not None:
