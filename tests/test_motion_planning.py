@@ -1,5 +1,6 @@
 """Planning scene, planner, Cartesian paths and time parameterization (no physics)."""
 
+import contextlib
 import itertools
 import threading
 
@@ -291,6 +292,46 @@ def test_cartesian_path_is_straight_and_timed(scene, ik):
     into = Pose.from_rotation(a.position + np.array([0.0, 0.0, -0.30]), a.rotation)
     part = cartesian_path(ik, planner, start, [into], CartesianOptions())
     assert 0.2 < part.fraction < 0.6 and part.stopped_because.startswith("collision on the line")
+
+
+def test_a_straight_line_whose_joints_turn_fast_but_smoothly_is_halved_not_refused():
+    """Near a wrist singularity a joint turns fast along a straight line, but smoothly:
+    a 5 mm step turning it 0.16 rad (the way down into realistic centre boxes seed 6's
+    red box, refused at 25 %) goes in halves of 0.08 rad. A jump to another IK branch
+    stays whole in one half, and the path stops before it."""
+
+    class Line:
+        """A joint turning 32 rad per m of the hand's travel along x; with ``flip``,
+        another joint on another branch beyond 6 cm."""
+
+        def __init__(self, flip: bool) -> None:
+            self.flip = flip
+
+        def fk(self, q):
+            return Pose(np.array([q[0] / 32.0, 0.0, 0.0]))
+
+        def solve(self, target, seed, options):
+            x = float(target.position[0])
+            return np.array([32.0 * x, 1.0 if self.flip and x > 0.06 else 0.0, 0, 0, 0, 0, 0])
+
+    class Free:
+        @contextlib.contextmanager
+        def checking(self):
+            yield
+
+        def segment_blocked(self, a, b):
+            return None
+
+    end = [Pose(np.array([0.1, 0.0, 0.0]))]
+    smooth = cartesian_path(Line(False), Free(), np.zeros(7), end)
+    assert smooth.fraction == pytest.approx(1.0) and smooth.stopped_because == ""
+    assert np.abs(np.diff(smooth.path, axis=0)).max() == pytest.approx(0.08)
+    unsplit = cartesian_path(Line(False), Free(), np.zeros(7), end, CartesianOptions(splits=0))
+    assert unsplit.fraction == 0.0 and unsplit.stopped_because == "a joint would jump 0.16 rad"
+    flipped = cartesian_path(Line(True), Free(), np.zeros(7), end)
+    assert flipped.fraction == pytest.approx(0.6)
+    assert flipped.stopped_because.startswith("a joint would jump 1.0")
+    assert flipped.path[-1][0] / 32.0 <= 0.06 and flipped.path[:, 1].max() == 0.0
 
 
 def test_time_parameterization_respects_the_limits():

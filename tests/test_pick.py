@@ -253,6 +253,34 @@ def test_a_retreat_with_no_straight_way_up_backs_up_the_way_down():
         robot.close()
 
 
+def test_a_lowered_grasp_with_no_straight_way_that_low_goes_down_as_high_as_planned():
+    """The lowering is what the hand is likely off by, not a must: where the last
+    millimetres below the planned height are out of a straight line's reach (stood in
+    for by a planner that refuses them; realistic centre boxes seed 6: 4 mm lower, the
+    forearm met the torso at 95 % of the way down), the fingers close as high as
+    planned, and the grasp says so."""
+    from rapidbaxter.errors import PlanningFailed
+
+    robot, _, group, objs = _setup("ideal")
+    try:
+        obj = objs[0]
+        plan_cartesian = group.plan_cartesian
+        floor = obj.position[2] + 0.001  # the planned grasp: 2 mm above the centre
+
+        def not_so_low(waypoints, *args, **kwargs):
+            if "timing" in kwargs and waypoints[-1].position[2] < floor:
+                raise PlanningFailed("left arm: the straight line down is only 95% possible")
+            return plan_cartesian(waypoints, *args, **kwargs)
+
+        group.plan_cartesian = not_so_low  # type: ignore[method-assign]
+        result = pick(group, obj, TopGrasp().lowered(0.004))
+        assert result.lowered == 0.0 and result.choice.grasp.label.endswith(", not lowered")
+        assert robot.left.gripper.is_gripping
+    finally:
+        FaceLogger.get().detach()
+        robot.close()
+
+
 def test_a_way_down_to_the_box_that_stops_short_backs_out_holding_the_piece():
     """A way down into the box that stops short (the hand on the wall of a box standing
     1 cm from where the cell says: harsh crowded seed 5 and random seed 7) goes back up

@@ -206,6 +206,23 @@ def pick(
         approaching(scene, side),
     ):
         started: list[MotionPlan] = []  # approaches planned (and so sent to the arm)
+        unlowered = False  # gone down as high as planned: the lower way was refused
+
+        def checked_approach() -> MotionPlan:
+            nonlocal unlowered
+            pose = checked.pose if looked is not grasp else _raised(checked.pose, 0.002)
+            try:
+                return group.plan_cartesian([pose], timing=APPROACH_TIMING)
+            except PlanningError:
+                if lowered <= 0.0:
+                    raise
+                # The lowering is what the hand is likely off by, not a must: the last
+                # millimetres below the height planned may be out of a straight line's
+                # reach (measured, realistic centre seed 6 at 4d21924: 4 mm lower, the
+                # right forearm met the torso at 95 % of the way down).
+                plan = group.plan_cartesian([_raised(pose, lowered)], timing=APPROACH_TIMING)
+                unlowered = True
+                return plan
 
         def sent(plan: Callable[[], MotionPlan]) -> Callable[[], MotionPlan]:
             def planned() -> MotionPlan:
@@ -222,15 +239,7 @@ def pick(
                     # The grasp checked along its approach, if the looked-at one is not
                     # reachable in a straight line (measured: near the reach limit it
                     # was 90 % possible).
-                    sent(
-                        lambda: (
-                            group.plan_cartesian([checked.pose], timing=APPROACH_TIMING)
-                            if looked is not grasp
-                            else group.plan_cartesian(
-                                [_raised(checked.pose, 0.002)], timing=APPROACH_TIMING
-                            )
-                        )
-                    ),
+                    sent(checked_approach),
                     # The fingers close while the arm's last millimetre settles
                     # (measured: 1.4 mrad left as the trajectory ends, 0.19 s to come
                     # within 1 mrad; the fingers take 0.4 s to close). Tried: closing
@@ -248,6 +257,10 @@ def pick(
             with part("retreat"):
                 back_out(group, grasp.pregrasp, started)
             raise
+        if unlowered:
+            log.info("%s arm: no straight way %.0f mm lower to the %s piece: as high as planned",
+                     side, 1000 * lowered, obj.colour)  # fmt: skip
+            aimed, lowered = _lowered(aimed, -lowered), 0.0
         centred = 0.0
         if aim is not None and perception is not None:
             with part("centring"):
@@ -344,6 +357,10 @@ def pick(
             lowered=lowered,
             estimate=estimate,
         )
+    if unlowered:
+        label = f"{grasp.label}, not lowered"
+        return PickResult(obj, replace(choice, grasp=replace(grasp, label=label)), retries,
+                          across, centred, lowered)  # fmt: skip
     return PickResult(obj, choice, retries, across, centred, lowered)
 
 
