@@ -133,7 +133,10 @@ def pick(
     ``lower_for(estimate)``: m lower than planned to grasp a piece estimated there (the
     grasp state's, after a miss). Asked again of the last look's estimate, from just
     above the grasp, where the camera's error is nearest the hand's: the grasp then
-    goes that much lower than planned instead of the generator's ``lower``."""
+    goes that much lower than planned instead of the generator's ``lower``. A lowering
+    is what the hand is likely off by, not a must: where the straight way down is
+    refused that low, the fingers close as high as planned (the grasp's label then ends
+    ``not lowered``, and the result's ``lowered`` is 0)."""
     generator = generator or TopGrasp()
     face = face or FaceLogger.get()
     scene, side = group.scene, group.side
