@@ -297,17 +297,17 @@ def test_a_way_down_to_the_box_that_stops_short_backs_out_holding_the_piece():
         boxes = BoxPlace.from_workcell(robot.workcell)
         pick(group, obj)
         straight, execute = group.plan_cartesian, group.execute
-        downs: set[int] = set()
+        downs = []  # the plans themselves: an id alone is reused once its plan is freed
         stopped = []
 
         def marked(waypoints, *args, **kwargs):
             plan = straight(waypoints, *args, **kwargs)
             if waypoints[0].position[2] < group.end_effector_pose().position[2] - 0.05:
-                downs.add(id(plan))  # a way down to the spot
+                downs.append(plan)  # a way down to the spot
             return plan
 
         def stopping_short(plan, *args, **kwargs):
-            if id(plan) not in downs:
+            if not any(plan is down for down in downs):
                 return execute(plan, *args, **kwargs)
             half = group.timed(plan.path[: max(2, len(plan.path) // 2)], stage="cartesian")
             execute(half, settle=False)
