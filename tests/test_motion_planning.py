@@ -361,6 +361,24 @@ def test_time_parameterization_respects_the_limits():
         TimingOptions(velocity_scaling=1.5)
 
 
+def test_a_move_of_a_fraction_of_a_milliradian_is_timed_not_refused():
+    """An arm that stands almost where it is sent (a named pose it nearly holds): the
+    move is tiny, and timing it must not fail (toppra did on a normalized path)."""
+    names = DESC.arms["left"].joints
+    vmax = DESC.velocity_limits(names)
+    q0 = UNTUCKED["left"]
+    rng = np.random.default_rng(0)
+    for size in (1e-3, 1e-4, 1e-6):
+        for _ in range(5):
+            step = rng.normal(size=7) * size
+            bend = rng.normal(size=7) * size * 0.1
+            path = np.array([q0, q0 + step / 2 + bend, q0 + step])
+            traj = time_parameterize(names, path, vmax)
+            v = np.array([p.velocities for p in traj.points])
+            assert np.allclose(traj.points[-1].positions, path[-1], atol=1e-12)
+            assert np.all(np.abs(v) <= vmax + 1e-9) and traj.duration < 0.2
+
+
 def test_allow_near_checks_a_pair_at_a_smaller_padding_and_is_scoped(scene, ik):
     """The fingers' straight approach between pieces: a piece beside the open fingers,
     inside its 1 cm padding but clear of them, is allowed near (5 mm), for the fingers

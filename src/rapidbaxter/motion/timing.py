@@ -102,8 +102,10 @@ def time_parameterize(
     if len(q) == 1:
         z = np.zeros_like(q)
         return JointTrajectory.from_arrays(joint_names, q, np.zeros(1), z, z)
+    # The path's own length (rad) as its parameter, not normalized: a short move's
+    # path derivative stays near unit length, so toppra's problem stays well conditioned
+    # (normalized, a 1 mrad move asks for path speeds of thousands and toppra fails).
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
-    s /= s[-1]
     path = toppra.SplineInterpolator(s, q)  # not-a-knot: "clamped" stalls toppra at the ends
     # toppra meets the limits on its grid; between grid points the spline's curvature
     # can exceed them by a few percent, so the limits shrink until the samples comply.
@@ -171,4 +173,4 @@ def _grid(s: np.ndarray) -> np.ndarray:
     """toppra's grid: the waypoints' parameters, with at least 100 points."""
     if len(s) >= 100:
         return s
-    return np.unique(np.concatenate([s, np.linspace(0.0, 1.0, 100)]))
+    return np.unique(np.concatenate([s, np.linspace(0.0, s[-1], 100)]))
