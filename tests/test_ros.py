@@ -80,8 +80,12 @@ def test_rainbow_demo_sorts_its_piece_through_ros(ros_master, tmp_path):
     from rapidbaxter.demos import DemoOptions, run_demo
     from rapidbaxter.robot.ros.launch import SimServerProcess
 
+    # A busy CI machine may starve the sim-server for seconds (as _connect allows).
+    options = DemoOptions(
+        "rainbow", seed=2, pieces=1, backend="ros", out=tmp_path, liveness_timeout=10.0
+    )
     with SimServerProcess("rainbow", seed=2, pieces=1):
-        r = run_demo(DemoOptions("rainbow", seed=2, pieces=1, backend="ros", out=tmp_path))
+        r = run_demo(options)
     assert r.outcome == "success" and r.backend == "ros", r.error
     assert r.pieces_sorted == r.pieces_total == 1, r.unsorted
     assert r.disallowed_contacts == 0, r.contacts

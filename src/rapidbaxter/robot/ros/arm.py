@@ -118,12 +118,14 @@ class RosArm:
                 return False
             return gh.get_goal_status() != status.REJECTED or state == comm.DONE
 
-        r.wait_wall(answered, ACCEPT_TIMEOUT)  # woken by the goal's transitions
+        # As long as the robot may stay silent before it counts as lost.
+        patience = max(ACCEPT_TIMEOUT, r.liveness_timeout)
+        r.wait_wall(answered, patience)  # woken by the goal's transitions
         if not answered():
             gh.cancel()
             raise RobotConnectionLost(
                 f"the {self._side} arm's trajectory server did not answer the goal within "
-                f"{ACCEPT_TIMEOUT} s"
+                f"{patience} s"
             )
         self.start_latencies.append(time.perf_counter() - t0)
         if gh.get_goal_status() == status.REJECTED:

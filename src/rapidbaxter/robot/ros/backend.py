@@ -85,7 +85,9 @@ class RosRobot:
         enable: enable the robot (``/robot/set_super_enable``) on connecting.
         liveness_timeout: wall seconds without a joint state before the robot counts
             as lost (Baxter publishes them at 100 Hz; a simulator on a loaded machine
-            may pause for longer).
+            may pause for longer); when longer than
+            :data:`~rapidbaxter.robot.ros.node.ACCEPT_TIMEOUT`, also how long an arm's
+            trajectory server may take to answer a goal.
         calibration: the robot's kinematic calibration (or its file), folded into
             its :attr:`description`: the poses computed from the reported joints (the
             cameras', the end point's) and everything planned from it.

@@ -27,7 +27,8 @@ LIVENESS_GRACE = 0.25
 """Share of :data:`LIVENESS_TIMEOUT` that a stale robot is given, this process idle,
 before it counts as lost: states that arrived while this process was busy are read."""
 ACCEPT_TIMEOUT = 2.0
-"""Wall seconds a trajectory action server has to accept or reject a goal."""
+"""Least wall seconds a trajectory action server has to accept or reject a goal; a robot
+given a longer liveness timeout (a simulator on a loaded machine) is given as long."""
 
 _node_lock = threading.Lock()
 _node_started = False
