@@ -72,3 +72,27 @@ def test_a_hand_over_finds_room_when_the_border_is_taken(tmp_path):
     assert places[-1]["arm"] == "left" and places[-1]["final"]
     assert result.outcome == "success" and result.pieces_sorted == 1, result.unsorted
     assert result.disallowed_contacts == 0 and result.disturbed_pieces == 0
+
+
+@pytest.mark.slow
+def test_a_hand_over_in_turn_goes_down_clear_of_a_piece_no_camera_had_seen(tmp_path):
+    # Bench dual seed 0's two pieces by the border (in turn, at b37e4d7): the red one on
+    # the right arm's side goes to the left arm's box, the green one lies by the border
+    # where the red one would go down. The search stopped at the red piece; until the
+    # arm looked over the hand-over spots first, the red one went down 5 cm from the
+    # green one, pushed it 5.5 mm, and each then stood where the other's fingers go.
+    boxes = [{"color": "red", "x": -0.08, "y": 0.40}, {"color": "green", "x": -0.08, "y": -0.40}]
+    scenario = {
+        "name": "unseen_by_the_border", "arms": ["left", "right"], "realism": "realistic",
+        "boxes": boxes,
+        "pieces": [{"color": "red", "x": 0.072, "y": -0.122, "yaw": -1.442},
+                   {"color": "green", "x": 0.117, "y": 0.013, "yaw": -0.596}],
+    }  # fmt: skip
+    path = tmp_path / "unseen_by_the_border.yaml"
+    path.write_text(yaml.safe_dump(scenario))
+    result = run_demo(DemoOptions("dual", scenario=path, seed=0, video=None, out=tmp_path / "run"))
+    events = _events(result)
+    grasps = [(e["colour"], e["result"]) for e in events if e["kind"] == "grasp"]
+    assert all(r == "success" for _, r in grasps), grasps
+    assert result.outcome == "success" and result.pieces_sorted == 2, result.unsorted
+    assert result.disallowed_contacts == 0 and result.disturbed_pieces == 0

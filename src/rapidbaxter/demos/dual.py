@@ -107,6 +107,27 @@ def build(cell: Cell, scenario: Scenario) -> StateMachine:
         arm = decide.decide(o, cell.ctx.moves)  # the arm that will take it
         return (boxes.arm_for(o, decide.border) not in (arm, None), float(o.position[0]))
 
+    def hand_over(side: str) -> Callable[[TaskContext], bool]:
+        def to_the_other_arm(ctx: TaskContext) -> bool:
+            return boxes.arm_for(ctx.blackboard.get(TARGET), decide.border) not in (side, None)
+
+        return to_the_other_arm
+
+    def takes(side: str) -> Callable[[PerceivedObject], bool]:
+        return lambda o: decide.decide(o, cell.ctx.moves) == side
+
+    # A hand-over goes down on the border, where a search that stopped at the first
+    # piece it found may not have looked: the arm looks over the spots first, as both
+    # arms at once do (measured, bench dual seed 0 in turn at b37e4d7: a red piece put
+    # down 5 cm from a green one no camera had seen pushed it 5.5 mm, and then each
+    # stood where the other's fingers go: 5 failed grasps, 4 of them on the red piece).
+    # One memory for both arms' looks: where one saw the spots clear, the other need
+    # not look again until a piece may have moved there.
+    lo, hi = HandOver.spots_x(t.center_x)
+    spots = table_area(((lo + hi) / 2, decide.border, t.top_z),
+                       (hi - lo + 2 * LOOK_BEYOND, 2 * (HANDOVER_SPREAD + LOOK_BEYOND)))  # fmt: skip
+    spots_seen = Swept()
+
     b = StateMachineBuilder("dual")
     b.add("search", SearchState(area, sides=ARMS, order=hand_overs_last), found="decide",
           not_found="lost", failure="failure")  # fmt: skip
@@ -116,10 +137,17 @@ def build(cell: Cell, scenario: Scenario) -> StateMachine:
                                       order=hand_overs_last),
           found="decide", not_found="done", failure="failure")  # fmt: skip
     b.add("done", Done(), success="success", failure="failure")
-    b.add("decide", decide, left="left_arm", right="right_arm", failure="failure")
-    for machine in arms.values():  # a piece one arm cannot take goes to the other
+    b.add("decide", decide, left="left_work", right="right_work", failure="failure")
+    for side, machine in arms.items():  # a piece one arm cannot take goes to the other
+        b.add(f"{side}_work", Branch(hand_over(side)), yes=f"{side}_look", no=machine.name)
+        # The piece it finds first is its work: a piece of its own seen there goes
+        # before the hand-over, as the search's order has it.
+        b.add(f"{side}_look", SearchState(area, sweep=spots, predicate=takes(side),
+                                          sides=[side], order=hand_overs_last, whole=True,
+                                          keeps=put_down_anywhere, memory=spots_seen),
+              found=machine.name, not_found="search", failure="failure")  # fmt: skip
         b.add(machine.name, machine, placed="leave", lost="search", skip="other", failure="failure")
-    b.add("other", OtherArmState(home="parked"), left="left_arm", right="right_arm",
+    b.add("other", OtherArmState(home="parked"), left="left_work", right="right_work",
           skip="skip", failure="failure")  # fmt: skip
     b.add("leave", LeaveSharedAreaState(home="parked"), success="search", failure="failure")
     b.add("skip", SkipTargetState(), success="search", failure="failure")
