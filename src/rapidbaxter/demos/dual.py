@@ -1,10 +1,11 @@
 """The dual demo: both arms in turn (``build``) or at once (``build_parallel``), each
 with the single-arm machine of the other demos. An arm takes the pieces on its side
 (near the border: the arm whose box it is); a piece whose box is on the other side is
-put down on the border for the other arm. The pieces that need no hand-over go first,
-so that the border stays clear for those that do. An arm turns aside (parked) when it
-leaves the shared area after its work, and before the other works if it still reaches
-into the middle.
+put down on the border for the other arm, its arm having looked over the hand-over
+spots first (the search stops at the first piece it finds). The pieces that need no
+hand-over go first, so that the border stays clear for those that do. An arm turns
+aside (parked) when it leaves the shared area after its work, and before the other
+works if it still reaches into the middle.
 
 At once, each arm runs its own loop — search its side, take a piece, put it in its box
 or down on the border for the other arm, again — in a :class:`Concurrence`; an
