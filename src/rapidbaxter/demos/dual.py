@@ -93,6 +93,16 @@ piece centred that far from the one put down (two half-diagonals of a 2×4 piece
 7.2 cm) touches it only with the open fingers between them."""
 
 
+def hand_over_spots(scenario: Scenario, border: float) -> SearchArea:
+    """Where a hand-over may go down (``HandOver``'s spots, ±5 cm off the border) and
+    :data:`LOOK_BEYOND` around them: the pieces that could be in the way of the piece
+    or of the open fingers there."""
+    t = scenario.table
+    lo, hi = HandOver.spots_x(t.center_x)
+    return table_area(((lo + hi) / 2, border, t.top_z),
+                      (hi - lo + 2 * LOOK_BEYOND, 2 * (HANDOVER_SPREAD + LOOK_BEYOND)))  # fmt: skip
+
+
 def build(cell: Cell, scenario: Scenario) -> StateMachine:
     if not scenario.boxes:
         raise ConfigurationError(f"the dual demo needs boxes; scenario {scenario.name!r} has none")
@@ -124,9 +134,7 @@ def build(cell: Cell, scenario: Scenario) -> StateMachine:
     # stood where the other's fingers go: 5 failed grasps, 4 of them on the red piece).
     # One memory for both arms' looks: where one saw the spots clear, the other need
     # not look again until a piece may have moved there.
-    lo, hi = HandOver.spots_x(t.center_x)
-    spots = table_area(((lo + hi) / 2, decide.border, t.top_z),
-                       (hi - lo + 2 * LOOK_BEYOND, 2 * (HANDOVER_SPREAD + LOOK_BEYOND)))  # fmt: skip
+    spots = hand_over_spots(scenario, decide.border)
     spots_seen = Swept()
 
     b = StateMachineBuilder("dual")
@@ -216,12 +224,7 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
 
         return to_the_other_arm
 
-    # Where a hand-over may go down (HandOver's spots, ±5 cm off the border, the
-    # nearest first) and the pieces that could be in the way of the piece or of the
-    # open fingers there.
-    lo, hi = HandOver.spots_x(t.center_x)
-    border = table_area(((lo + hi) / 2, decide.border, t.top_z),
-                        (hi - lo + 2 * LOOK_BEYOND, 2 * (HANDOVER_SPREAD + LOOK_BEYOND)))  # fmt: skip
+    border = hand_over_spots(scenario, decide.border)
 
     def off_the_border(side: str) -> Callable[[TaskContext, Pose], bool]:
         def leaves(ctx: TaskContext, ee: Pose) -> bool:
