@@ -103,6 +103,15 @@ def hand_over_spots(scenario: Scenario, border: float) -> SearchArea:
                       (hi - lo + 2 * LOOK_BEYOND, 2 * (HANDOVER_SPREAD + LOOK_BEYOND)))  # fmt: skip
 
 
+def hands_over(boxes: BoxPlace, border: float, side: str) -> Callable[[TaskContext], bool]:
+    """Whether ``side``'s ``TARGET`` goes to the other arm's box: down on the border."""
+
+    def to_the_other_arm(ctx: TaskContext) -> bool:
+        return boxes.arm_for(ctx.blackboard.get(TARGET), border) not in (side, None)
+
+    return to_the_other_arm
+
+
 def build(cell: Cell, scenario: Scenario) -> StateMachine:
     if not scenario.boxes:
         raise ConfigurationError(f"the dual demo needs boxes; scenario {scenario.name!r} has none")
@@ -117,12 +126,6 @@ def build(cell: Cell, scenario: Scenario) -> StateMachine:
     def hand_overs_last(o: PerceivedObject) -> tuple[bool, float]:
         arm = decide.decide(o, cell.ctx.moves)  # the arm that will take it
         return (boxes.arm_for(o, decide.border) not in (arm, None), float(o.position[0]))
-
-    def hand_over(side: str) -> Callable[[TaskContext], bool]:
-        def to_the_other_arm(ctx: TaskContext) -> bool:
-            return boxes.arm_for(ctx.blackboard.get(TARGET), decide.border) not in (side, None)
-
-        return to_the_other_arm
 
     def takes(side: str) -> Callable[[PerceivedObject], bool]:
         return lambda o: decide.decide(o, cell.ctx.moves) == side
@@ -148,7 +151,12 @@ def build(cell: Cell, scenario: Scenario) -> StateMachine:
     b.add("done", Done(), success="success", failure="failure")
     b.add("decide", decide, left="left_work", right="right_work", failure="failure")
     for side, machine in arms.items():  # a piece one arm cannot take goes to the other
-        b.add(f"{side}_work", Branch(hand_over(side)), yes=f"{side}_look", no=machine.name)
+        b.add(
+            f"{side}_work",
+            Branch(hands_over(boxes, decide.border, side)),
+            yes=f"{side}_look",
+            no=machine.name,
+        )
         # The piece it finds first is its work: a piece of its own seen there goes
         # before the hand-over, as the search's order has it.
         b.add(f"{side}_look", SearchState(area, sweep=spots, predicate=takes(side),
@@ -217,13 +225,6 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
 
         return needs
 
-    def hand_over(side: str) -> Callable[[TaskContext], bool]:
-        def to_the_other_arm(ctx: TaskContext) -> bool:
-            piece = ctx.blackboard.get(TARGET)
-            return boxes.arm_for(piece, decide.border) not in (side, None)
-
-        return to_the_other_arm
-
     border = hand_over_spots(scenario, decide.border)
 
     def off_the_border(side: str) -> Callable[[TaskContext, Pose], bool]:
@@ -290,7 +291,7 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         # arm looks there first (measured, seeds 0 and 4: a piece put down beside one
         # no camera had seen pushed it, and then neither could be grasped).
         hand = StateMachineBuilder(f"{side}_work", outcomes=work.outcomes)
-        hand.add("hand_over", Branch(hand_over(side)), yes="look", no="work")
+        hand.add("hand_over", Branch(hands_over(boxes, decide.border, side)), yes="look", no="work")
         hand.add("look", SearchState(area(side, MIDDLE), sweep=border, predicate=search.predicate,
                                      sides=[side], order=hand_overs_first, whole=True,
                                      keeps=put_down_anywhere, memory=spots_seen),
