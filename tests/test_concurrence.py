@@ -209,7 +209,11 @@ def test_a_team_shares_out_pieces_and_hands_over_given_up_ones():
     assert team.give_up("right", piece) == "left"  # the other arm may try it now
     assert team.takes("left", piece) and not team.takes("right", piece)
     assert team.posts("left") == [7] and team.take_posts("left") == [7] and not team.posts("left")
-    assert team.give_up("left", piece) is None  # every arm gave up: it is skipped
+    assert team.give_up("left", piece) is None  # every arm gave up: left for later
+    # ... and its owner's again, not nobody's: SkipTargetState holds it back until
+    # the scene has changed, and then it is tried again.
+    assert team.takes("right", piece) and not team.takes("left", piece)
+    assert team.give_up("right", piece) == "left"
     team.moved(7)  # put down somewhere new: its owner may try again
     assert team.takes("right", piece)
     team.set_idle("left", True)
@@ -222,6 +226,26 @@ def test_a_team_shares_out_pieces_and_hands_over_given_up_ones():
     assert team.others_finished("right") and not team.others_finished("left")
     with pytest.raises(ConfigurationError, match="two arms"):
         Team(("left",), owner=lambda o: "left")
+
+
+def test_a_piece_given_up_goes_only_to_an_arm_that_can_take_it():
+    # The parallel dual demo, seed 2 (with the middle's work ordered otherwise): the
+    # left arm's view of a piece deep in its half was blocked by the right arm at work;
+    # given to the right arm, out of its reach, it was never tried again, and the demo
+    # ended with it on the table.
+    from types import SimpleNamespace
+
+    from rapidbaxter.tasks import Team
+
+    deep = SimpleNamespace(marker_id=21, position=(0.6, 0.247, 0.0))
+    team = Team(("left", "right"), owner=lambda o: "right" if o.position[1] < 0 else "left")
+    reaches = {"left": lambda y: y > -0.1, "right": lambda y: y < 0.1}
+    assert team.give_up("left", deep, can=lambda s: reaches[s](deep.position[1])) is None
+    assert not team.posts("right")  # nothing posted to an arm that cannot take it
+    assert team.takes("left", deep) and not team.takes("right", deep)  # the left's, later
+    near = SimpleNamespace(marker_id=22, position=(0.6, 0.05, 0.0))
+    assert team.give_up("left", near, can=lambda s: reaches[s](near.position[1])) == "right"
+    assert team.takes("right", near) and team.posts("right") == [22]
 
 
 def test_a_forked_blackboard_keeps_its_own_slots_and_shares_the_rest():

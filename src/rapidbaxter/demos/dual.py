@@ -320,7 +320,10 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
               placed="leave", lost="search", skip="give_up", failure="failure")  # fmt: skip
         b.add("leave", LeaveSharedAreaState(home="parked"), success="tell", failure="failure")
         b.add("tell", TellTheOtherArm(team), success="search", failure="failure")
-        b.add("give_up", HandToTheOtherArm(team), other="search", skip="skip", failure="failure")
+        # Only to an arm whose search looks where the piece lies (its half and the
+        # middle); else it is left for later, this arm's again once the scene changed.
+        b.add("give_up", HandToTheOtherArm(team, lambda s, o: area(s, MIDDLE).contains(o.position)),
+              other="search", skip="skip", failure="failure")  # fmt: skip
         b.add("skip", SkipTargetState(), success="search", failure="failure")
         # Nothing left in its half: it looks over the middle at once if the other arm
         # does not hold it (measured, seeds 3, 4, 6: the arm idle 13-20 s, then both

@@ -57,6 +57,11 @@ class SearchArea:
         R = self.corner.rotation
         return self.corner.position + u * R[:, 0] + v * R[:, 1]
 
+    def contains(self, point: FloatArray) -> bool:
+        """Whether ``point`` (base frame) lies over the rectangle, at any height."""
+        local = self.corner.inverse().transform_point(np.asarray(point, dtype=float))
+        return bool(0.0 <= local[0] <= self.width and 0.0 <= local[1] <= self.height)
+
 
 class SearchGeometry:
     """The views of a search with the hand cameras of ``desc``'s arms (their

@@ -141,7 +141,7 @@ class SearchState(TaskState):
             past = (*board.get(DONE, ()), *board.get(SKIPPED, ()))
             return (
                 o.marker_id not in past
-                and _inside(self.area, o.position)
+                and self.area.contains(o.position)
                 and extra(o)
                 and (not waiting(ctx, o.marker_id) or (later and not tried_again(ctx, o.marker_id)))
             )
@@ -364,11 +364,6 @@ def put_down_anywhere(event: Event) -> bool:
     if _leaves_the_table(event):
         return True
     return event.kind == "place" and event.data.get("result") == "success"
-
-
-def _inside(area: SearchArea, point: np.ndarray) -> bool:
-    local = area.corner.inverse().transform_point(point)
-    return bool(0.0 <= local[0] <= area.width and 0.0 <= local[1] <= area.height)
 
 
 class FocusState(TaskState):

@@ -56,12 +56,23 @@ class Team:
             return True
         return self.owner(obj) == side
 
-    def give_up(self, side: str, obj: PerceivedObject) -> str | None:
-        """``side`` cannot take ``obj``: the arm that may try it now (None: none left)."""
+    def give_up(
+        self, side: str, obj: PerceivedObject, can: Callable[[str], bool] | None = None
+    ) -> str | None:
+        """``side`` cannot take ``obj``: the arm that may try it now, of those that have
+        not and ``can`` (None: none left). With none left, who gave up is forgotten:
+        left for later (``SkipTargetState``), the piece is its owner's again once the
+        scene has changed (measured, the parallel dual demo: a piece the left arm gave
+        up on, its view blocked by the right arm at work, was the right arm's, out of
+        its reach; neither took it again, and the demo ended with it on the table)."""
         with self._lock:
-            gave = self._gave_up.setdefault(obj.marker_id, set())
-            gave.add(side)
-            left = [s for s in self.sides if s not in gave]
+            gave = set(self._gave_up.get(obj.marker_id, ())) | {side}
+        left = [s for s in self.sides if s not in gave and (can is None or can(s))]
+        with self._lock:
+            if left:
+                self._gave_up[obj.marker_id] = gave
+            else:
+                self._gave_up.pop(obj.marker_id, None)
         if left:
             self.post(left[0], obj.marker_id)
         return left[0] if left else None
@@ -268,17 +279,23 @@ class TellTheOtherArm(TaskState):
 
 class HandToTheOtherArm(TaskState):
     """The arm gave up on ``TARGET`` (no grasp it can reach): another arm that has not
-    tried it gets it. Outcomes: ``other`` (given), ``skip`` (every arm gave up)."""
+    tried it, and ``can(arm, piece)`` take it (its search's area holds it, say; None:
+    any arm), gets it. Outcomes: ``other`` (given), ``skip`` (no arm left: leave it for
+    later, see :meth:`Team.give_up`)."""
 
     outcomes = ("other", "skip", "failure")
 
-    def __init__(self, team: Team) -> None:
+    def __init__(
+        self, team: Team, can: Callable[[str, PerceivedObject], bool] | None = None
+    ) -> None:
         super().__init__()
-        self.team = team
+        self.team, self.can = team, can
 
     def handle(self, ctx: TaskContext) -> str:
         target = ctx.blackboard.get(TARGET)
-        other = self.team.give_up(ctx.blackboard.get(ARM), target)
+        can = self.can
+        other = self.team.give_up(ctx.blackboard.get(ARM), target,
+                                  None if can is None else lambda s: can(s, target))  # fmt: skip
         if other is None:
             return "skip"
         ctx.blackboard.pop(TARGET)
