@@ -476,3 +476,51 @@ def test_a_search_the_other_arm_is_in_the_way_of_waits_for_it_out_of_the_middle(
     finally:
         cell.close()
         robot.close()
+
+
+def test_a_finished_arm_stands_by_and_turns_aside_only_for_an_arm_that_waits_for_it():
+    """The parallel dual demo's arm that is done stays where its last look left it,
+    until the other arm waits for it to move on (a last view, a grasp in its way):
+    then it turns aside. Before, it turned aside as it ended, in case (measured, bench
+    dual at 54415c4: every run at once ended with a park, 1.6 s, that no look needed)."""
+    from rapidbaxter.tasks import Team
+    from rapidbaxter.tasks.states import Finished
+    from rapidbaxter.tasks.states.arms import is_parked, reaches_into
+
+    robot = SimRobot("rainbow", seed=0)
+    cell = open_cell(robot, coordinate=True)
+    ctx, right, coordinator = cell.ctx, cell.ctx.moves["right"], cell.coordinator
+    assert coordinator is not None
+    try:
+        right.execute(right.plan_to_pose(_pose(0.72, 0.0)))  # its last view, by the middle
+        team = Team(("left", "right"), owner=lambda o: "right")
+
+        def left_ends(team: Team) -> None:
+            robot.clock.sleep(1.0)
+            team.finish("left")
+
+        # The other arm, with no work left either (idle), ends needing no room: the
+        # right arm ends where it was.
+        team.set_idle("left", True)
+        moves = coordinator.motions("right")
+        out = _at_once(robot, {"right": lambda: Finished(team, "right", poll=0.1).handle(ctx),
+                               "left": lambda: left_ends(team)})  # fmt: skip
+        assert out["right"] == "success" and coordinator.motions("right") == moves
+        assert reaches_into(right, 0.0, 0.25)
+        # The other arm waits for it to move on: it turns aside, and the wait ends.
+        team = Team(("left", "right"), owner=lambda o: "right")
+        team.set_idle("left", True)
+
+        def left_waits() -> bool:
+            moved = coordinator.wait_for_the_other("left", motions=1, idle=2.0, timeout=10.0)
+            team.finish("left")
+            return moved
+
+        out = _at_once(robot, {"right": lambda: Finished(team, "right", poll=0.1).handle(ctx),
+                               "left": left_waits})  # fmt: skip
+        assert out == {"right": "success", "left": True}
+        assert is_parked(right) and not coordinator.waits_for_the_other("left")
+        assert robot.sim.audit.disallowed() == []
+    finally:
+        cell.close()
+        robot.close()

@@ -72,18 +72,16 @@ def test_both_arms_at_once_sort_every_piece_and_repeat(tmp_path):
     assert {e.get("actor") for e in events if e["kind"] == "grasp"} == {"left", "right"}
     assert any(e["kind"] == "place" and e.get("final") is False for e in events)  # a hand-over
     assert runs[0] == runs[1]  # seeded: the same run, however the threads were scheduled
-    # The arm that ends last stays where its last look ended, as the one-arm-at-a-time
-    # demo does (the first turns aside, if it is not aside already, for the other's).
+    # Done, an arm stays where its last look ended, as the one-arm-at-a-time demo does:
+    # it turns aside only for the other arm waiting for it to move on (a "yield").
     ends = [e for e in events if e["kind"] == "transition" and e["source"] == "finished"]
-    assert [e["machine"] for e in ends] in (
-        ["left_loop", "right_loop"],
-        ["right_loop", "left_loop"],
-    )
-    last = ends[-1]["machine"].split("_")[0]
-    looked = max(e["t"] for e in events if e["kind"] == "transition"
-                 and e["machine"] == f"{last}_loop" and e["target"] == "last_look")  # fmt: skip
-    assert not any(e["kind"] == "part" and e["part"] == "park" and e["arm"] == last
-                   and e["start"] >= looked for e in events)  # fmt: skip
+    assert sorted(e["machine"] for e in ends) == ["left_loop", "right_loop"]
+    looked = min(e["t"] for e in events
+                 if e["kind"] == "transition" and e["target"] == "last_look")  # fmt: skip
+    for park in (e for e in events if e["kind"] == "part" and e["part"] == "park"
+                 and e["start"] >= looked):  # fmt: skip
+        assert any(e["kind"] == "yield" and e["arm"] != park["arm"] and e["t"] >= park["start"]
+                   for e in events), park  # fmt: skip
     import imageio.v2 as imageio
 
     reader = imageio.get_reader(tmp_path / "0" / "demo.mp4")

@@ -60,7 +60,6 @@ from rapidbaxter.tasks.states import (
     LookWhileWaiting,
     LostPieces,
     OtherArmState,
-    ParkArm,
     Reserving,
     SearchState,
     SkipTargetState,
@@ -249,27 +248,21 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
     def middle_free(side: str) -> Callable[[TaskContext], bool]:
         return lambda ctx: coordinator.free_for(side, "middle")
 
-    def last_look(side: str, search: SearchState, name: str, final: bool = False) -> State:
+    def last_look(side: str, search: SearchState) -> State:
         # Before it ends, a sweep of the middle too: a piece by the border that the
         # halves' sweeps missed, or that slipped out of a gripper there (measured). It
         # looks only where no camera looked since a piece may have moved there (the
         # sweep memory, shared), and holds the middle: both arms' last looks over the
         # border at once found its views in each other's way (measured, seed 3: 55 %
-        # seen, and the demo failed). Nothing found, it turns aside before it lets the
-        # middle go (measured: an arm that ended at its last view by the border left
-        # the other's views unreachable) — but for the arm that ends last: none is left
-        # to need room, and the run ends as the one-arm-at-a-time demo does, where it
-        # looked. (Most runs' last park is an early look's, made while the other arm
-        # still works: bench dual at f12845d, parks 22.7 s in all, 22.6 before.)
-        last = StateMachineBuilder(f"{side}_{name}", outcomes=("found", "not_found", "failure"))
-        last.add("look", SearchState(area(side, MIDDLE), predicate=search.predicate,
-                                     sides=[side], order=hand_overs_first),
-                 found="found", not_found="leave" if final else "park", failure="failure")  # fmt: skip
-        if final:
-            last.add("leave", Branch(lambda ctx: not team.others_finished(side)), yes="park",
-                     no="not_found")  # fmt: skip
-        last.add("park", ParkArm(side), success="not_found", failure="failure")
-        return Reserving(last.initial("look").build(), side, "middle", lambda ctx: True)
+        # seen, and the demo failed). Nothing found, it stays where it looked: waiting
+        # for work (``WaitForWork``), or done (``Finished``), it turns aside when the
+        # other arm works, or waits for it to move on (measured: an arm that ended at
+        # its last view by the border left the other's views unreachable; and, turned
+        # aside at once, every run ended with a park made for nothing, bench dual at
+        # 54415c4).
+        look = SearchState(area(side, MIDDLE), predicate=search.predicate, sides=[side],
+                           order=hand_overs_first)  # fmt: skip
+        return Reserving(look, side, "middle", lambda ctx: True)
 
     # One memory for both arms' looks over the hand-over spots (measured, seed 1: the
     # left arm's first look, 4.4 s holding the middle, looked again where the right
@@ -330,7 +323,7 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         # last looks one after the other, 12-16 s after the last piece was placed);
         # what it saw stays in the shared memory while nothing moves a piece there.
         b.add("free", Branch(middle_free(side)), yes="early_look", no="idle")
-        b.add("early_look", last_look(side, search, "early_look"),
+        b.add("early_look", last_look(side, search),
               found="work", not_found="idle", failure="failure")  # fmt: skip
         # Idle while the other works, it looks over the middle as soon as it is free
         # (measured, bench dual at 5065591, seed 4: the right arm idle 17 s, its look
@@ -338,7 +331,7 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         free = functools.partial(coordinator.free_for, side, "middle")
         b.add("idle", WaitForWork(team, search, side, look=free), work="search",
               done="last_look", look="early_look", failure="failure")  # fmt: skip
-        b.add("last_look", last_look(side, search, "last_look", final=True),
+        b.add("last_look", last_look(side, search),
               found="busy", not_found="finished", failure="failure")  # fmt: skip
         b.add("finished", Finished(team, side), success="success", failure="failure")
         b.add("busy", Busy(team, side), success="work", failure="failure")

@@ -196,6 +196,7 @@ class ArmCoordinator:
         self._history: dict[str, list[tuple[float, Commitment]]] = {s: [] for s in SIDES}
         self._regions: dict[str, str] = {}  # region held -> the arm holding it
         self._queue: list[tuple[str, str]] = []  # (arm, region) waiting, first come first
+        self._waiting = dict.fromkeys(SIDES, 0)  # waits for the other arm to move on
         self._lock = threading.RLock()
         self.stats = {side: CoordinationStats() for side in SIDES}
 
@@ -430,7 +431,32 @@ class ArmCoordinator:
         (measured, ``bench dual`` at 2840a75, parallel seed 2: a search whose view the
         other arm's 5.2 s focus motion was in the way of gave up after 2 s, "no motion
         started", and the demo ended). ``stop`` ends the wait early. Whether the other
-        arm moved on."""
+        arm moved on. While it waits, :meth:`waits_for_the_other` says so (an arm with
+        nothing left to do makes way then)."""
+        with self._lock:
+            self._waiting[side] += 1
+        try:
+            return self._wait_for_the_other(side, timeout, motions, since, rest, idle, stop)
+        finally:
+            with self._lock:
+                self._waiting[side] -= 1
+
+    def waits_for_the_other(self, side: str) -> bool:
+        """Whether ``side``'s arm waits now for the other to move on
+        (:meth:`wait_for_the_other`: the other is in its way)."""
+        with self._lock:
+            return self._waiting[side] > 0
+
+    def _wait_for_the_other(
+        self,
+        side: str,
+        timeout: float,
+        motions: int,
+        since: int | None,
+        rest: bool,
+        idle: float | None,
+        stop: Callable[[], bool] | None,
+    ) -> bool:
         other, clock = _other(side), self.clock
         before = self.motions(other) if since is None else since
         if since is None and self.commitment(other).end > clock.now():

@@ -44,8 +44,7 @@ class ParkArm(TaskState):
 
     def handle(self, ctx: TaskContext) -> str:
         group = ctx.moves[self.side]
-        parked = np.array(named_pose(group.scene.desc, "parked", self.side))
-        if float(np.max(np.abs(group.joint_positions - parked))) < PARKED:
+        if is_parked(group):
             return "success"
         with self.moving(group), group.timeline.part(self.side, "park"):
             group.move_to_named("parked")
@@ -144,6 +143,12 @@ class LeaveSharedAreaState(TaskState):
             with self.moving(group):
                 group.move_to_named(self.home)
         return "success"
+
+
+def is_parked(group: MoveGroup) -> bool:
+    """Whether the arm is at its ``parked`` pose (within :data:`PARKED` per joint)."""
+    parked = np.array(named_pose(group.scene.desc, "parked", group.side))
+    return float(np.max(np.abs(group.joint_positions - parked))) < PARKED
 
 
 def reaches_into(group: MoveGroup, border: float, half_width: float) -> bool:

@@ -19,8 +19,8 @@ from rapidbaxter.tasks.context import TaskContext, TaskState
 from rapidbaxter.tasks.keys import ARM, DONE, HELD, IN_THE_WAY, PLACED, PROBLEM, TARGET
 from rapidbaxter.tasks.running import run_state
 from rapidbaxter.tasks.state import State
-from rapidbaxter.tasks.states.arms import reaches_into
-from rapidbaxter.tasks.states.looking import SearchState
+from rapidbaxter.tasks.states.arms import is_parked, reaches_into
+from rapidbaxter.tasks.states.looking import MAKE_WAY_BAND, MAKE_WAY_HOME, SearchState
 from rapidbaxter.tasks.states.support import piece_fields
 
 
@@ -107,6 +107,11 @@ class Team:
         with self._lock:
             return self._idle >= set(self.sides)
 
+    def others_idle(self, side: str) -> bool:
+        """Whether every arm but ``side`` waits for work (or is done)."""
+        with self._lock:
+            return self._idle >= set(self.sides) - {side}
+
     def finish(self, side: str) -> None:
         """``side`` is done for good (its loop ends): it needs nothing more of the table."""
         with self._lock:
@@ -159,16 +164,26 @@ class WaitForWork(TaskState):
             return look is not None and not self._looked and look()
 
         group = ctx.moves[side]
-        if reaches_into(group, 0.0, 0.25):  # out of the other's way while it works
-            with self.moving(group):
-                group.move_to_named("parked")
+        # Out of the other's way while it works — not while it waits too: all is then
+        # done (measured, bench dual at 54415c4: every run at once ended with a park,
+        # 1.6 s, made for a last look that had no view left to make).
+        reaches = [reaches_into(group, 0.0, MAKE_WAY_BAND)]
+
+        def in_the_way() -> bool:
+            return reaches[0] and not team.others_idle(side)
+
         team.set_idle(side, True)
         ctx.face.show(Faces.NEUTRAL, f"The {side} arm waits for the other")
         while True:
+            if in_the_way():
+                with self.moving(group):
+                    group.move_to_named(MAKE_WAY_HOME)
+                reaches[0] = False
             ctx.robot.clock.wait_until(
-                lambda: self.cancel_requested or work() or team.all_idle() or to_look(),
+                lambda: self.cancel_requested or work() or team.all_idle() or to_look()
+                or in_the_way(),
                 self.poll,
-            )
+            )  # fmt: skip
             if self.cancel_requested:
                 team.set_idle(side, False)
                 raise ActionCancelled("WaitForWork was cancelled")
@@ -189,14 +204,52 @@ class WaitForWork(TaskState):
 
 class Finished(TaskState):
     """The arm is done for good (:meth:`Team.finish`): the other arms need not leave it
-    room any more."""
+    room any more. Until they are done too it stands by where its work ended, and turns
+    aside (``MAKE_WAY_HOME``) only when another arm needs the room: it waits for this
+    one to move on (``ArmCoordinator.wait_for_the_other``: a last look's view, a grasp
+    in its way), or works again while this one reaches into the middle. (It had turned
+    aside before it ended, for a last look of the other's that might need the room:
+    measured, bench dual at 54415c4, every run at once ended with a park, 1.6 s of it,
+    the other's last look then making no view.)"""
 
-    def __init__(self, team: Team, side: str) -> None:
+    def __init__(self, team: Team, side: str, poll: float = 1.0) -> None:
         super().__init__()
-        self.team, self.side = team, side
+        self.team, self.side, self.poll = team, side, poll
 
     def handle(self, ctx: TaskContext) -> str:
-        self.team.finish(self.side)
+        team, side = self.team, self.side
+        team.finish(side)
+        group = ctx.moves[side]
+        coordinator = group.coordinator
+        if coordinator is None:
+            return "success"
+        others = [s for s in team.sides if s != side]
+        reaches = reaches_into(group, 0.0, MAKE_WAY_BAND)  # it stays where it is
+
+        def needed() -> bool:
+            return any(coordinator.waits_for_the_other(s) for s in others) or (
+                reaches and not team.others_idle(side)
+            )
+
+        def ended() -> bool:
+            if self.cancel_requested:
+                raise ActionCancelled("Finished was cancelled")
+            return team.others_finished(side)
+
+        while not ended():  # standing by
+            ctx.robot.clock.wait_until(
+                lambda: self.cancel_requested or needed() or team.others_finished(side),
+                self.poll,
+            )
+            if not ended() and needed():
+                if not is_parked(group):
+                    with self.moving(group), group.timeline.part(side, "park"):
+                        group.move_to_named(MAKE_WAY_HOME)
+                break
+        while not ended():  # aside
+            ctx.robot.clock.wait_until(
+                lambda: self.cancel_requested or team.others_finished(side), self.poll
+            )
         return "success"
 
 
