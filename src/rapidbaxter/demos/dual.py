@@ -310,8 +310,11 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         b.add("work", Reserving(hand.initial("hand_over").build(), side,
                                 part_of_the_middle(side), on_the_border(side),
                                 off_the_border(side), meanwhile),
-              placed="leave", lost="search", skip="give_up", failure="failure")  # fmt: skip
-        b.add("leave", LeaveSharedAreaState(home="parked"), success="tell", failure="failure")
+              placed="tell", lost="search", skip="give_up", failure="failure")  # fmt: skip
+        # After a hand-over the arm goes on from the border to its next work (its next
+        # motion leaves the middle, coordinated with the other arm's): no turn aside
+        # first (measured, 10 seeds at 0cc90ae: 578.8 robot s against 596.2 with it;
+        # an arm with nothing to do next turns aside as it waits, ``WaitForWork``).
         b.add("tell", TellTheOtherArm(team), success="search", failure="failure")
         # Only to an arm whose search looks where the piece lies (its half and the
         # middle); else it is left for later, this arm's again once the scene changed.
