@@ -310,11 +310,13 @@ def build_parallel(cell: Cell, scenario: Scenario) -> StateMachine:
         b.add("work", Reserving(hand.initial("hand_over").build(), side,
                                 part_of_the_middle(side), on_the_border(side),
                                 off_the_border(side), meanwhile),
-              placed="tell", lost="search", skip="give_up", failure="failure")  # fmt: skip
-        # After a hand-over the arm goes on from the border to its next work (its next
-        # motion leaves the middle, coordinated with the other arm's): no turn aside
-        # first (measured, 10 seeds at 0cc90ae: 578.8 robot s against 596.2 with it;
-        # an arm with nothing to do next turns aside as it waits, ``WaitForWork``).
+              placed="leave", lost="search", skip="give_up", failure="failure")  # fmt: skip
+        # After a hand-over the arm turns aside before its next work. Tried without it
+        # (e76901b, reverted): seeds 0-9 took 578.5 robot s against 596.2, but seed 15
+        # failed — the right arm's way back up from the handed-over piece was blocked by
+        # the left arm, which had gone on by the middle; the right stood at the table,
+        # every plan from there in collision, and neither arm could take the piece.
+        b.add("leave", LeaveSharedAreaState(home="parked"), success="tell", failure="failure")
         b.add("tell", TellTheOtherArm(team), success="search", failure="failure")
         # Only to an arm whose search looks where the piece lies (its half and the
         # middle); else it is left for later, this arm's again once the scene changed.
