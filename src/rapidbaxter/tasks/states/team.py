@@ -65,10 +65,9 @@ class Team:
         scene has changed (measured, the parallel dual demo: a piece the left arm gave
         up on, its view blocked by the right arm at work, was the right arm's, out of
         its reach; neither took it again, and the demo ended with it on the table)."""
-        with self._lock:
+        with self._lock:  # one step: both arms may give up on it at once
             gave = set(self._gave_up.get(obj.marker_id, ())) | {side}
-        left = [s for s in self.sides if s not in gave and (can is None or can(s))]
-        with self._lock:
+            left = [s for s in self.sides if s not in gave and (can is None or can(s))]
             if left:
                 self._gave_up[obj.marker_id] = gave
             else:
